@@ -1,0 +1,7 @@
+"""Registry of configuration sections: each section is served by one or more dataclasses."""
+
+from __future__ import annotations
+
+# (section name, dataclass) pairs; fields of dataclasses sharing a section are disjoint.
+# Each part of omnid adds its own dataclasses here.
+SECTIONS: list[tuple[str, type]] = []
