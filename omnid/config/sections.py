@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+from omnid.daemon.params import BusParams, DaemonParams
+
 # (section name, dataclass) pairs; fields of dataclasses sharing a section are disjoint.
 # Each part of omnid adds its own dataclasses here.
-SECTIONS: list[tuple[str, type]] = []
+SECTIONS: list[tuple[str, type]] = [
+    ("bus", BusParams),
+    ("daemon", DaemonParams),
+]
