@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 from omnid.daemon.params import BusParams, DaemonParams
+from omnid.telemetry.params import TelemetryParams
 
 # (section name, dataclass) pairs; fields of dataclasses sharing a section are disjoint.
 # Each part of omnid adds its own dataclasses here.
 SECTIONS: list[tuple[str, type]] = [
     ("bus", BusParams),
     ("daemon", DaemonParams),
+    ("telemetry", TelemetryParams),
 ]
