@@ -1,0 +1,156 @@
+"""Control requests (``omnid/<robot>/control/<name>``) and scenario events: parsing and checks.
+
+A request is a name and a JSON object. Parsing checks every key and value and gives a frozen
+:class:`ControlRequest`; it never touches the simulation, so a scenario file is validated
+whole before the daemon starts. Applying is in :mod:`omnid.telemetry.control`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from omnid.schema import ParameterError, check_fields, param
+
+CONTROL_NAMES = ("friction", "load", "pose", "fault")
+
+FAULT_KINDS = (
+    "encoder_stuck",
+    "encoder_noise",
+    "open_circuit",
+    "controller",
+    "frame_drop",
+    "frame_delay",
+)
+#: faults that concern one wheel (or all three with wheel = 0)
+WHEEL_FAULTS = ("encoder_stuck", "encoder_noise", "open_circuit", "controller")
+
+
+class ControlError(ValueError):
+    """A control request is refused: unknown name, bad key or value, or control disabled."""
+
+
+@dataclass(frozen=True)
+class PoseRequest:
+    """Reset the chassis pose (velocities are left to the physics' ``set_pose``)."""
+
+    x_m: float = param(0.0, unit="m", doc="x position in the world frame")
+    y_m: float = param(0.0, unit="m", doc="y position in the world frame")
+    heading_rad: float = param(0.0, unit="rad", doc="heading in the world frame")
+
+
+@dataclass(frozen=True)
+class LoadRequest:
+    """Extra mass carried by the robot (e.g. dribbling a ball), on top of the configured mass."""
+
+    extra_mass_kg: float = param(0.0, unit="kg", ge=0.0, le=1000.0, doc="added mass")
+
+
+@dataclass(frozen=True)
+class FaultRequest:
+    """Inject (``active = true``) or remove (``active = false``) one fault."""
+
+    kind: str = param("", unit="-", choices=FAULT_KINDS, doc="which fault")
+    wheel: int = param(0, unit="-", ge=0, le=3, doc="wheel 1..3; 0 means all three")
+    active: bool = param(True, unit="-", doc="inject (true) or clear (false)")
+    noise_counts: float = param(
+        2.0, unit="counts", ge=0.0, le=1e6, doc="encoder noise standard deviation"
+    )
+    rate: float = param(0.0, unit="-", ge=0.0, le=1.0, doc="CAN frame drop probability")
+    delay_s: float = param(0.0, unit="s", ge=0.0, le=10.0, doc="added CAN frame delay")
+
+
+@dataclass(frozen=True)
+class ControlRequest:
+    """A checked request: ``name`` and the changes it carries.
+
+    ``changes`` holds the given keys only (friction: friction-section fields) and ``spec`` the
+    request dataclass with defaults filled in (``None`` for friction).
+    """
+
+    name: str
+    changes: Mapping[str, Any]
+    spec: PoseRequest | LoadRequest | FaultRequest | None = None
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-friendly form, used in events and replies."""
+        out: dict[str, Any] = {"control": self.name}
+        if isinstance(self.spec, FaultRequest):
+            out.update(kind=self.spec.kind, wheel=self.spec.wheel, active=self.spec.active)
+            extra = _FAULT_PARAMETER.get(self.spec.kind)
+            if extra is not None:
+                out[extra] = getattr(self.spec, extra)
+        elif self.spec is not None:
+            out.update(dataclasses.asdict(self.spec))
+        else:
+            out.update(self.changes)
+        return out
+
+
+#: the numeric parameter that goes with a fault kind
+_FAULT_PARAMETER = {"encoder_noise": "noise_counts", "frame_drop": "rate", "frame_delay": "delay_s"}
+
+
+def _check_keys(section: str, cls: type, payload: Mapping[str, Any]) -> None:
+    allowed = [f.name for f in dataclasses.fields(cls)]
+    for key in payload:
+        if key not in allowed:
+            raise ControlError(f"{section}: unknown key {key!r}; allowed: {', '.join(allowed)}")
+
+
+def _build(section: str, cls: type, payload: Mapping[str, Any]) -> Any:
+    _check_keys(section, cls, payload)
+    values = {k: (tuple(v) if isinstance(v, list) else v) for k, v in payload.items()}
+    obj = cls(**values)
+    try:
+        check_fields(obj, section)
+    except ParameterError as exc:
+        raise ControlError(str(exc)) from exc
+    return obj
+
+
+def parse_request(
+    name: str, payload: Mapping[str, Any], friction_cls: type | None = None
+) -> ControlRequest:
+    """Check a request; raises :class:`ControlError` with the key, value and what is allowed.
+
+    ``friction_cls`` is the dataclass of the ``friction`` config section; a friction request
+    may set any of its fields.
+    """
+    if not isinstance(payload, Mapping):
+        raise ControlError(f"control.{name}: the payload must be a JSON object")
+    section = f"control.{name}"
+    if name == "pose":
+        spec = _build(section, PoseRequest, payload)
+        return ControlRequest(name, dict(payload), spec)
+    if name == "load":
+        if not payload:
+            raise ControlError("control.load: give extra_mass_kg")
+        return ControlRequest(name, dict(payload), _build(section, LoadRequest, payload))
+    if name == "fault":
+        return _parse_fault(payload)
+    if name == "friction":
+        if friction_cls is None:
+            raise ControlError("control.friction: no friction model available")
+        if not payload:
+            raise ControlError("control.friction: give at least one friction field")
+        _check_keys("friction", friction_cls, payload)
+        for key, value in payload.items():
+            if isinstance(value, float) and not math.isfinite(value):
+                raise ControlError(f"friction.{key} = {value!r}: a finite number")
+        return ControlRequest(name, dict(payload))
+    raise ControlError(f"unknown control {name!r}; one of {', '.join(CONTROL_NAMES)}")
+
+
+def _parse_fault(payload: Mapping[str, Any]) -> ControlRequest:
+    spec: FaultRequest = _build("control.fault", FaultRequest, payload)
+    if spec.kind not in WHEEL_FAULTS and "wheel" in payload:
+        raise ControlError(f"control.fault.wheel: {spec.kind} concerns the CAN bus, not a wheel")
+    if spec.kind == "frame_drop" and spec.active and "rate" not in payload:
+        raise ControlError("control.fault.rate: frame_drop needs a rate in [0, 1]")
+    if spec.kind == "frame_delay" and spec.active and "delay_s" not in payload:
+        raise ControlError("control.fault.delay_s: frame_delay needs delay_s >= 0")
+    return ControlRequest("fault", dict(payload), spec)
