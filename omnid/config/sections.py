@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from omnid.daemon.params import BusParams, DaemonParams
+from omnid.nodes.params import FirmwareParams
 from omnid.telemetry.params import TelemetryParams
 
 # (section name, dataclass) pairs; fields of dataclasses sharing a section are disjoint.
@@ -10,5 +11,6 @@ from omnid.telemetry.params import TelemetryParams
 SECTIONS: list[tuple[str, type]] = [
     ("bus", BusParams),
     ("daemon", DaemonParams),
+    ("controller", FirmwareParams),
     ("telemetry", TelemetryParams),
 ]

@@ -1,0 +1,31 @@
+"""Emulated motor-controller firmware: state machine, parameters, error flags; ``NodeBank``."""
+
+from omnid.nodes.bank import FirmwareEvent, NodeBank
+from omnid.nodes.node import Node, wrap_int32
+from omnid.nodes.params import FirmwareParams
+from omnid.nodes.state import (
+    LATCHED_FLAGS,
+    TRANSITIONS,
+    ErrorFlag,
+    FaultKind,
+    NodeEvent,
+    NodeState,
+    next_state,
+)
+from omnid.nodes.view import DriveView
+
+__all__ = [
+    "LATCHED_FLAGS",
+    "TRANSITIONS",
+    "DriveView",
+    "ErrorFlag",
+    "FaultKind",
+    "FirmwareEvent",
+    "FirmwareParams",
+    "Node",
+    "NodeBank",
+    "NodeEvent",
+    "NodeState",
+    "next_state",
+    "wrap_int32",
+]

@@ -1,0 +1,262 @@
+"""The three emulated nodes of one robot behind one ``(frame, time) -> frames`` interface."""
+
+from __future__ import annotations
+
+from collections import Counter, deque
+from collections.abc import Iterable
+from typing import Any, NamedTuple
+
+from omnid.nodes.node import Node
+from omnid.nodes.params import FirmwareParams
+from omnid.nodes.state import FaultKind, NodeState
+from omnid.nodes.view import WHEELS, DriveView
+from omnid.protocol.frames import (
+    CanFrame,
+    Command,
+    CommandAll,
+    ErrorCode,
+    Feedback,
+    FrameKind,
+    Heartbeat,
+    Op,
+    Rejected,
+    RejectReason,
+    Request,
+    Response,
+    Status,
+    Sync,
+)
+from omnid.schema import ParameterError
+
+NODE_NUMBERS = tuple(range(1, WHEELS + 1))
+
+
+class FirmwareEvent(NamedTuple):
+    """Something the daemon logs and telemetry publishes."""
+
+    t_s: float
+    node: int
+    kind: str  #: state, fault, flag, clear, param, inject
+    detail: str
+
+
+class NodeBank:
+    """Nodes 1..3 of one robot: route frames in, produce frames out, count bad input.
+
+    ``handle`` and ``on_tick`` never raise on any frame; refused input is counted by reason
+    in :attr:`counters` and latches the bad-frame flag of the addressed node.
+    """
+
+    def __init__(self, protocol: Any, view: DriveView, firmware_params: FirmwareParams,
+                 controller_params: object, *, max_events: int = 1024) -> None:
+        _check_rates(firmware_params, controller_params)
+        self.protocol = protocol
+        self.view = view
+        self.nodes: dict[int, Node] = {
+            n: Node(n, view, firmware_params, controller_params, self._emit) for n in NODE_NUMBERS
+        }
+        self._counts: Counter[str] = Counter()
+        self._events: deque[FirmwareEvent] = deque(maxlen=max_events)
+        self._supports = {k: bool(protocol.supports(k)) for k in FrameKind}
+        self.booted = False
+        self.now_s = 0.0
+
+    # events and counters ------------------------------------------------------------------
+    def _emit(self, t_s: float, node: int, kind: str, detail: str) -> None:
+        if len(self._events) == self._events.maxlen:
+            self._counts["events_dropped"] += 1
+        self._events.append(FirmwareEvent(t_s, node, kind, detail))
+
+    def drain_events(self) -> list[FirmwareEvent]:
+        """Events since the last call, oldest first (a bounded queue; overflow is counted)."""
+        out = list(self._events)
+        self._events.clear()
+        return out
+
+    @property
+    def counters(self) -> dict[str, int]:
+        """Frames received/sent by kind, refused frames by reason, timeouts, faults, ..."""
+        return dict(self._counts)
+
+    def states(self) -> dict[int, NodeState]:
+        """Current state of each node."""
+        return {n: node.state for n, node in self.nodes.items()}
+
+    def errors(self) -> dict[int, int]:
+        """Current Status ``Errors`` byte of each node."""
+        return {n: node.errors() for n, node in self.nodes.items()}
+
+    # output -------------------------------------------------------------------------------
+    def _encode(self, frames: Iterable[Any], out: list[CanFrame], counter: str) -> None:
+        for typed in frames:
+            try:
+                out.append(self.protocol.encode(typed))
+            except ValueError as exc:  # a value the protocol cannot carry: count, never raise
+                self._counts["encode_errors"] += 1
+                self._emit(self.now_s, getattr(typed, "node", 0), "flag", f"encode: {exc}")
+                continue
+            self._counts[counter] += 1
+
+    def boot(self, t_s: float) -> list[CanFrame]:
+        """Boot all nodes: one heartbeat with state BOOT each, then DISABLED."""
+        self.now_s = t_s
+        out: list[CanFrame] = []
+        if self._supports[FrameKind.HEARTBEAT]:
+            beats = [Heartbeat(n, int(NodeState.BOOT)) for n in self.nodes]
+            self._encode(beats, out, "tx_heartbeat")
+        for node in self.nodes.values():
+            node.boot(t_s)
+        self.booted = True
+        return out
+
+    def on_tick(self, t_s: float) -> list[CanFrame]:
+        """Supervise (timeouts, faults) and return the periodic frames due at ``t_s``."""
+        if not self.booted:
+            return []
+        self.now_s = t_s
+        nodes = self.nodes.values()
+        for node in nodes:
+            happened = node.check(t_s)
+            if happened is not None:
+                self._counts[happened] += 1
+        out: list[CanFrame] = []
+        sup = self._supports
+        if sup[FrameKind.FEEDBACK]:
+            self._encode((Feedback(n.number, *n.feedback_values())
+                          for n in nodes if n.feedback.due(t_s)), out, "tx_feedback")
+        if sup[FrameKind.STATUS]:
+            self._encode((self._status(n) for n in nodes if n.status.due(t_s)), out, "tx_status")
+        if sup[FrameKind.HEARTBEAT]:
+            self._encode((Heartbeat(n.number, int(n.state))
+                          for n in nodes if n.heartbeat.due(t_s)), out, "tx_heartbeat")
+        return out
+
+    def _status(self, node: Node) -> Status:
+        w, view = node.wheel, self.view
+        return Status(node.number, int(node.state), node.errors(), view.voltage_v(w),
+                      view.supply_voltage_v(), view.temperature_c(w),
+                      node.last_counter if node.last_counter is not None else 0)
+
+    # input --------------------------------------------------------------------------------
+    def handle(self, frame: CanFrame, t_s: float) -> list[CanFrame]:
+        """Process one received frame; returns the frames to send in answer (maybe none)."""
+        self._counts["rx"] += 1
+        if not self.booted:
+            self._counts["rx_before_boot"] += 1
+            return []
+        self.now_s = t_s
+        try:
+            decoded = self.protocol.decode(frame)
+        except Exception:  # the codec promises not to raise; never let a frame crash us
+            self._counts["decode_errors"] += 1
+            return []
+        kind = type(decoded)
+        if kind is Command:
+            self._command(decoded.node, t_s, decoded.target_motor_rpm, decoded.mode,
+                          decoded.counter)
+        elif kind is CommandAll:
+            self._counts["rx_command_all"] += 1
+            for n, rpm in zip(NODE_NUMBERS, decoded.target_motor_rpm, strict=True):
+                self._command(n, t_s, rpm, decoded.mode, decoded.counter, "rx_command_all_node")
+        elif kind is Request:
+            return self._request(decoded, t_s)
+        elif kind is Rejected:
+            return self._rejected(decoded, t_s)
+        elif kind is Sync:
+            self._counts["rx_sync"] += 1
+        else:  # a node -> host frame from someone else on the bus
+            self._counts["rx_node_to_host"] += 1
+        return []
+
+    def _command(self, n: int, t_s: float, rpm: float, mode: int, counter: int | None,
+                 counter_name: str = "rx_command") -> None:
+        node = self.nodes.get(n)
+        if node is None:
+            self._counts["no_such_node"] += 1
+            return
+        self._counts[counter_name] += 1
+        outcome = node.command(t_s, rpm, mode, counter)
+        if outcome is not None:
+            self._counts[outcome] += 1
+
+    def _request(self, req: Request, t_s: float) -> list[CanFrame]:
+        node = self.nodes.get(req.node)
+        if node is None:
+            self._counts["no_such_node"] += 1
+            return []
+        self._counts["rx_request"] += 1
+        op, code, value = node.request(t_s, req.op, req.index, req.value)
+        if code != ErrorCode.OK:
+            self._counts[f"request_{ErrorCode(code).name.lower()}"] += 1
+        return self._response(Response(req.node, op, req.index, code, value))
+
+    def _response(self, response: Response) -> list[CanFrame]:
+        out: list[CanFrame] = []
+        if self._supports[FrameKind.RESPONSE]:
+            self._encode([response], out, "tx_response")
+        return out
+
+    def _rejected(self, rej: Rejected, t_s: float) -> list[CanFrame]:
+        reason = rej.reason
+        if reason is RejectReason.UNKNOWN_ID:
+            self._counts["foreign"] += 1
+            return []
+        if reason is RejectReason.FD_FRAME:
+            self._counts["fd_ignored"] += 1
+            return []
+        self._counts[f"rejected_{reason.value}"] += 1
+        if rej.node in self.nodes:
+            targets = [self.nodes[rej.node]]
+        elif rej.kind is FrameKind.COMMAND_ALL:
+            targets = list(self.nodes.values())
+        else:
+            targets = []
+        label = rej.kind.value if rej.kind is not None else "frame"
+        for node in targets:
+            node.flag_bad(t_s, f"{label}: {reason.value}")
+        if rej.kind is FrameKind.REQUEST and targets:
+            code = {RejectReason.WRONG_DLC: ErrorCode.BAD_LENGTH,
+                    RejectReason.OUT_OF_RANGE: ErrorCode.OUT_OF_RANGE}.get(reason)
+            if code is not None:  # index unknown: the frame did not decode
+                self._counts[f"request_{code.name.lower()}"] += 1
+                return self._response(Response(targets[0].number, int(Op.ERROR), 0, int(code),
+                                               0.0))
+        return []
+
+    # fault injection (telemetry) ----------------------------------------------------------
+    def inject_fault(self, node: int, kind: FaultKind | str) -> None:
+        """Inject a fault on ``node``; raises ValueError for an unknown node or kind."""
+        target = self._node(node)
+        fault = FaultKind(kind)
+        if fault is FaultKind.CONTROLLER:
+            target.controller_fault = True
+        elif fault is FaultKind.ENCODER_STUCK:
+            self.view.set_encoder_stuck(target.wheel, True)
+        else:
+            self.view.set_open_circuit(target.wheel, True)
+        self._emit(self.now_s, node, "inject", fault.value)
+
+    def clear_fault(self, node: int) -> None:
+        """Remove every injected fault cause of ``node``.
+
+        A FAULT state stays until the host clears the error flags (writes 0 to index 0x20),
+        as on the real boards.
+        """
+        target = self._node(node)
+        target.controller_fault = False
+        self.view.set_encoder_stuck(target.wheel, False)
+        self.view.set_open_circuit(target.wheel, False)
+        self._emit(self.now_s, node, "inject", "cleared")
+
+    def _node(self, node: int) -> Node:
+        if node not in self.nodes:
+            raise ValueError(f"no node {node!r}; nodes are {', '.join(map(str, self.nodes))}")
+        return self.nodes[node]
+
+
+def _check_rates(firmware: FirmwareParams, controller: object) -> None:
+    """The firmware runs once per controller period: no frame can be faster than that."""
+    rate_hz = getattr(controller, "rate_hz", None)
+    if rate_hz and firmware.feedback_period_s * rate_hz < 1.0 - 1e-9:
+        raise ParameterError("controller.feedback_period_s", firmware.feedback_period_s,
+                             f">= the controller period 1 / controller.rate_hz = {1 / rate_hz:g} s")
