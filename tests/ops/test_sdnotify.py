@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import os
 import socket
+import subprocess
+import sys
 import uuid
 from collections.abc import Iterator
 from pathlib import Path
@@ -207,3 +209,36 @@ def test_watchdog_if_due_noop_without_watchdog(path_socket: tuple[socket.socket,
     assert [n.watchdog_if_due(float(t)) for t in range(5)] == [False] * 5
     assert _pending(sock) == []
     n.close()
+
+
+SERVICE_MAIN = """
+import sys
+from omnid.sdnotify import SdNotifier
+n = SdNotifier.from_env()
+print(n.watchdog_interval_s)
+n.ready("attached")
+n.watchdog()
+n.stopping()
+sys.exit(0 if n.counters == {"sent": 3, "failed": 0} else 1)
+"""
+
+
+@pytest.mark.parametrize(("pid_expr", "expected"), [("$$", "1.5"), ("1", "None")])
+def test_service_main_process_with_watchdog_pid(
+    path_socket: tuple[socket.socket, str], pid_expr: str, expected: str
+) -> None:
+    """As under systemd: WATCHDOG_PID names the main pid (the shell execs python, same pid)."""
+    sock, path = path_socket
+    env = {**os.environ, "NOTIFY_SOCKET": path, "WATCHDOG_USEC": "3000000"}
+    script = f'WATCHDOG_PID={pid_expr} exec "$0" -c "$1"'
+    result = subprocess.run(
+        ["sh", "-c", script, sys.executable, SERVICE_MAIN],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=30,
+        check=False,
+    )
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == expected
+    assert _pending(sock) == [b"READY=1\nSTATUS=attached", b"WATCHDOG=1", b"STOPPING=1"]
