@@ -1,0 +1,57 @@
+"""Event loop with microsecond timer resolution, and the tick arithmetic of the daemon's clock.
+
+asyncio's default ``EpollSelector`` rounds every timeout up to a whole millisecond, which turns
+a 1 ms tick into 1-2 ms. ``select()`` takes a microsecond timeout; with the thread's timer slack
+lowered from the default 50 us to 1 us the wake-up lands within tens of microseconds.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import ctypes
+import ctypes.util
+import logging
+import selectors
+import sys
+
+log = logging.getLogger(__name__)
+
+_PR_SET_TIMERSLACK = 29
+
+
+def set_timer_slack_ns(slack_ns: int) -> bool:
+    """Set this thread's timer slack (Linux ``prctl``); returns False where unsupported."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        return int(libc.prctl(_PR_SET_TIMERSLACK, int(slack_ns), 0, 0, 0)) == 0
+    except (OSError, AttributeError):
+        return False
+
+
+def new_event_loop(precise: bool = True) -> asyncio.AbstractEventLoop:
+    """A new event loop; ``precise`` selects ``select()`` (us timeouts) and 1 us timer slack.
+
+    Call from the thread that will run the loop: the timer slack is per thread.
+    """
+    if not precise:
+        return asyncio.new_event_loop()
+    if not set_timer_slack_ns(1000):
+        log.debug("could not lower the timer slack; wake-ups may be up to 50 us late")
+    return asyncio.SelectorEventLoop(selectors.SelectSelector())
+
+
+def ticks_per_period(period_s: float, rate_hz: float) -> int:
+    """Whole controller ticks in one ``period_s`` (lockstep advance per Sync), at least 1.
+
+    Raises ValueError when the period is not a whole number of ticks (to 1e-6 relative).
+    """
+    exact = period_s * rate_hz
+    n = max(1, round(exact))
+    if abs(exact - n) > 1e-6 * max(1.0, exact):
+        raise ValueError(
+            f"feedback period {period_s:g} s is not a whole number of controller ticks "
+            f"at {rate_hz:g} Hz ({exact:g})"
+        )
+    return n

@@ -1,0 +1,89 @@
+"""Counters and feedback-period jitter statistics of the daemon."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class Counters:
+    """Named integer counters (frames, drops, retries, overruns); cheap to bump on the hot path."""
+
+    def __init__(self) -> None:
+        self.values: dict[str, int] = {}
+
+    def inc(self, name: str, n: int = 1) -> None:
+        """Add ``n`` to counter ``name`` (created at 0)."""
+        self.values[name] = self.values.get(name, 0) + n
+
+    def get(self, name: str) -> int:
+        """The value of ``name``, 0 if never bumped."""
+        return self.values.get(name, 0)
+
+    def snapshot(self) -> dict[str, int]:
+        """A copy of all counters, sorted by name."""
+        return dict(sorted(self.values.items()))
+
+
+class JitterStats:
+    """Deviation of measured periods from the nominal one, in a bounded window plus all-time max.
+
+    ``mark(t_s)`` is called with the (wall-clock) time of each periodic event; the deviation
+    ``|interval - nominal_s|`` of consecutive marks is kept in a ring buffer of ``window`` samples.
+    """
+
+    def __init__(self, nominal_s: float, window: int) -> None:
+        self.nominal_s = nominal_s
+        self._ring = np.zeros(window, dtype=np.float64)
+        self._n = 0
+        self._last_s: float | None = None
+        self.max_s = 0.0
+
+    def mark(self, t_s: float) -> None:
+        """Record an event at ``t_s``; the first mark after :meth:`restart` only sets the origin."""
+        last = self._last_s
+        self._last_s = t_s
+        if last is None:
+            return
+        dev = abs(t_s - last - self.nominal_s)
+        self._ring[self._n % self._ring.shape[0]] = dev
+        self._n += 1
+        if dev > self.max_s:
+            self.max_s = dev
+
+    def restart(self) -> None:
+        """Forget the last mark (after a pause such as a bus re-attach), keep the samples."""
+        self._last_s = None
+
+    @property
+    def samples(self) -> int:
+        """Number of periods measured so far (all time)."""
+        return self._n
+
+    def summary_us(self) -> dict[str, float]:
+        """``{"p50_us", "p99_us", "max_us"}`` over the window (max over all time); 0 if empty."""
+        count = min(self._n, self._ring.shape[0])
+        if count == 0:
+            return {"p50_us": 0.0, "p99_us": 0.0, "max_us": 0.0}
+        p50, p99 = np.percentile(self._ring[:count], [50.0, 99.0])
+        return {
+            "p50_us": round(float(p50) * 1e6, 1),
+            "p99_us": round(float(p99) * 1e6, 1),
+            "max_us": round(self.max_s * 1e6, 1),
+        }
+
+
+class RateLimiter:
+    """True at most once per ``interval_s`` (for rate-limited log lines)."""
+
+    def __init__(self, interval_s: float) -> None:
+        self.interval_s = interval_s
+        self._next_s = float("-inf")
+        self.suppressed = 0
+
+    def ready(self, now_s: float) -> bool:
+        """Whether a log line may go out at ``now_s``; counts the suppressed ones."""
+        if now_s >= self._next_s:
+            self._next_s = now_s + self.interval_s
+            return True
+        self.suppressed += 1
+        return False

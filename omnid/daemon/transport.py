@@ -1,0 +1,390 @@
+"""The bus edge: python-can bus attach and re-attach, bounded receive, non-blocking send with retry.
+
+``can.Message`` exists only here: frames cross into the daemon as :class:`CanFrame`.
+Receive is bounded: buses with a file descriptor are read from the event loop with at most
+``rx_batch_frames`` per wake-up (the kernel socket buffer is the bound); others (``virtual``,
+most USB adapters) are read by one thread into a buffer of ``rx_queue_frames``, and frames
+beyond it are dropped and counted. Sends never block: ENOBUFS / "Transmit buffer full" puts the
+frame in a bounded backlog retried with doubling delays, dropped (counted) after ``tx_retries``.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import errno
+import logging
+import threading
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import can
+
+from omnid.daemon.params import DaemonParams
+from omnid.daemon.services import FaultKnobs
+from omnid.daemon.stats import Counters, RateLimiter
+from omnid.protocol import CanFrame
+
+log = logging.getLogger(__name__)
+
+_TRANSIENT_ERRNOS = {errno.ENOBUFS, errno.EAGAIN, errno.EINTR}
+_TRANSIENT_TEXT = ("buffer full", "one or more recipients", "timed out")
+_READER_POLL_S = 0.05
+
+
+class BusAttachError(RuntimeError):
+    """The bus could not be opened at start; the message names the fix."""
+
+
+@dataclass(frozen=True)
+class BusSpec:
+    """Arguments of ``can.Bus``; ``kwargs`` are passed through (``--bus-arg key=value``)."""
+
+    interface: str
+    channel: str
+    kwargs: dict[str, object] = field(default_factory=dict)
+
+    def open(self) -> can.BusABC:
+        """Open the bus (raises whatever python-can raises)."""
+        extra: dict[str, Any] = dict(self.kwargs)
+        return can.Bus(interface=self.interface, channel=self.channel, **extra)
+
+    def describe(self) -> str:
+        """``socketcan:vcan0`` plus extra arguments."""
+        extra = "".join(f" {k}={v!r}" for k, v in self.kwargs.items())
+        return f"{self.interface}:{self.channel}{extra}"
+
+
+def to_message(frame: CanFrame) -> can.Message:
+    """CanFrame -> can.Message (``is_extended_id`` always explicit)."""
+    return can.Message(
+        arbitration_id=frame.can_id, data=frame.data, dlc=len(frame.data),
+        is_extended_id=frame.is_extended, is_remote_frame=frame.is_remote,
+        is_error_frame=frame.is_error, is_fd=frame.is_fd, check=False,
+    )
+
+
+def from_message(msg: can.Message) -> CanFrame:
+    """can.Message -> CanFrame; an RTR frame keeps no data bytes."""
+    data = b"" if msg.is_remote_frame else bytes(msg.data[: msg.dlc] if not msg.is_fd else msg.data)
+    return CanFrame(
+        msg.arbitration_id, data, is_extended=bool(msg.is_extended_id),
+        is_remote=bool(msg.is_remote_frame), is_error=bool(msg.is_error_frame),
+        is_fd=bool(msg.is_fd),
+    )
+
+
+def is_transient(exc: BaseException) -> bool:
+    """Whether a send error means "try again shortly" (ENOBUFS, a full transmit buffer)."""
+    code = getattr(exc, "error_code", None) or getattr(exc, "errno", None)
+    if code in _TRANSIENT_ERRNOS:
+        return True
+    text = str(exc).lower()
+    return isinstance(exc, can.CanOperationError) and any(t in text for t in _TRANSIENT_TEXT)
+
+
+def attach_hint(spec: BusSpec, exc: BaseException) -> str:
+    """The message of a failed first attach, naming the fix."""
+    if spec.interface == "socketcan":
+        return (
+            f"cannot open SocketCAN interface {spec.channel!r} ({exc}). Create it with "
+            f"'sudo scripts/setup-vcan {spec.channel}' (vcan), bring it up with "
+            f"'ip link set {spec.channel} up', or choose another bus, e.g. --interface virtual"
+        )
+    return f"cannot open python-can bus {spec.describe()} ({type(exc).__name__}: {exc})"
+
+
+class BusTransport:
+    """One python-can bus, attached at start and re-attached whenever it goes away."""
+
+    def __init__(
+        self,
+        spec: BusSpec,
+        params: DaemonParams,
+        counters: Counters,
+        faults: FaultKnobs,
+        on_frame: Callable[[CanFrame], None],
+        on_state: Callable[[str, str], None],
+        bus_factory: Callable[[], can.BusABC] | None = None,
+    ) -> None:
+        self.spec = spec
+        self.params = params
+        self.counters = counters
+        self.faults = faults
+        self._on_frame = on_frame
+        self._on_state = on_state  # (kind "bus_down" | "bus_up", reason)
+        self._factory = bus_factory or spec.open
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self.bus: can.BusABC | None = None
+        self._fd: int | None = None
+        self._thread: threading.Thread | None = None
+        self._thread_stop = threading.Event()
+        self._rxq: deque[can.Message] = deque()
+        self._rx_overflow = 0  # written only by the reader thread
+        self._wake_pending = False
+        self._backlog: deque[CanFrame] = deque()
+        self._retries = 0
+        self._retry_handle: asyncio.TimerHandle | None = None
+        self._reattach_task: asyncio.Task[None] | None = None
+        self._down_logged = False
+        self._closed = False
+        self._err_log = RateLimiter(params.overrun_log_interval_s)
+
+    @property
+    def attached(self) -> bool:
+        """Whether a bus is open."""
+        return self.bus is not None
+
+    async def attach(self) -> None:
+        """First attach; raises :class:`BusAttachError` with a hint when the bus cannot open."""
+        self._loop = asyncio.get_running_loop()
+        try:
+            bus = self._factory()
+        except (can.CanError, OSError, ValueError, ImportError) as exc:
+            raise BusAttachError(attach_hint(self.spec, exc)) from exc
+        self._start(bus)
+
+    # -- receive -----------------------------------------------------------------------------
+
+    def _start(self, bus: can.BusABC) -> None:
+        assert self._loop is not None
+        self.bus = bus
+        fd = -1
+        try:
+            fd = int(bus.fileno())
+        except (NotImplementedError, OSError, ValueError, AttributeError):
+            fd = -1
+        if fd >= 0:
+            self._fd = fd
+            self._loop.add_reader(fd, self._on_readable, bus)
+            return
+        self._thread_stop = threading.Event()
+        self._thread = threading.Thread(
+            target=self._reader, args=(bus, self._thread_stop, self._loop),
+            name="omnid-can-rx", daemon=True,
+        )
+        self._thread.start()
+
+    def _on_readable(self, bus: can.BusABC) -> None:
+        for _ in range(self.params.rx_batch_frames):
+            try:
+                msg = bus.recv(0.0)
+            except (can.CanError, OSError) as exc:
+                self._failed(bus, exc)
+                return
+            if msg is None:
+                return
+            self._deliver(msg)
+
+    def _reader(
+        self, bus: can.BusABC, stop: threading.Event, loop: asyncio.AbstractEventLoop
+    ) -> None:
+        bound = self.params.rx_queue_frames
+        while not stop.is_set():
+            try:
+                msg = bus.recv(_READER_POLL_S)
+            except Exception as exc:  # any bus failure ends this reader
+                if not stop.is_set():
+                    loop.call_soon_threadsafe(self._failed, bus, exc)
+                return
+            if msg is None:
+                continue
+            if len(self._rxq) >= bound:
+                self._rx_overflow += 1
+                continue
+            self._rxq.append(msg)
+            if not self._wake_pending:
+                self._wake_pending = True
+                try:
+                    loop.call_soon_threadsafe(self._drain)
+                except RuntimeError:  # loop closed during shutdown
+                    return
+
+    def _drain(self) -> None:
+        self._wake_pending = False
+        rxq = self._rxq
+        for _ in range(self.params.rx_batch_frames):
+            if not rxq:
+                return
+            self._deliver(rxq.popleft())
+        if rxq and not self._wake_pending and self._loop is not None:
+            self._wake_pending = True
+            self._loop.call_soon(self._drain)
+
+    def _deliver(self, msg: can.Message) -> None:
+        self.counters.inc("rx_frames")
+        try:
+            frame = from_message(msg)
+        except (ValueError, TypeError):
+            self.counters.inc("rx_unconvertible")
+            return
+        faults = self.faults
+        if faults.active:
+            if faults.drop():
+                self.counters.inc("rx_fault_dropped")
+                return
+            if faults.delay_s > 0.0 and self._loop is not None:
+                self._loop.call_later(faults.delay_s, self._handle, frame)
+                return
+        self._handle(frame)
+
+    def _handle(self, frame: CanFrame) -> None:
+        try:
+            self._on_frame(frame)
+        except Exception:
+            self.counters.inc("rx_handler_errors")
+            if self._loop is not None and self._err_log.ready(self._loop.time()):
+                log.exception("error handling received frame %r", frame)
+
+    @property
+    def rx_overflow(self) -> int:
+        """Frames dropped because the receive buffer was full."""
+        return self._rx_overflow
+
+    # -- send --------------------------------------------------------------------------------
+
+    def send(self, frame: CanFrame) -> None:
+        """Send without blocking: now, or after the backlog, or dropped and counted."""
+        faults = self.faults
+        if faults.active:
+            if faults.drop():
+                self.counters.inc("tx_fault_dropped")
+                return
+            if faults.delay_s > 0.0 and self._loop is not None:
+                self._loop.call_later(faults.delay_s, self._send, frame)
+                return
+        self._send(frame)
+
+    def _send(self, frame: CanFrame) -> None:
+        if self.bus is None:
+            self.counters.inc("tx_dropped_detached")
+            return
+        if self._backlog:
+            if len(self._backlog) >= self.params.tx_queue_frames:
+                self.counters.inc("tx_dropped_backlog_full")
+            else:
+                self._backlog.append(frame)
+            return
+        if not self._try(frame):
+            self._backlog.append(frame)
+            self._schedule_retry()
+
+    def _try(self, frame: CanFrame) -> bool:
+        """Send one frame; False on a transient error (caller keeps it); bus errors detach."""
+        bus = self.bus
+        if bus is None:
+            self.counters.inc("tx_dropped_detached")
+            return True
+        try:
+            bus.send(to_message(frame), timeout=0.0)
+        except (can.CanError, OSError) as exc:
+            if is_transient(exc):
+                self.counters.inc("tx_busy")
+                return False
+            self._failed(bus, exc)
+            return True
+        except (ValueError, TypeError) as exc:
+            self.counters.inc("tx_invalid")
+            log.error("frame %r could not be sent: %s", frame, exc)
+            return True
+        self.counters.inc("tx_frames")
+        if self._down_logged:
+            self._down_logged = False
+            log.warning("CAN bus %s is back; sending again", self.spec.describe())
+            self._on_state("bus_up", "sending again")
+        return True
+
+    def _schedule_retry(self) -> None:
+        if self._loop is None or self._retry_handle is not None:
+            return
+        p = self.params
+        delay = min(p.tx_backoff_initial_s * (2 ** self._retries), p.tx_backoff_max_s)
+        self._retry_handle = self._loop.call_later(delay, self._flush)
+
+    def _flush(self) -> None:
+        self._retry_handle = None
+        while self._backlog and self.bus is not None:
+            if self._try(self._backlog[0]):
+                if self._backlog:
+                    self._backlog.popleft()
+                self._retries = 0
+                continue
+            self._retries += 1
+            self.counters.inc("tx_retries")
+            if self._retries > self.params.tx_retries:
+                self._backlog.popleft()
+                self._retries = 0
+                self.counters.inc("tx_dropped_retries")
+            self._schedule_retry()
+            return
+
+    # -- failure and re-attach ---------------------------------------------------------------
+
+    def _failed(self, bus: can.BusABC, exc: BaseException) -> None:
+        """The bus errored on send or receive: detach, log once, re-attach in the background."""
+        if bus is not self.bus or self._closed:
+            return
+        self.counters.inc("bus_down")
+        if not self._down_logged:
+            self._down_logged = True
+            log.warning(
+                "CAN bus %s went away (%s); running on, re-attaching in the background",
+                self.spec.describe(), exc,
+            )
+            self._on_state("bus_down", str(exc))
+        else:
+            log.debug("CAN bus %s failed again: %s", self.spec.describe(), exc)
+        self._detach()
+        if self._loop is not None:
+            self._reattach_task = self._loop.create_task(self._reattach())
+
+    def _detach(self) -> None:
+        bus, self.bus = self.bus, None
+        dropped = len(self._backlog)
+        if dropped:
+            self.counters.inc("tx_dropped_detached", dropped)
+        self._backlog.clear()
+        self._retries = 0
+        if self._retry_handle is not None:
+            self._retry_handle.cancel()
+            self._retry_handle = None
+        if self._fd is not None and self._loop is not None:
+            self._loop.remove_reader(self._fd)
+            self._fd = None
+        self._thread_stop.set()
+        self._thread = None
+        if bus is not None:
+            try:
+                bus.shutdown()
+            except Exception as exc:  # shutting down a broken bus may fail; nothing to do
+                log.debug("bus shutdown failed: %s", exc)
+
+    async def _reattach(self) -> None:
+        delay = self.params.reattach_initial_s
+        while not self._closed:
+            await asyncio.sleep(delay)
+            try:
+                bus = self._factory()
+            except Exception as exc:  # any failure: try again later
+                self.counters.inc("reattach_failures")
+                log.debug("re-attach to %s failed: %s", self.spec.describe(), exc)
+                delay = min(delay * 2.0, self.params.reattach_max_s)
+                continue
+            if self._closed:
+                bus.shutdown()
+                return
+            self.counters.inc("reattached")
+            log.info("re-attached to CAN bus %s", self.spec.describe())
+            self._start(bus)
+            return
+
+    async def aclose(self) -> None:
+        """Stop receiving, cancel retries and re-attach, close the bus; bounded (< 0.1 s)."""
+        self._closed = True
+        if self._reattach_task is not None:
+            self._reattach_task.cancel()
+        thread = self._thread
+        self._detach()
+        if thread is not None:
+            await asyncio.to_thread(thread.join, 2 * _READER_POLL_S)
