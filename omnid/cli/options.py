@@ -1,0 +1,68 @@
+"""Shared command-line helpers: subcommand parsers with examples, and the configuration options."""
+
+from __future__ import annotations
+
+import argparse
+import os
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from omnid.config import DEFAULT_PRESET, Config, load_config
+
+NO_PRESET = "none"
+
+
+def add_command(
+    subparsers: Any, name: str, summary: str, description: str, examples: Sequence[str]
+) -> argparse.ArgumentParser:
+    """A subcommand parser whose ``--help`` ends with usage examples (every subcommand has one)."""
+    epilog = "examples:\n" + "\n".join(f"  {line}" for line in examples)
+    parser: argparse.ArgumentParser = subparsers.add_parser(
+        name,
+        help=summary,
+        description=description,
+        epilog=epilog,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    return parser
+
+
+def add_config_args(parser: argparse.ArgumentParser) -> None:
+    """Add ``--preset NAME``, ``--config FILE`` (repeatable) and ``--set section.key=VALUE``."""
+    group = parser.add_argument_group(
+        "configuration",
+        "layers, later wins: defaults < --preset < --config files (in order) < "
+        "OMNID_SECTION__KEY environment variables < --set",
+    )
+    group.add_argument(
+        "--preset",
+        metavar="NAME",
+        default=DEFAULT_PRESET,
+        help=f"named preset shipped with omnid (default: {DEFAULT_PRESET}; '{NO_PRESET}' for none)",
+    )
+    group.add_argument(
+        "--config",
+        metavar="FILE",
+        action="append",
+        default=[],
+        help="TOML configuration file; repeat to layer several",
+    )
+    group.add_argument(
+        "--set",
+        metavar="SECTION.KEY=VALUE",
+        action="append",
+        default=[],
+        dest="set",
+        help="override one key, VALUE in TOML syntax (e.g. friction.mu_max=0.3); repeatable",
+    )
+
+
+def config_from_args(args: argparse.Namespace, env: Mapping[str, str] | None = None) -> Config:
+    """Load the configuration selected by :func:`add_config_args` options (and ``os.environ``)."""
+    preset = None if args.preset == NO_PRESET else args.preset
+    return load_config(
+        preset=preset,
+        files=list(args.config),
+        env=os.environ if env is None else env,
+        sets=list(args.set),
+    )
