@@ -44,9 +44,17 @@ class PoseRequest:
 
 @dataclass(frozen=True)
 class LoadRequest:
-    """Extra mass carried by the robot (e.g. dribbling a ball), on top of the configured mass."""
+    """Extra mass carried (e.g. dribbling a ball) and/or explicit wheel loads.
 
-    extra_mass_kg: float = param(0.0, unit="kg", ge=0.0, le=1000.0, doc="added mass")
+    Only the keys given in the request change anything (see ``ControlRequest.changes``).
+    """
+
+    extra_mass_kg: float = param(
+        0.0, unit="kg", ge=0.0, le=1000.0, doc="mass added at the centre of gravity"
+    )
+    normal_forces_n: tuple[float, float, float] = param(
+        (0.0, 0.0, 0.0), unit="N", ge=0.0, le=1e6, length=3, doc="wheel loads N1, N2, N3"
+    )
 
 
 @dataclass(frozen=True)
@@ -83,7 +91,7 @@ class ControlRequest:
             extra = _FAULT_PARAMETER.get(self.spec.kind)
             if extra is not None:
                 out[extra] = getattr(self.spec, extra)
-        elif self.spec is not None:
+        elif isinstance(self.spec, PoseRequest):
             out.update(dataclasses.asdict(self.spec))
         else:
             out.update(self.changes)
@@ -128,7 +136,7 @@ def parse_request(
         return ControlRequest(name, dict(payload), spec)
     if name == "load":
         if not payload:
-            raise ControlError("control.load: give extra_mass_kg")
+            raise ControlError("control.load: give extra_mass_kg and/or normal_forces_n")
         return ControlRequest(name, dict(payload), _build(section, LoadRequest, payload))
     if name == "fault":
         return _parse_fault(payload)

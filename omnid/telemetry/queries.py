@@ -1,0 +1,90 @@
+"""Answers to queries on ``omnid/<robot>/**`` (run on the event loop thread).
+
+Keys: ``state`` (latest record, in the configured encoding), ``info``, ``params`` (what
+control changed), ``events`` (recent history), ``counters``. A query on the concrete key
+``control/<name>`` with a JSON payload is a control request; wildcards never trigger one.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+import zenoh
+
+from omnid.telemetry.record import BINARY_ENCODING, JSON_ENCODING, encode_binary, encode_json
+from omnid.telemetry.requests import ControlError
+
+if TYPE_CHECKING:
+    from omnid.telemetry.service import TelemetryService
+
+_JSON = zenoh.Encoding("application/json")
+
+
+def _is_concrete(key: str) -> bool:
+    return "*" not in key and "$" not in key
+
+
+def answer_query(service: TelemetryService, query: zenoh.Query) -> None:
+    """Reply to ``query``: control request or latest values of every intersecting key."""
+    key = str(query.key_expr)
+    control_prefix = f"{service.prefix}/control/"
+    if key.startswith(control_prefix) and _is_concrete(key):
+        _answer_control(service, query, key, key[len(control_prefix) :])
+        return
+    selector = zenoh.KeyExpr(key)
+    for name, produce in _readers(service).items():
+        full = f"{service.prefix}/{name}"
+        if selector.intersects(full):
+            payload, encoding = produce()
+            if payload is not None:
+                query.reply(full, payload, encoding=encoding)
+
+
+def _readers(service: TelemetryService) -> dict[str, Callable[[], tuple[bytes | None, Any]]]:
+    def state() -> tuple[bytes | None, Any]:
+        snap = service.latest
+        if snap is None:
+            snap = service.latest = service.snapshot()
+        if service.params.encoding == "binary":
+            return encode_binary(snap), zenoh.Encoding(BINARY_ENCODING)
+        return encode_json(snap), zenoh.Encoding(JSON_ENCODING)
+
+    def as_json(produce: Callable[[], Any]) -> Callable[[], tuple[bytes | None, Any]]:
+        return lambda: (json.dumps(produce()).encode(), _JSON)
+
+    target = service.target
+    return {
+        "state": state,
+        "info": as_json(service.info),
+        "params": as_json(lambda: target.state() if target is not None else {}),
+        "events": as_json(lambda: list(service.events)),
+        "counters": as_json(
+            lambda: {"daemon": service._ctx.counters(), "telemetry": service.telemetry_counters()}
+        ),
+    }
+
+
+def _answer_control(service: TelemetryService, query: zenoh.Query, key: str, name: str) -> None:
+    def refuse(message: str) -> None:
+        query.reply_err(json.dumps({"error": message}).encode(), encoding=_JSON)
+
+    if "/" in name:
+        refuse(f"unknown control key {key}")
+        return
+    raw = query.payload
+    if raw is None:
+        refuse(f"control.{name}: send a JSON object as the query payload (may be {{}})")
+        return
+    try:
+        payload = json.loads(raw.to_bytes() or b"{}")
+    except (ValueError, UnicodeDecodeError) as exc:
+        refuse(f"control.{name}: payload is not JSON: {exc}")
+        return
+    try:
+        record = service.control(name, payload)
+    except ControlError as exc:
+        refuse(str(exc))
+        return
+    query.reply(key, json.dumps({"ok": True, **record}).encode(), encoding=_JSON)

@@ -1,0 +1,255 @@
+"""The telemetry :class:`~omnid.daemon.services.Service`: state, events, queries and control.
+
+On the loop, ``after_tick`` applies due scenario events and, at the state rate, copies a
+snapshot into a bounded queue; a thread encodes and puts it. zenoh callbacks only hand the
+query to the loop (``call_soon_threadsafe``); answers and control changes happen there.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from collections import deque
+from typing import Any
+
+import zenoh
+
+from omnid import __version__
+from omnid.schema import ParameterError
+from omnid.telemetry.control import ControlTarget
+from omnid.telemetry.events import event_record
+from omnid.telemetry.params import TelemetryParams
+from omnid.telemetry.publisher import QueuedPublisher
+from omnid.telemetry.record import (
+    BINARY_ENCODING,
+    JSON_ENCODING,
+    StateSnapshot,
+    encode_binary,
+    encode_json,
+    take_snapshot,
+)
+from omnid.telemetry.requests import ControlError, ControlRequest, parse_request
+from omnid.telemetry.scenario import Scenario, ScenarioCursor
+from omnid.telemetry.session import SessionSpec, open_session
+
+log = logging.getLogger(__name__)
+
+EVENT_QUEUE_LENGTH = 1024
+_TIME_TOLERANCE_S = 1e-9
+
+
+def check_state_rate(params: TelemetryParams, controller_rate_hz: float) -> None:
+    """The state rate may not exceed the controller rate (one record per tick at most)."""
+    if params.state_rate_hz > controller_rate_hz * (1 + 1e-9):
+        raise ParameterError(
+            "telemetry.state_rate_hz", params.state_rate_hz,
+            f"<= controller.rate_hz ({controller_rate_hz:g})",
+        )
+
+
+class TelemetryService:
+    """Publishes ground truth of robot ``index`` and serves queries and control requests."""
+
+    name = "telemetry"
+
+    def __init__(
+        self,
+        params: TelemetryParams,
+        spec: SessionSpec,
+        robot_params: Any,
+        scenario: Scenario | None = None,
+        index: int = 0,
+    ) -> None:
+        self.params = params
+        self.spec = spec
+        self.robot_params = robot_params
+        self.scenario = scenario
+        self.index = index
+        self.prefix = f"omnid/{params.robot_name}"
+        self.counters: dict[str, int] = dict.fromkeys(
+            ("queries", "control_applied", "control_refused", "scenario_applied",
+             "scenario_failed", "events"), 0)
+        self.events: deque[dict[str, Any]] = deque(maxlen=max(params.event_history, 1))
+        self.latest: StateSnapshot | None = None
+        self._cursor = ScenarioCursor(scenario) if scenario is not None else None
+        self._period_s = 1.0 / params.state_rate_hz
+        self._next_state_s = 0.0
+        self._entities: list[Any] = []
+        self._threads: list[QueuedPublisher] = []
+        self._session: zenoh.Session | None = None
+        self._state_pub: QueuedPublisher | None = None
+        self._event_pub: QueuedPublisher | None = None
+        self._unsubscribe: Any = None
+        self._ctx: Any = None
+        self.target: ControlTarget | None = None
+
+    # lifecycle ------------------------------------------------------------------------------
+    async def start(self, ctx: Any) -> None:
+        """Open the session; declare publishers, the liveliness token and the queryable."""
+        self._ctx = ctx
+        check_state_rate(self.params, float(self.robot_params.controller.rate_hz))
+        self.target = ControlTarget(ctx.robots, self.index, ctx.bank, ctx.faults, self.robot_params)
+        self._session = session = open_session(self.spec)
+        binary = self.params.encoding == "binary"
+        state = session.declare_publisher(
+            f"{self.prefix}/state",
+            encoding=zenoh.Encoding(BINARY_ENCODING if binary else JSON_ENCODING),
+            congestion_control=zenoh.CongestionControl.DROP,
+        )
+        events = session.declare_publisher(
+            f"{self.prefix}/events", encoding=zenoh.Encoding("application/json"),
+            congestion_control=zenoh.CongestionControl.DROP,
+        )
+        encode = encode_binary if binary else encode_json
+        self._state_pub = QueuedPublisher(
+            lambda snap: state.put(encode(snap)), self.params.queue_length, "omnid-zenoh-state"
+        )
+        self._event_pub = QueuedPublisher(
+            lambda rec: events.put(json.dumps(rec).encode()), EVENT_QUEUE_LENGTH,
+            "omnid-zenoh-events",
+        )
+        self._threads = [self._state_pub, self._event_pub]
+        token = session.liveliness().declare_token(f"{self.prefix}/alive")
+        queryable = session.declare_queryable(f"{self.prefix}/**", self._on_query)
+        self._entities = [queryable, token, events, state]
+        self._unsubscribe = ctx.events.subscribe(self._on_daemon_event)
+        self._next_state_s = float(ctx.robots.t_s)
+        log.info("telemetry: %s/** on %s (control %s)", self.prefix,
+                 ", ".join(self.spec.listen + self.spec.connect) or "zenoh config",
+                 "allowed" if self.params.allow_control else "off")
+        if self.scenario is not None:
+            log.info("scenario %s: %d events", self.scenario.name, len(self.scenario.events))
+
+    async def close(self) -> None:
+        """Undeclare, drain the publisher threads (bounded) and close the session."""
+        if self._unsubscribe is not None:
+            self._unsubscribe()
+        for entity in self._entities:
+            try:
+                entity.undeclare()
+            except Exception:  # already gone with the session
+                log.debug("undeclare failed", exc_info=True)
+        for thread in self._threads:
+            thread.close(timeout_s=0.5)
+        if self._session is not None:
+            self._session.close()
+            self._session = None
+
+    # hot path -------------------------------------------------------------------------------
+    def after_tick(self, t_s: float) -> None:
+        """Apply due scenario events; at the state rate queue one snapshot (no I/O here)."""
+        if self._cursor is not None and self._cursor.remaining:
+            for event in self._cursor.due(t_s):
+                self._apply_scenario_event(event.request, event.t_s)
+        if t_s + _TIME_TOLERANCE_S < self._next_state_s:
+            return
+        self._next_state_s += self._period_s
+        if self._next_state_s <= t_s:  # fell behind (paused loop): do not burst
+            self._next_state_s = t_s + self._period_s
+        self.latest = snap = self.snapshot()
+        if self._state_pub is not None:
+            self._state_pub.offer(snap)
+
+    def snapshot(self) -> StateSnapshot:
+        """The current state of the robot (physics arrays plus node states and flags)."""
+        bank = self._ctx.bank
+        by_node, flags = bank.states(), bank.errors()
+        states = [by_node[n].name.lower() for n in (1, 2, 3)]
+        errors = [flags[n] for n in (1, 2, 3)]
+        return take_snapshot(self._ctx.robots, self.index, states, errors)
+
+    # events ---------------------------------------------------------------------------------
+    def publish_event(self, record: dict[str, Any]) -> None:
+        """Keep ``record`` in the history and publish it on ``omnid/<robot>/events``."""
+        self.events.append(record)
+        self.counters["events"] += 1
+        if self._event_pub is not None:
+            self._event_pub.offer(record)
+
+    def _on_daemon_event(self, event: object) -> None:
+        self.publish_event(event_record(event, self._sim_time()))
+
+    def _sim_time(self) -> float:
+        return float(self._ctx.robots.t_s) if self._ctx is not None else 0.0
+
+    # control --------------------------------------------------------------------------------
+    def _apply(self, request: ControlRequest, source: str, t_s: float | None = None) -> None:
+        """Apply a checked request, log it and publish the change as an event."""
+        assert self.target is not None
+        change = self.target.apply(request)
+        now = self._sim_time()
+        self.counters["scenario_applied" if source == "scenario" else "control_applied"] += 1
+        log.warning("%s %s at t = %.6f s: %s", source, request.name, now, change)
+        record = {"t_s": now, "kind": "control", "source": source, **change}
+        if t_s is not None:
+            record["scheduled_t_s"] = t_s
+        self.publish_event(record)
+
+    def _apply_scenario_event(self, request: ControlRequest, t_s: float) -> None:
+        try:
+            self._apply(request, "scenario", t_s)
+        except ControlError as exc:
+            self._refused(request.name, "scenario", exc, "scenario_failed")
+
+    def _refused(self, name: str, source: str, exc: Exception, counter: str) -> None:
+        self.counters[counter] += 1
+        log.error("%s %s refused: %s", source, name, exc)
+        self.publish_event({"t_s": self._sim_time(), "kind": "control_refused", "source": source,
+                            "control": name, "error": str(exc)})
+
+    def control(self, name: str, payload: Any, source: str = "zenoh") -> dict[str, Any]:
+        """Check and apply one request (loop thread); raises :class:`ControlError` if refused."""
+        try:
+            if not self.params.allow_control:
+                raise ControlError(
+                    "control is disabled: start omnid run with --allow-control "
+                    "(or telemetry.allow_control = true)"
+                )
+            request = parse_request(name, payload, type(self.robot_params.friction))
+            self._apply(request, source)
+        except ControlError as exc:
+            self._refused(name, source, exc, "control_refused")
+            raise
+        return self.events[-1]
+
+    # queries --------------------------------------------------------------------------------
+    def _on_query(self, query: zenoh.Query) -> None:
+        """zenoh thread: hand the query to the loop; never touch the simulation here."""
+        try:
+            self._ctx.loop.call_soon_threadsafe(self._answer, query)
+        except RuntimeError:  # loop closed: shutting down
+            query.reply_err(json.dumps({"error": "omnid is shutting down"}))
+            query.drop()
+
+    def _answer(self, query: zenoh.Query) -> None:
+        from omnid.telemetry.queries import answer_query
+
+        self.counters["queries"] += 1
+        try:
+            answer_query(self, query)
+        except Exception:
+            log.exception("query %s failed", query.key_expr)
+            query.reply_err(json.dumps({"error": "internal error, see the daemon log"}))
+        finally:
+            query.drop()
+
+    def info(self) -> dict[str, Any]:
+        """The ``omnid/<robot>/info`` answer."""
+        return {
+            "robot": self.params.robot_name, "version": __version__, "t_s": self._sim_time(),
+            "state_rate_hz": self.params.state_rate_hz, "encoding": self.params.encoding,
+            "allow_control": self.params.allow_control,
+            "lockstep": bool(getattr(self._ctx, "lockstep", False)),
+            "scenario": None if self.scenario is None else {
+                "name": self.scenario.name, "events": len(self.scenario.events),
+                "remaining": self._cursor.remaining if self._cursor else 0},
+        }
+
+    def telemetry_counters(self) -> dict[str, int]:
+        """Own counters plus the publisher threads' (sent, dropped)."""
+        out = dict(self.counters)
+        for label, pub in (("state", self._state_pub), ("event", self._event_pub)):
+            if pub is not None:
+                out[f"{label}_sent"] = pub.sent
+                out[f"{label}_dropped"] = pub.dropped
+        return out
