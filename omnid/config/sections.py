@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from omnid.daemon.params import BusParams, DaemonParams
 from omnid.nodes.params import FirmwareParams
+from omnid.protocol.roles import ProtocolParams
 from omnid.telemetry.params import TelemetryParams
 
 # (section name, dataclass) pairs; fields of dataclasses sharing a section are disjoint.
@@ -12,5 +13,6 @@ SECTIONS: list[tuple[str, type]] = [
     ("bus", BusParams),
     ("daemon", DaemonParams),
     ("controller", FirmwareParams),
+    ("protocol", ProtocolParams),
     ("telemetry", TelemetryParams),
 ]

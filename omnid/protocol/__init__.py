@@ -4,6 +4,13 @@ Pure package (no bus, no asyncio, no logging, no clock); the only file access is
 :mod:`omnid.protocol.files`.
 """
 
+from omnid.protocol.codec import Protocol
+from omnid.protocol.files import (
+    default_dbc_text,
+    load_default_protocol,
+    load_protocol,
+    read_dbc_text,
+)
 from omnid.protocol.frames import (
     KIND_OF,
     CanFrame,
@@ -25,9 +32,20 @@ from omnid.protocol.frames import (
     Sync,
     TypedFrame,
 )
+from omnid.protocol.roles import ROLES, ProtocolError, ProtocolParams, RoleError, default_roles
 
 __all__ = [
     "KIND_OF",
+    "ROLES",
+    "Protocol",
+    "ProtocolError",
+    "ProtocolParams",
+    "RoleError",
+    "default_dbc_text",
+    "default_roles",
+    "load_default_protocol",
+    "load_protocol",
+    "read_dbc_text",
     "CanFrame",
     "Command",
     "CommandAll",

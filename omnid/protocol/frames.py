@@ -96,6 +96,7 @@ class RejectReason(enum.Enum):
     ERROR_FRAME = "error_frame"  #: bus error frame
     FD_FRAME = "fd_frame"  #: CAN FD frame on a classic-CAN protocol
     OUT_OF_RANGE = "out_of_range"  #: a signal outside its DBC [min, max]
+    MALFORMED = "malformed"  #: a frame object whose fields have the wrong types
 
 
 @dataclass(frozen=True, slots=True)

@@ -1,0 +1,237 @@
+"""Compile a parsed DBC plus a role mapping into per-message entries for the codec.
+
+Pure module: cantools is used only here, at start-up, to read signal placement and scaling.
+Every problem is a :class:`~omnid.protocol.roles.RoleError` naming the config key at fault.
+"""
+
+from __future__ import annotations
+
+import operator
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from omnid.protocol.fields import Field, raw_bounds, split_scale
+from omnid.protocol.frames import (
+    Command,
+    CommandAll,
+    Feedback,
+    FrameKind,
+    Heartbeat,
+    Rejected,
+    RejectReason,
+    Request,
+    Response,
+    Status,
+    Sync,
+    TypedFrame,
+)
+from omnid.protocol.layout import Layout, SignalSpec
+from omnid.protocol.roles import REQUIRED_IF_KIND, ROLE_BY_NAME, UNIT_FACTORS, Role, RoleError
+
+NODES = (1, 2, 3)
+_CLASS: dict[FrameKind, Any] = {
+    FrameKind.COMMAND: Command, FrameKind.COMMAND_ALL: CommandAll, FrameKind.FEEDBACK: Feedback,
+    FrameKind.STATUS: Status, FrameKind.REQUEST: Request, FrameKind.RESPONSE: Response,
+    FrameKind.HEARTBEAT: Heartbeat, FrameKind.SYNC: Sync,
+}
+#: Typed-frame fields after ``node``, with the value used when a role is not mapped.
+DEFAULTS: dict[FrameKind, dict[str, object]] = {
+    FrameKind.COMMAND: {"target_motor_rpm": 0.0, "mode": 1, "counter": None},
+    FrameKind.COMMAND_ALL: {"t1": 0.0, "t2": 0.0, "t3": 0.0, "mode": 1, "counter": None},
+    FrameKind.FEEDBACK: {"encoder_count": 0, "actual_speed_rpm": 0.0, "current_a": 0.0},
+    FrameKind.STATUS: {"state": 0, "errors": 0, "voltage_v": 0.0, "supply_voltage_v": 0.0,
+                       "temperature_c": 0.0, "last_counter": 0},
+    FrameKind.REQUEST: {"op": 0, "index": 0, "value": 0.0},
+    FrameKind.RESPONSE: {"op": 0, "index": 0, "error_code": 0, "value": 0.0},
+    FrameKind.HEARTBEAT: {"state": 0},
+    FrameKind.SYNC: {"counter": None},
+}
+PER_NODE = frozenset(k for k in FrameKind if k not in (FrameKind.COMMAND_ALL, FrameKind.SYNC))
+
+
+@dataclass(frozen=True, slots=True)
+class Entry:
+    """One compiled message: where it sits, how to read/write it, how to build its frame."""
+
+    kind: FrameKind
+    node: int | None
+    message: str
+    frame_id: int
+    is_extended: bool
+    length: int
+    allow_empty: bool  #: a DLC 0 frame is valid (Sync without counter)
+    layout: Layout
+    fields: tuple[Field, ...]
+    getters: tuple[Callable[[Any], object], ...]
+    make: Callable[[Sequence[object]], TypedFrame]
+    rej_fd: Rejected
+    rej_remote: Rejected
+    rej_dlc: Rejected
+    rej_range: Rejected
+    rej_ext: Rejected
+
+
+def _maker(kind: FrameKind, node: int | None,
+           fields: Sequence[Field]) -> Callable[[Sequence[object]], TypedFrame]:
+    """Build typed frames from converted values; unmapped fields get their defaults."""
+    names = list(DEFAULTS[kind])
+    template: list[object] = ([node] if kind in PER_NODE else []) + list(DEFAULTS[kind].values())
+    base = 1 if kind in PER_NODE else 0
+    placement = [(base + names.index(f"t{f.slot + 1}" if f.slot >= 0 else f.attr), i)
+                 for i, f in enumerate(fields)]
+    cls = _CLASS[kind]
+    if kind is FrameKind.COMMAND_ALL:
+        def cls(t1: float, t2: float, t3: float, mode: int, counter: int | None) -> CommandAll:
+            return CommandAll((t1, t2, t3), mode, counter)
+
+    def make(values: Sequence[object]) -> TypedFrame:
+        args = template.copy()
+        for pos, i in placement:
+            args[pos] = values[i]
+        return cls(*args)  # type: ignore[no-any-return]
+
+    return make
+
+
+def _getter(f: Field) -> Callable[[Any], object]:
+    if f.slot >= 0:
+        slot = f.slot
+        return lambda frame: frame.target_motor_rpm[slot]
+    return operator.attrgetter(f.attr)
+
+
+def _spec(sig: Any) -> SignalSpec:
+    initial = sig.raw_initial if sig.raw_initial is not None else 0
+    return SignalSpec(sig.name, sig.start, sig.length, sig.byte_order == "big_endian",
+                      bool(sig.is_signed), bool(sig.is_float), initial)
+
+
+def _field(role: Role, sig: Any, slot: int, key: str, text: str) -> Field:
+    """Check that ``sig`` can carry ``role`` and precompute its conversion."""
+    scale, offset = float(sig.scale), float(sig.offset)
+    if role.is_int and (sig.is_float or scale != 1 or offset != 0):
+        raise RoleError(key, text, f"an integer signal with scale 1 and offset 0 "
+                                   f"(signal {sig.name} has ({scale:g},{offset:g}))")
+    if scale == 0:
+        raise RoleError(key, text, f"a signal with non-zero scale (signal {sig.name})")
+    factor = 1.0
+    unit = (sig.unit or "").strip()
+    if role.unit and unit:
+        known = UNIT_FACTORS[role.unit]
+        if unit not in known:
+            raise RoleError(key, text, f"a signal in {role.unit} or one of {', '.join(known)} "
+                                       f"(signal {sig.name} is in {unit!r})")
+        factor = known[unit]
+    n = sig.length
+    if sig.is_float:
+        bit_lo, bit_hi = float("-inf"), float("inf")
+    elif sig.is_signed:
+        bit_lo, bit_hi = -(1 << (n - 1)), (1 << (n - 1)) - 1
+    else:
+        bit_lo, bit_hi = 0, (1 << n) - 1
+    lo, hi = raw_bounds(sig.minimum, sig.maximum, scale, offset, bit_lo, bit_hi,
+                        integer=not sig.is_float)
+    if lo > hi:
+        raise RoleError(key, text, f"a signal whose [min|max] fits its bits (signal {sig.name})")
+    return Field(role.attr, slot, role.is_int, role.wraps, bool(sig.is_float),
+                 *split_scale(scale * factor), offset * factor, lo, hi,
+                 1.7976931348623157e308 if n == 64 else 3.4028234663852886e38)
+
+
+def _message(db: Any, kind: FrameKind, node: int | None,
+             items: Sequence[tuple[Role, str]]) -> Any:
+    """The one DBC message that all roles of ``kind`` name for ``node``."""
+    names = {text.partition(".")[0].replace("{n}", str(node)) for _r, text in items}
+    role, text = items[0]
+    key = f"protocol.{role.name}"
+    if len(names) != 1:
+        others = ", ".join(f"{r.name}={t!r}" for r, t in items)
+        raise RoleError(key, text, f"the same message for every {kind.value} role ({others})")
+    name = names.pop()
+    try:
+        message = db.get_message_by_name(name)
+    except KeyError:
+        known = ", ".join(sorted(m.name for m in db.messages)[:30])
+        raise RoleError(key, text, f"a message of the DBC; {name} is not one ({known})") from None
+    if message.is_multiplexed() or getattr(message, "is_container", False):
+        raise RoleError(key, text, f"a plain message; {name} is multiplexed or a container")
+    if message.length > 8 or getattr(message, "is_fd", False):
+        raise RoleError(key, text, f"a classic CAN message (DLC <= 8); {name} is CAN FD")
+    return message
+
+
+def _frame_id(message: Any, id_offset: int) -> int:
+    frame_id = int(message.frame_id) + id_offset
+    limit = 0x1FFFFFFF if message.is_extended_frame else 0x7FF
+    if not 0 <= frame_id <= limit:
+        raise RoleError("protocol.id_offset", id_offset,
+                        f"an offset keeping every ID within 0..0x{limit:X} "
+                        f"({message.name} 0x{message.frame_id:X} would be 0x{frame_id:X})")
+    return frame_id
+
+
+def compile_entry(db: Any, kind: FrameKind, node: int | None,
+                  items: Sequence[tuple[Role, str]], id_offset: int) -> Entry:
+    """Compile the message of ``kind`` for ``node`` (None for messages shared by all nodes)."""
+    message = _message(db, kind, node, items)
+    fields: list[Field] = []
+    specs: list[SignalSpec] = []
+    used: dict[str, str] = {}
+    for role, text in items:
+        key = f"protocol.{role.name}"
+        signal_t = text.partition(".")[2]
+        slots = [n - 1 for n in NODES] if role.per_signal_node else [-1]
+        for slot in slots:
+            name = signal_t.replace("{n}", str(slot + 1 if slot >= 0 else node))
+            if not name:
+                continue
+            try:
+                sig = message.get_signal_by_name(name)
+            except KeyError:
+                known = ", ".join(s.name for s in message.signals)
+                raise RoleError(key, text, f"a signal of {message.name} ({known})") from None
+            if name in used:
+                raise RoleError(key, text, f"a signal not already used by {used[name]}")
+            used[name] = role.name
+            fields.append(_field(role, sig, slot, key, text))
+            specs.append(_spec(sig))
+    fixed = [_spec(s) for s in message.signals if s.name not in used]
+    try:
+        layout = Layout(specs, fixed, message.length)
+    except ValueError as exc:
+        raise RoleError(f"protocol.{items[0][0].name}", items[0][1],
+                        f"a message whose signals fit ({exc})") from None
+    fid = _frame_id(message, id_offset)
+    rej = {r: Rejected(r, node, kind) for r in RejectReason}
+    return Entry(
+        kind, node, message.name, fid, bool(message.is_extended_frame), message.length,
+        kind is FrameKind.SYNC, layout, tuple(fields), tuple(_getter(f) for f in fields),
+        _maker(kind, node, fields), rej[RejectReason.FD_FRAME], rej[RejectReason.REMOTE_FRAME],
+        rej[RejectReason.WRONG_DLC], rej[RejectReason.OUT_OF_RANGE], rej[RejectReason.EXTENDED_ID],
+    )
+
+
+def group_roles(roles: Mapping[str, str]) -> dict[FrameKind, list[tuple[Role, str]]]:
+    """Mapped roles by frame kind, checking which roles and kinds are required."""
+    by_kind: dict[FrameKind, list[tuple[Role, str]]] = {}
+    for name, text in roles.items():
+        if text:
+            by_kind.setdefault(ROLE_BY_NAME[name].kind, []).append((ROLE_BY_NAME[name], text))
+    for kind, required in REQUIRED_IF_KIND.items():
+        if kind in by_kind:
+            mapped = {r.name for r, _t in by_kind[kind]}
+            for name in required:
+                if name not in mapped:
+                    raise RoleError(f"protocol.{name}", "", f"mapped, since other "
+                                    f"{kind.value} roles are ({', '.join(sorted(mapped))})")
+    if FrameKind.COMMAND not in by_kind and FrameKind.COMMAND_ALL not in by_kind:
+        raise RoleError("protocol.command_target_speed", "",
+                        "mapped, or command_all_target_speed: a protocol needs a speed command")
+    if FrameKind.FEEDBACK not in by_kind:
+        raise RoleError("protocol.feedback_encoder_count", "",
+                        "mapped (or feedback_actual_speed): a protocol needs feedback")
+    if (FrameKind.REQUEST in by_kind) != (FrameKind.RESPONSE in by_kind):
+        raise RoleError("protocol.request_op", roles.get("request_op", ""),
+                        "request and response roles mapped together, or neither")
+    return by_kind

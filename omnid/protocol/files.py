@@ -1,0 +1,36 @@
+"""The protocol layer's only file access: reading DBC text (the shipped one or a user's)."""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+from omnid.protocol.codec import Protocol
+from omnid.protocol.roles import ProtocolError, ProtocolParams
+
+DEFAULT_DBC_NAME = "omnid.dbc"
+
+
+def default_dbc_text() -> str:
+    """Text of the shipped ``omnid/protocol/omnid.dbc``."""
+    return resources.files("omnid.protocol").joinpath(DEFAULT_DBC_NAME).read_text("utf-8")
+
+
+def read_dbc_text(path: str | Path) -> str:
+    """Text of the DBC at ``path``; a missing or unreadable file is a ProtocolError."""
+    try:
+        return Path(path).read_text(encoding="utf-8", errors="replace")
+    except OSError as exc:
+        raise ProtocolError(f"protocol.dbc = {str(path)!r}: cannot read: {exc.strerror}") from None
+
+
+def load_default_protocol() -> Protocol:
+    """The default protocol: shipped omnid.dbc with the default role mapping, offset 0."""
+    return Protocol.from_dbc_text(default_dbc_text(), ProtocolParams(), 0, DEFAULT_DBC_NAME)
+
+
+def load_protocol(params: ProtocolParams) -> Protocol:
+    """The protocol a ``protocol`` config section describes (``dbc`` empty = omnid.dbc)."""
+    if params.dbc:
+        return Protocol.from_params(params, read_dbc_text(params.dbc), Path(params.dbc).name)
+    return Protocol.from_params(params, default_dbc_text(), DEFAULT_DBC_NAME)
