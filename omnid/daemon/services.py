@@ -8,6 +8,7 @@ and must never block (hand heavy work to a thread or a bounded queue).
 from __future__ import annotations
 
 import asyncio
+import importlib
 import logging
 import random
 from collections.abc import Callable
@@ -131,3 +132,38 @@ class Service(Protocol):
 
     async def close(self) -> None:
         """Release resources; bounded by the daemon's shutdown timeout."""
+
+
+class ServiceProvider(Protocol):
+    """Adds a service's options to ``omnid run`` and builds the service from them.
+
+    A provider module listed in :data:`PROVIDER_MODULES` exposes one as ``PROVIDER``.
+    """
+
+    def add_arguments(self, parser: Any) -> None:
+        """Add options to the ``omnid run`` parser (an ``argparse.ArgumentParser``)."""
+
+    def create(self, args: Any, config: Any, robot_params: Any) -> Service | None:
+        """The service for these options and config, or None when it is switched off.
+
+        May raise ``ParameterError`` or ``omnid.config.ConfigError`` (exit code 2).
+        """
+
+
+#: Modules whose ``PROVIDER`` plugs a service into ``omnid run``; a missing module is skipped.
+PROVIDER_MODULES: tuple[str, ...] = ("omnid.telemetry.provider",)
+
+
+def load_providers(modules: tuple[str, ...] = PROVIDER_MODULES) -> list[ServiceProvider]:
+    """Import the provider modules that exist (an error inside one propagates)."""
+    out: list[ServiceProvider] = []
+    for name in modules:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name != name:
+                raise
+            log.debug("service provider %s not installed", name)
+            continue
+        out.append(module.PROVIDER)
+    return out

@@ -26,7 +26,7 @@ from omnid.protocol import CanFrame
 
 
 class FlakyBus(VirtualBus):
-    """A real virtual bus whose send fails on demand, like a full SocketCAN queue or a downed link."""
+    """A real virtual bus whose send fails on demand (full SocketCAN queue, downed link)."""
 
     def __init__(self, channel: str, busy_sends: int = 0) -> None:
         super().__init__(channel=channel)
@@ -89,7 +89,8 @@ async def test_receive_in_order_and_send(channel: str, host: can.BusABC) -> None
         assert [f.data for f in got] == [bytes([i]) for i in range(5)]
         tr.send(CanFrame(0x181, b"\xaa\xbb"))
         (echo,) = drain_host(host)
-        assert (echo.arbitration_id, bytes(echo.data), echo.is_extended_id) == (0x181, b"\xaa\xbb", False)
+        assert (echo.arbitration_id, bytes(echo.data), echo.is_extended_id) == (
+            0x181, b"\xaa\xbb", False)
     finally:
         await tr.aclose()
 
@@ -100,7 +101,8 @@ async def test_receive_buffer_is_bounded(channel: str, host: can.BusABC) -> None
     await tr.attach()
     try:
         for i in range(1000):
-            host.send(can.Message(arbitration_id=0x7FF, data=bytes([i % 256]), is_extended_id=False))
+            msg = can.Message(arbitration_id=0x7FF, data=bytes([i % 256]), is_extended_id=False)
+            host.send(msg)
         time.sleep(0.5)  # the loop is blocked: the reader thread fills the bound and drops the rest
         await asyncio.sleep(0.05)
         assert len(got) == 16
@@ -173,7 +175,8 @@ async def test_bus_down_logs_once_and_reattaches(
         return buses[-1]
 
     states: list[str] = []
-    tr = make(channel, DaemonParams(reattach_initial_s=0.01, reattach_max_s=0.02), factory, [], states)
+    params = DaemonParams(reattach_initial_s=0.01, reattach_max_s=0.02)
+    tr = make(channel, params, factory, [], states)
     await tr.attach()
     try:
         caplog.set_level(logging.WARNING, logger="omnid.daemon.transport")

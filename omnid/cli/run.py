@@ -1,0 +1,83 @@
+"""``omnid run``: emulate the three motor controllers on a CAN bus (the daemon)."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import sys
+from typing import Any
+
+from omnid.cli.options import add_command, add_config_args, config_from_args
+from omnid.daemon.params import parse_bus_args
+from omnid.daemon.runner import run_daemon, setup_from_config
+from omnid.daemon.services import ServiceProvider, load_providers
+from omnid.schema import ParameterError
+from omnid.sdnotify import SdNotifier
+
+EXIT_USAGE = 2
+
+_EXAMPLES = [
+    "omnid run                                   # socketcan vcan0, real time",
+    "omnid run --interface virtual               # no kernel CAN needed (in-process bus)",
+    "omnid run --channel can1 --bus-arg bitrate=1000000 --config /etc/omnid/can1.toml",
+    "omnid run --lockstep                        # one feedback period per received Sync",
+    "omnid run --time-scale 0.1 -v               # slow motion for a loaded CI machine",
+]
+
+
+def _providers() -> list[ServiceProvider]:
+    return load_providers()
+
+
+def add_parser(subparsers: Any) -> None:
+    """Register ``omnid run``."""
+    parser = add_command(
+        subparsers, "run", "emulate the motor controllers on a CAN bus",
+        "Attach to a python-can bus and answer as the robot's three motor controllers, "
+        "byte for byte, driven by the physics model. SIGINT/SIGTERM stop it gracefully "
+        "(a second SIGINT forces exit); counters are printed on exit.",
+        _EXAMPLES,
+    )
+    add_config_args(parser)
+    bus = parser.add_argument_group("bus (override the [bus] section)")
+    bus.add_argument("--interface", help="python-can interface (default socketcan)")
+    bus.add_argument("--channel", help="python-can channel (default vcan0)")
+    bus.add_argument("--bus-arg", action="append", default=[], metavar="KEY=VALUE",
+                     help="extra python-can bus argument, value parsed (int, float, bool, "
+                          "none, else text); repeatable")
+    clock = parser.add_argument_group("clock (override the [daemon] section)")
+    clock.add_argument("--time-scale", type=float, metavar="X",
+                       help="simulated seconds per wall second (default 1)")
+    clock.add_argument("--lockstep", action="store_const", const=True, default=None,
+                       help="advance time only on received Sync frames")
+    parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
+    for provider in _providers():
+        provider.add_arguments(parser)
+    parser.set_defaults(handler=run)
+
+
+def _overrides(args: argparse.Namespace) -> dict[str, object]:
+    pairs = {"bus.interface": args.interface, "bus.channel": args.channel,
+             "daemon.time_scale": args.time_scale, "daemon.lockstep": args.lockstep}
+    return {k: v for k, v in pairs.items() if v is not None}
+
+
+def run(args: argparse.Namespace) -> int:
+    """Load the config, build the daemon and its services, run until a signal."""
+    logging.getLogger("omnid").setLevel(logging.DEBUG if args.verbose else logging.INFO)
+    config = config_from_args(args)
+    overrides = _overrides(args)
+    if overrides:
+        config = config.override(overrides, "command line")
+    try:
+        bus_kwargs = parse_bus_args(args.bus_arg, "--bus-arg")
+        services = [svc for p in _providers()
+                    if (svc := p.create(args, config, config.robot_params())) is not None]
+        setup = setup_from_config(config, bus_kwargs=bus_kwargs, services=services,
+                                  notifier=SdNotifier.from_env(os.environ))
+        code = run_daemon(setup)
+    except ParameterError as exc:
+        print(f"omnid: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    return code

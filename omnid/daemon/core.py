@@ -1,0 +1,310 @@
+"""The daemon: composes physics, nodes and the bus; runs the clock; supervises; tears down.
+
+Per controller tick (realtime, against absolute ``loop.time()`` deadlines): ``robots.tick()``,
+then ``bank.on_tick(t)``, then the frames go out. Received frames go through ``bank.handle`` as
+they arrive. In lockstep mode nothing advances on its own: each received Sync advances time by
+one feedback period, inline, so the same input frames give the same output frames.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+from collections.abc import Callable, Coroutine, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import can
+
+from omnid.daemon.clock import ticks_per_period
+from omnid.daemon.params import BusParams, DaemonParams
+from omnid.daemon.services import DaemonEvent, EventSink, FaultKnobs, Service, ServiceContext
+from omnid.daemon.stats import Counters, JitterStats, RateLimiter
+from omnid.daemon.transport import BusSpec, BusTransport
+from omnid.nodes import DriveView, FirmwareParams, NodeBank
+from omnid.physics import Robots
+from omnid.protocol import CanFrame, Feedback, FrameKind, Sync
+from omnid.schema import ParameterError
+from omnid.sdnotify import SdNotifier
+
+log = logging.getLogger("omnid.daemon")
+
+_SERVICE_START_TIMEOUT_S = 10.0
+
+
+class Notifier(Protocol):
+    """What the daemon needs of :class:`omnid.sdnotify.SdNotifier`."""
+
+    @property
+    def watchdog_interval_s(self) -> float | None: ...
+    def ready(self, status: str | None = None) -> bool: ...
+    def status(self, text: str) -> bool: ...
+    def watchdog_if_due(self, now_s: float) -> bool: ...
+    def stopping(self) -> bool: ...
+
+
+@dataclass
+class DaemonSetup:
+    """Everything the daemon composes; :func:`omnid.daemon.runner.setup_from_config` builds it."""
+
+    bus: BusParams
+    daemon: DaemonParams
+    robot: Any  #: ``omnid.physics.RobotParams``
+    firmware: FirmwareParams
+    protocol: Any  #: ``omnid.protocol.Protocol``
+    protocol_name: str = "omnid.dbc"
+    bus_kwargs: dict[str, object] = field(default_factory=dict)  #: merged over ``bus.args``
+    config: object | None = None
+    services: Sequence[Service] = ()
+    notifier: Notifier | None = None
+    bus_factory: Callable[[], can.BusABC] | None = None  #: instead of ``can.Bus(...)``
+
+    @property
+    def spec(self) -> BusSpec:
+        """The bus to open."""
+        return BusSpec(self.bus.interface, self.bus.channel, {**self.bus.kwargs, **self.bus_kwargs})
+
+
+def _frame_key(frame: CanFrame) -> tuple[int, bool]:
+    return frame.can_id, frame.is_extended
+
+
+class Daemon:
+    """One robot's three controllers on one bus. ``await run(stop)`` until ``stop`` is set."""
+
+    def __init__(self, setup: DaemonSetup) -> None:
+        self.setup = setup
+        p = self.params = setup.daemon
+        self.counters = Counters()
+        self.faults = FaultKnobs(p.fault_seed)
+        self.events = EventSink(self.counters)
+        self.robots = Robots(setup.robot)
+        self.bank = NodeBank(setup.protocol, DriveView(self.robots, 0), setup.firmware,
+                             setup.robot.controller)
+        self.rate_hz = float(setup.robot.controller.rate_hz)
+        self.wall_tick_s = 1.0 / (self.rate_hz * p.time_scale)
+        self.ticks_per_sync = ticks_per_period(setup.firmware.feedback_period_s, self.rate_hz)
+        proto = setup.protocol
+        self.feedback_keys = frozenset(
+            _frame_key(proto.encode(Feedback(n, 0, 0.0, 0.0))) for n in self.bank.nodes
+        ) if proto.supports(FrameKind.FEEDBACK) else frozenset()
+        self.sync_key = _frame_key(proto.encode(Sync(None))) if proto.supports(
+            FrameKind.SYNC) else None
+        if p.lockstep and self.sync_key is None:
+            raise ParameterError("daemon.lockstep", True, "false: the protocol maps no Sync frame")
+        self.jitter = JitterStats(setup.firmware.feedback_period_s / p.time_scale, p.jitter_window)
+        self.transport = BusTransport(setup.spec, p, self.counters, self.faults, self._on_frame,
+                                      self._on_bus_state, setup.bus_factory)
+        self.notifier: Notifier = setup.notifier or SdNotifier(None)
+        self.services = list(setup.services)
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._ready = False
+        self._overrun_log = RateLimiter(p.overrun_log_interval_s)
+        self._wall_start_s = 0.0
+
+    # -- lifecycle ---------------------------------------------------------------------------
+
+    async def run(self, stop: asyncio.Event | None = None) -> dict[str, float]:
+        """Attach, boot, tick until ``stop`` is set, tear down; returns the final counters.
+
+        Raises :class:`omnid.daemon.transport.BusAttachError` when the bus cannot be opened.
+        """
+        stop = stop if stop is not None else asyncio.Event()
+        loop = self._loop = asyncio.get_running_loop()
+        self._wall_start_s = loop.time()
+        async with contextlib.AsyncExitStack() as stack:
+            await self.transport.attach()
+            stack.push_async_callback(self._bounded, "bus", self.transport.aclose)
+            ctx = ServiceContext(loop, self.setup.config, self.robots, self.bank, self.events,
+                                 self.faults, self.snapshot, self.params.lockstep)
+            for svc in self.services:
+                await asyncio.wait_for(svc.start(ctx), _SERVICE_START_TIMEOUT_S)
+                stack.push_async_callback(self._bounded, svc.name, svc.close)
+            self._boot()
+            try:
+                async with asyncio.TaskGroup() as tg:
+                    tg.create_task(self._control(stop), name="omnid-control")
+                    tg.create_task(self._status_loop(stop), name="omnid-status")
+            finally:
+                self.notifier.stopping()
+                self.events.emit(DaemonEvent(self.robots.t_s, "stopping"))
+                log.info("stopping")
+        counters = self.snapshot()
+        log.info("counters: %s", " ".join(f"{k}={v:g}" for k, v in counters.items()))
+        return counters
+
+    async def _bounded(self, what: str, close: Callable[[], Coroutine[Any, Any, None]]) -> None:
+        try:
+            await asyncio.wait_for(close(), self.params.shutdown_timeout_s)
+        except TimeoutError:
+            self.counters.inc("teardown_timeouts")
+            log.warning("closing %s took longer than %.1f s; abandoned", what,
+                        self.params.shutdown_timeout_s)
+        except Exception:
+            self.counters.inc("teardown_errors")
+            log.exception("closing %s failed", what)
+
+    def _boot(self) -> None:
+        t_s = self.robots.t_s
+        for frame in self.bank.boot(t_s):
+            self.transport.send(frame)
+        log.info("%s", self.start_line())
+        self.events.emit(DaemonEvent(t_s, "started", {"bus": self.transport.spec.describe()}))
+        if self.params.lockstep:
+            self._mark_ready()
+
+    def start_line(self) -> str:
+        """The one start line: bus, nodes, protocol and rates."""
+        fw, p = self.setup.firmware, self.params
+        nodes = ",".join(str(n) for n in self.bank.nodes)
+        mode = (f"lockstep ({self.ticks_per_sync} tick(s) per Sync)" if p.lockstep
+                else f"realtime x{p.time_scale:g}")
+        return (
+            f"omnid run: bus {self.transport.spec.describe()}, nodes {nodes}, protocol "
+            f"{self.setup.protocol_name}, controller {self.rate_hz:g} Hz, feedback "
+            f"{fw.feedback_period_s * 1e3:g} ms, status {fw.status_period_s * 1e3:g} ms, "
+            f"heartbeat {fw.heartbeat_period_s * 1e3:g} ms, {mode}"
+        )
+
+    def _mark_ready(self) -> None:
+        if not self._ready:
+            self._ready = True
+            self.notifier.ready()
+            log.debug("READY: bus attached, first frames out")
+
+    # -- time --------------------------------------------------------------------------------
+
+    async def _control(self, stop: asyncio.Event) -> None:
+        if self.params.lockstep:
+            await self._lockstep_idle(stop)
+        else:
+            await self._realtime(stop)
+
+    async def _realtime(self, stop: asyncio.Event) -> None:
+        """Tick against absolute deadlines; after an overrun skip to the next deadline."""
+        loop = asyncio.get_running_loop()
+        period = self.wall_tick_s
+        catchup = self.params.max_catchup_ticks
+        deadline = loop.time() + period
+        while not stop.is_set():
+            delay = deadline - loop.time()
+            if delay > 0.0:
+                await asyncio.sleep(delay)
+            now = loop.time()
+            behind = int((now - deadline) / period)
+            if behind > 0:
+                self._overrun(behind, now, catchup)
+                deadline += behind * period
+            self.robots.tick(count=1 + min(behind, catchup))
+            self._after_tick(self.bank.on_tick(self.robots.t_s))
+            self.counters.inc("ticks")
+            self.notifier.watchdog_if_due(now)
+            deadline += period
+
+    def _overrun(self, behind: int, now: float, catchup: int) -> None:
+        c = self.counters
+        c.inc("overruns")
+        c.inc("missed_ticks", behind)
+        if behind > catchup:
+            c.inc("slipped_ticks", behind - catchup)
+        if self._overrun_log.ready(now):
+            log.warning(
+                "control loop %d tick(s) late (%.2f ms); skipped to the next deadline "
+                "(%d overruns so far, %d warnings suppressed)",
+                behind, behind * self.wall_tick_s * 1e3, c.get("overruns"),
+                self._overrun_log.suppressed,
+            )
+            self.events.emit(DaemonEvent(self.robots.t_s, "overrun", {"missed_ticks": behind}))
+
+    async def _lockstep_idle(self, stop: asyncio.Event) -> None:
+        """Lockstep: time moves in :meth:`_on_frame`; this task only feeds the watchdog."""
+        loop = asyncio.get_running_loop()
+        interval = self.notifier.watchdog_interval_s or 0.5
+        while not stop.is_set():
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(stop.wait(), interval / 2.0)
+            self.notifier.watchdog_if_due(loop.time())
+
+    def _advance_lockstep(self) -> None:
+        for _ in range(self.ticks_per_sync):
+            self.robots.tick()
+            self._after_tick(self.bank.on_tick(self.robots.t_s))
+            self.counters.inc("ticks")
+
+    def _after_tick(self, frames: list[CanFrame]) -> None:
+        """Send a tick's frames, measure feedback jitter, hand out events, run services."""
+        if frames:
+            if not self.params.lockstep and _frame_key(frames[0]) in self.feedback_keys:
+                assert self._loop is not None
+                self.jitter.mark(self._loop.time())
+                if not self._ready:
+                    self._mark_ready()
+            send = self.transport.send
+            for frame in frames:
+                send(frame)
+        t_s = self.robots.t_s
+        for event in self.bank.drain_events():
+            log.debug("node event %s", event)
+            self.events.emit(event)
+        for svc in self.services:
+            try:
+                svc.after_tick(t_s)
+            except Exception:
+                self.counters.inc("service_errors")
+                log.exception("service %s failed in after_tick", svc.name)
+
+    # -- bus ---------------------------------------------------------------------------------
+
+    def _on_frame(self, frame: CanFrame) -> None:
+        for out in self.bank.handle(frame, self.robots.t_s):
+            self.transport.send(out)
+        if self.params.lockstep and _frame_key(frame) == self.sync_key and isinstance(
+                self.setup.protocol.decode(frame), Sync):
+            self.counters.inc("syncs")
+            self._advance_lockstep()
+
+    def _on_bus_state(self, kind: str, reason: str) -> None:
+        self.jitter.restart()
+        self.events.emit(DaemonEvent(self.robots.t_s, kind, {"reason": reason}))
+
+    # -- reporting ---------------------------------------------------------------------------
+
+    def snapshot(self) -> dict[str, float]:
+        """Daemon, transport and node counters plus time and jitter figures."""
+        out: dict[str, float] = dict(self.counters.snapshot())
+        out["rx_overflow"] = self.transport.rx_overflow
+        out.update({f"node.{k}": v for k, v in sorted(self.bank.counters.items())})
+        out["sim_time_s"] = round(float(self.robots.t_s), 6)
+        if self._loop is not None:
+            out["wall_time_s"] = round(self._loop.time() - self._wall_start_s, 3)
+        if not self.params.lockstep:
+            out.update({f"jitter_{k}": v for k, v in self.jitter.summary_us().items()})
+        return out
+
+    async def _status_loop(self, stop: asyncio.Event) -> None:
+        """About once per status interval: STATUS= line (sd_notify) and a debug line."""
+        interval = self.params.status_interval_s
+        last = self.snapshot()
+        while not stop.is_set():
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(stop.wait(), interval)
+            now = self.snapshot()
+            text = self.status_text(last, now, interval)
+            last = now
+            self.notifier.status(text)
+            log.debug("%s", text)
+
+    def status_text(self, last: dict[str, float], now: dict[str, float], dt_s: float) -> str:
+        """``t 12.0 s, tick 1000/s, rx 10/s, tx 3300/s, jitter p99 40 us, ...``."""
+        def rate(key: str) -> float:
+            return (now.get(key, 0) - last.get(key, 0)) / dt_s
+
+        drops = sum(v for k, v in now.items() if "dropped" in k) + now.get("rx_overflow", 0)
+        return (
+            f"t {now['sim_time_s']:.1f} s, tick {rate('ticks'):.0f}/s, "
+            f"rx {rate('rx_frames'):.0f}/s, "
+            f"tx {rate('tx_frames'):.0f}/s, jitter p99 {now.get('jitter_p99_us', 0):.0f} us, "
+            f"overruns {now.get('overruns', 0):g}, drops {drops:g}, "
+            f"bus {'up' if self.transport.attached else 'down'}"
+        )

@@ -1,0 +1,104 @@
+"""Running the daemon as a process: event loop, signals, exit codes.
+
+SIGINT and SIGTERM only set the stop event; the daemon then winds down within its shutdown
+timeout. A second SIGINT forces an immediate exit (code 130).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import os
+import signal
+import sys
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from omnid.config import ConfigError
+from omnid.daemon.clock import new_event_loop
+from omnid.daemon.core import Daemon, DaemonSetup
+from omnid.daemon.params import BusParams, DaemonParams
+from omnid.daemon.transport import BusAttachError
+
+log = logging.getLogger("omnid.daemon")
+
+EXIT_OK = 0
+EXIT_RUNTIME = 1
+EXIT_FORCED = 130
+
+
+def _install_signals(loop: asyncio.AbstractEventLoop, stop: asyncio.Event) -> list[int]:
+    def on_signal(signum: int) -> None:
+        if stop.is_set() and signum == signal.SIGINT:
+            print("omnid: second interrupt, forced exit", file=sys.stderr, flush=True)
+            os._exit(EXIT_FORCED)
+        log.info("%s received, shutting down", signal.Signals(signum).name)
+        stop.set()
+
+    installed: list[int] = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        try:
+            loop.add_signal_handler(sig, on_signal, sig)
+            installed.append(sig)
+        except (NotImplementedError, RuntimeError, ValueError):  # not the main thread
+            log.debug("cannot install a handler for %s", sig)
+    return installed
+
+
+def run_daemon(setup: DaemonSetup, stop: asyncio.Event | None = None,
+               install_signals: bool = True) -> int:
+    """Run the daemon on a new (precise) event loop until a signal or ``stop``; the exit code."""
+    loop = new_event_loop(setup.daemon.precise_timer)
+    installed: list[int] = []
+    try:
+        asyncio.set_event_loop(loop)
+        stop = stop if stop is not None else asyncio.Event()
+        if install_signals:
+            installed = _install_signals(loop, stop)
+        daemon = Daemon(setup)
+        loop.run_until_complete(daemon.run(stop))
+        return EXIT_OK
+    except BusAttachError as exc:
+        print(f"omnid: error: {exc}", file=sys.stderr)
+        return EXIT_RUNTIME
+    finally:
+        for sig in installed:
+            loop.remove_signal_handler(sig)
+        loop.run_until_complete(loop.shutdown_asyncgens())
+        loop.run_until_complete(loop.shutdown_default_executor())
+        asyncio.set_event_loop(None)
+        loop.close()
+
+
+def load_protocol(config: Any) -> tuple[Any, str]:
+    """The protocol of the ``protocol`` config section and its name (the DBC file name).
+
+    Raises ConfigError naming ``protocol.dbc`` when a custom DBC cannot be read.
+    """
+    from omnid.protocol.codec import Protocol
+    from omnid.protocol.roles import ProtocolParams
+
+    params = config.build(ProtocolParams)
+    if not params.dbc:
+        text = resources.files("omnid.protocol").joinpath("omnid.dbc").read_text("utf-8")
+        return Protocol.from_params(params, text, "omnid.dbc"), "omnid.dbc"
+    path = Path(params.dbc).expanduser()
+    try:
+        text = path.read_text("utf-8")
+    except OSError as exc:
+        raise ConfigError(f"protocol.dbc = {params.dbc!r}: cannot read the DBC file ({exc})",
+                          key="protocol.dbc") from exc
+    return Protocol.from_params(params, text, path.name), str(path)
+
+
+def setup_from_config(config: Any, **extra: Any) -> DaemonSetup:
+    """A :class:`DaemonSetup` from a loaded config; ``extra`` sets the other fields."""
+    from omnid.nodes import FirmwareParams
+
+    protocol, name = load_protocol(config)
+    return DaemonSetup(
+        bus=config.build(BusParams), daemon=config.build(DaemonParams),
+        robot=config.robot_params(), firmware=config.build(FirmwareParams),
+        protocol=protocol, protocol_name=name, config=config, **extra,
+    )
