@@ -109,12 +109,12 @@ def read_trace(path: Path | str) -> dict[str, np.ndarray]:
     missing = [c for c in TRACE_COLUMNS if c not in names]
     if missing:
         raise TraceFormatError(f"{path}: not an omnid trace; missing columns: {', '.join(missing)}")
+    if not body.strip():
+        raise TraceFormatError(f"{path}: no data rows")
     try:
         table = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2)
     except ValueError as exc:
         raise TraceFormatError(f"{path}: bad data line: {exc}") from None
-    if table.shape[0] == 0:
-        raise TraceFormatError(f"{path}: no data rows")
     if table.shape[1] != len(names):
         raise TraceFormatError(f"{path}: {table.shape[1]} values per row, header has {len(names)}")
     return {name: table[:, k] for k, name in enumerate(names)}

@@ -15,6 +15,7 @@ import traceback
 from collections.abc import Sequence
 
 from omnid import __version__
+from omnid.cli.options import UsageError
 from omnid.config import ConfigError
 
 EXIT_OK = 0
@@ -22,7 +23,16 @@ EXIT_RUNTIME = 1
 EXIT_USAGE = 2
 
 #: Subcommand modules under omnid/cli/, in --help order. Add a line for a new subcommand.
-SUBCOMMANDS: tuple[str, ...] = ("config",)
+SUBCOMMANDS: tuple[str, ...] = (
+    "simulate",
+    "sweep",
+    "plot",
+    "config",
+    "query",
+    "monitor",
+    "record",
+    "control",
+)
 
 _EPILOG = """\
 exit codes: 0 ok, 1 runtime error, 2 usage or configuration error
@@ -58,8 +68,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return exc.code if isinstance(exc.code, int) else EXIT_USAGE
     try:
         code: int = args.handler(args)
-    except ConfigError as exc:
-        print(f"omnid: error: {exc}", file=sys.stderr)
+    except (ConfigError, UsageError) as exc:
+        print(f"omnid {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print("omnid: interrupted", file=sys.stderr)

@@ -66,3 +66,31 @@ def config_from_args(args: argparse.Namespace, env: Mapping[str, str] | None = N
         env=os.environ if env is None else env,
         sets=list(args.set),
     )
+
+
+class UsageError(ValueError):
+    """A bad option value outside the configuration (exit code 2)."""
+
+
+def add_command_args(parser: argparse.ArgumentParser, duration_s: float = 5.0) -> None:
+    """``--command VX,VY,OMEGA``, ``--duration S`` and ``--sample-period S`` (simulate, sweep)."""
+    parser.add_argument(
+        "--command",
+        metavar="VX,VY,OMEGA",
+        default="2,0,0",
+        help="body-velocity command in the robot frame, m/s, m/s, rad/s (default: 2,0,0)",
+    )
+    parser.add_argument(
+        "--duration",
+        metavar="S",
+        type=float,
+        default=duration_s,
+        help=f"simulated time from rest, s (default: {duration_s:g})",
+    )
+    parser.add_argument(
+        "--sample-period",
+        metavar="S",
+        type=float,
+        default=0.001,
+        help="sampling period, a multiple of the controller period, s (default: 0.001)",
+    )

@@ -1,0 +1,63 @@
+"""``omnid plot FILE.csv``: the figure of a trace (simulate, record) or of a sweep."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from omnid.cli.options import UsageError, add_command
+from omnid.offline.figure import PLOT_HINT, PlotUnavailable, sweep_figure, trace_figure
+from omnid.offline.metrics import METRIC_COLUMNS
+from omnid.offline.sweep_csv import VARIANT_COLUMN, read_sweep_csv
+from omnid.trace import TraceFormatError, read_trace
+
+
+def add_parser(subparsers: Any) -> None:
+    parser = add_command(
+        subparsers,
+        "plot",
+        "draw the figure of a trace or sweep CSV",
+        "Draw the figure of a trace CSV (written by `omnid simulate` or `omnid record`): slip, "
+        "traction force, body velocity, wheel speed, path and current; or of a sweep.csv "
+        f"(one or two varied keys). Needs matplotlib: {PLOT_HINT}.",
+        [
+            "omnid plot out/trace.csv",
+            "omnid plot run.csv --out run.png",
+            "omnid plot out/sweep.csv",
+        ],
+    )
+    parser.add_argument("file", metavar="FILE.csv", type=Path, help="trace or sweep CSV")
+    parser.add_argument(
+        "--out", metavar="PNG", type=Path, help="output image (default: FILE with .png suffix)"
+    )
+    parser.set_defaults(handler=run)
+
+
+def _first_column(path: Path) -> str:
+    try:
+        with open(path, encoding="utf-8") as f:
+            return f.readline().split(",")[0].strip()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UsageError(f"{path}: cannot read: {exc}") from None
+
+
+def run(args: argparse.Namespace) -> int:
+    path: Path = args.file
+    png: Path = args.out or path.with_suffix(".png")
+    try:
+        if _first_column(path) == VARIANT_COLUMN:
+            keys, columns = read_sweep_csv(path)
+            if len(keys) not in (1, 2):
+                raise UsageError(f"{path}: {len(keys)} varied keys; a plot needs one or two")
+            sweep_figure(keys, columns, [m for m in METRIC_COLUMNS if m in columns], png)
+        else:
+            trace_figure(read_trace(path), png, title=str(path))
+    except PlotUnavailable as exc:
+        print(f"omnid plot: {exc}", file=sys.stderr)
+        return 1
+    except (TraceFormatError, ValueError) as exc:
+        raise UsageError(str(exc)) from None
+    print(f"wrote {png}")
+    return 0

@@ -1,0 +1,78 @@
+"""``omnid simulate``: one robot from rest under a command -> trace.csv and figure.png."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from omnid.cli.options import (
+    UsageError,
+    add_command,
+    add_command_args,
+    add_config_args,
+    config_from_args,
+)
+from omnid.offline.figure import PLOT_HINT, PlotUnavailable, trace_figure
+from omnid.offline.metrics import BodyCommand
+from omnid.offline.progress import Progress
+from omnid.offline.run import parse_command, plan_sampling, run_batch
+from omnid.trace import TraceWriter, read_trace
+
+
+def add_parser(subparsers: Any) -> None:
+    parser = add_command(
+        subparsers,
+        "simulate",
+        "simulate one robot offline and write trace.csv and figure.png",
+        "Simulate one robot from rest under a constant body-velocity command (turned into motor "
+        "set speeds by the inverse kinematics, as the robot's software does). Writes "
+        "DIR/trace.csv (see docs/offline.md for the columns) and DIR/figure.png.",
+        [
+            "omnid simulate --preset paper --duration 5 --out out/",
+            "omnid simulate --command 0,1,0.5 --set friction.mu_max=0.4 --out out/side/",
+        ],
+    )
+    add_config_args(parser)
+    add_command_args(parser)
+    parser.add_argument("--out", metavar="DIR", required=True, type=Path, help="output folder")
+    parser.add_argument("--no-figure", action="store_true", help="write only the CSV")
+    parser.set_defaults(handler=run)
+
+
+def _figure_title(command: BodyCommand, preset: str | None) -> str:
+    return (
+        f"omnid simulate: command (vx, vy, omega) = ({command.vx_mps:g} m/s, "
+        f"{command.vy_mps:g} m/s, {command.omega_radps:g} rad/s), preset {preset or 'none'}"
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    cfg = config_from_args(args)
+    params = cfg.robot_params()
+    try:
+        command = parse_command(args.command)
+        sampling = plan_sampling(params.controller.rate_hz, args.duration, args.sample_period)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    trace_path = out / "trace.csv"
+    progress = Progress("simulate", sampling.samples * sampling.period_s)
+    with TraceWriter(trace_path) as writer:
+        run_batch([params], command, sampling, writer.write, progress)
+    print(f"wrote {trace_path} ({writer.rows_written} rows)")
+    if args.no_figure:
+        return 0
+    figure_path = out / "figure.png"
+    try:
+        trace_figure(read_trace(trace_path), figure_path, _figure_title(command, cfg.preset))
+    except PlotUnavailable:
+        print(
+            f"omnid simulate: no figure: {PLOT_HINT}, then run `omnid plot {trace_path}`",
+            file=sys.stderr,
+        )
+        return 0
+    print(f"wrote {figure_path}")
+    return 0
