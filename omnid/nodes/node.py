@@ -10,7 +10,12 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-from omnid.nodes.parameters import PARAMETERS, ParameterWriteError, replaced
+from omnid.nodes.parameters import (
+    ERROR_FLAGS_INDEX,
+    PARAMETERS,
+    ParameterWriteError,
+    replaced,
+)
 from omnid.nodes.params import FirmwareParams
 from omnid.nodes.state import LATCHED_FLAGS, ErrorFlag, NodeEvent, NodeState, next_state
 from omnid.nodes.view import DriveView
@@ -148,7 +153,7 @@ class Node:
 
     def overtemperature(self) -> bool:
         """Whether the winding is at or above the firmware's trip temperature."""
-        return self.view.temperature_c(self.wheel) >= self.firmware.overtemperature_c
+        return self.view.temperature_c(self.wheel) >= self.view.temperature_limit_c()
 
     def fault_cause(self) -> str | None:
         """Why the node must be in FAULT now, or None."""
@@ -156,7 +161,7 @@ class Node:
             return "controller fault (injected)"
         if self.overtemperature():
             temp = self.view.temperature_c(self.wheel)
-            return f"overtemperature {temp:.1f} degC >= {self.firmware.overtemperature_c:g}"
+            return f"overtemperature {temp:.1f} degC >= {self.view.temperature_limit_c():g}"
         return None
 
     def check(self, t_s: float) -> str | None:
@@ -230,7 +235,12 @@ class Node:
             self.view.set_gain(self.wheel, name, value)
 
     def set_firmware_field(self, name: str, value: float) -> None:
-        """Validate and apply a firmware setting; a new period restarts its schedule now."""
+        """Validate and apply a firmware setting; a new period restarts its schedule now.
+
+        Times are kept in whole microseconds (the firmware timer), so a float32 0.002 is 2 ms.
+        """
+        if name.endswith("_s") and math.isfinite(value):
+            value = round(value * 1e6) / 1e6
         new = replaced(self.firmware, name, value)
         rate_hz = getattr(self.controller, "rate_hz", None)
         if name == "feedback_period_s" and rate_hz and value * rate_hz < 1.0 - 1e-9:
@@ -258,8 +268,9 @@ class Node:
             entry.write(self, value)
         except ParameterWriteError as exc:
             return self._refuse(t_s, exc.code, f"write {entry.name}: {exc}")
-        self._emit(t_s, self.number, "param", f"{entry.name} = {value:g}")
-        return int(Op.WRITE_OK), int(ErrorCode.OK), value
+        stored = value if index == ERROR_FLAGS_INDEX else float(entry.read(self))
+        self._emit(t_s, self.number, "param", f"{entry.name} = {stored:g}")
+        return int(Op.WRITE_OK), int(ErrorCode.OK), stored
 
     def _refuse(self, t_s: float, code: ErrorCode, detail: str) -> tuple[int, int, float]:
         self.flag_bad(t_s, detail)

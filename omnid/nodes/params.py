@@ -14,7 +14,8 @@ class FirmwareParams:
     """Timing, timeout and protection settings of each motor-controller node.
 
     Shares the ``controller`` section with the physics ``ControllerParams`` (kp, ki, kd,
-    rate_hz, current_limit_a, ...); the field names are disjoint.
+    rate_hz, current_limit_a, ...); the field names are disjoint. The overtemperature trip
+    point is the physics ``thermal.limit_c`` of the robot the node drives.
     """
 
     command_timeout_s: float = param(
@@ -29,11 +30,6 @@ class FirmwareParams:
     )
     heartbeat_period_s: float = param(
         0.1, unit="s", ge=1e-3, le=60.0, doc="Period of the Heartbeat frames (after boot)",
-    )
-    overtemperature_c: float = param(
-        125.0, unit="degC", gt=0.0, le=250.0,
-        doc="Winding temperature at which the firmware trips to FAULT "
-        "(Maxon RE windings are rated 155 degC; the trip sits below it)",
     )
     max_target_motor_radps: float = param(
         1256.6, unit="rad/s", gt=0.0, le=1e4,

@@ -106,8 +106,12 @@ class DriveView:
         return bool(self.robots.voltage_saturated[self.index, wheel])
 
     def supply_voltage_v(self) -> float:
-        """Supply voltage of the motor bridges, V."""
-        return float(self.robots.supply_voltage_v[self.index])
+        """Supply voltage of the motor bridges, V (``motor.supply_voltage_v``)."""
+        return float(self.robots.params(self.index).motor.supply_voltage_v)
+
+    def temperature_limit_c(self) -> float:
+        """Winding temperature at which the firmware trips (``thermal.limit_c``), degC."""
+        return float(self.robots.params(self.index).thermal.limit_c)
 
     def feedback_rows(self) -> tuple[list[int], list[float], list[float]]:
         """Encoder counts, measured speeds (rad/s) and currents (A) of all wheels at once."""

@@ -103,7 +103,8 @@ def test_firmware_params_defaults_and_registration() -> None:
 
 @pytest.mark.parametrize(("field", "value"), [
     ("command_timeout_s", 0.0), ("command_timeout_s", math.nan), ("feedback_period_s", -1.0),
-    ("status_period_s", math.inf), ("heartbeat_period_s", 0.0), ("overtemperature_c", 300.0),
+    ("status_period_s", math.inf), ("heartbeat_period_s", 0.0),
+    ("max_target_motor_radps", -5.0),
 ])
 def test_firmware_params_validation_names_the_key(field: str, value: float) -> None:
     with pytest.raises(ParameterError) as err:
