@@ -142,18 +142,21 @@ def _field(role: Role, sig: Any, slot: int, key: str, text: str) -> Field:
 def _message(db: Any, kind: FrameKind, node: int | None,
              items: Sequence[tuple[Role, str]]) -> Any:
     """The one DBC message that all roles of ``kind`` name for ``node``."""
-    names = {text.partition(".")[0].replace("{n}", str(node)) for _r, text in items}
+    names = {}
+    for role, text in items:
+        name = text.partition(".")[0].replace("{n}", str(node))
+        try:
+            names[name] = db.get_message_by_name(name)
+        except KeyError:
+            known = ", ".join(sorted(m.name for m in db.messages)[:30])
+            raise RoleError(f"protocol.{role.name}", text,
+                            f"a message of the DBC; {name} is not one ({known})") from None
     role, text = items[0]
     key = f"protocol.{role.name}"
     if len(names) != 1:
         others = ", ".join(f"{r.name}={t!r}" for r, t in items)
         raise RoleError(key, text, f"the same message for every {kind.value} role ({others})")
-    name = names.pop()
-    try:
-        message = db.get_message_by_name(name)
-    except KeyError:
-        known = ", ".join(sorted(m.name for m in db.messages)[:30])
-        raise RoleError(key, text, f"a message of the DBC; {name} is not one ({known})") from None
+    name, message = names.popitem()
     if message.is_multiplexed() or getattr(message, "is_container", False):
         raise RoleError(key, text, f"a plain message; {name} is multiplexed or a container")
     if message.length > 8 or getattr(message, "is_fd", False):
