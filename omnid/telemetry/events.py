@@ -28,18 +28,24 @@ def _plain(value: Any) -> Any:
 def event_record(event: object, t_s: float) -> dict[str, Any]:
     """A record for an event object from the daemon's event sink.
 
-    Dataclass events keep their fields (a ``detail`` dict is merged in); anything else is
-    recorded with its type name and text. ``t_s`` is used when the event has no time.
+    Dataclass and named-tuple events keep their fields (a ``detail`` dict is merged in) and
+    their own ``kind``; node events (with a ``node`` field) get ``source = "node"``. Anything
+    else is recorded with its type name and text. ``t_s`` is used when the event has none.
     """
+    fields: Any
     if dataclasses.is_dataclass(event) and not isinstance(event, type):
         fields = _plain(event)
-        detail = fields.pop("detail", None)
-        if isinstance(detail, dict):
-            fields = {**detail, **fields}
-        record: dict[str, Any] = {"t_s": t_s, "kind": type(event).__name__.lower(), **fields}
+    elif isinstance(event, tuple) and hasattr(event, "_asdict"):
+        fields = _plain(event._asdict())
     elif isinstance(event, dict):
-        record = {"t_s": t_s, "kind": "event", **_plain(event)}
+        fields = _plain(event)
     else:
-        record = {"t_s": t_s, "kind": type(event).__name__.lower(), "text": str(event)}
-    record.setdefault("source", "daemon")
+        fields = {"kind": type(event).__name__.lower(), "text": str(event)}
+    detail = fields.pop("detail", None)
+    if isinstance(detail, dict):
+        fields = {**detail, **fields}
+    elif detail is not None:
+        fields["detail"] = detail
+    record: dict[str, Any] = {"t_s": t_s, "kind": type(event).__name__.lower(), **fields}
+    record.setdefault("source", "node" if "node" in record else "daemon")
     return record

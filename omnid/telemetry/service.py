@@ -48,14 +48,18 @@ def check_state_rate(params: TelemetryParams, controller_rate_hz: float) -> None
 
 
 class TelemetryService:
-    """Publishes ground truth of robot ``index`` and serves queries and control requests."""
+    """Publishes ground truth of robot ``index`` and serves queries and control requests.
+
+    With ``spec = None`` no zenoh session is opened: only the scenario runs (and events are
+    kept in :attr:`events`), so a CI run needs no network at all.
+    """
 
     name = "telemetry"
 
     def __init__(
         self,
         params: TelemetryParams,
-        spec: SessionSpec,
+        spec: SessionSpec | None,
         robot_params: Any,
         scenario: Scenario | None = None,
         index: int = 0,
@@ -89,7 +93,15 @@ class TelemetryService:
         self._ctx = ctx
         check_state_rate(self.params, float(self.robot_params.controller.rate_hz))
         self.target = ControlTarget(ctx.robots, self.index, ctx.bank, ctx.faults, self.robot_params)
-        self._session = session = open_session(self.spec)
+        if self.spec is not None:
+            self._open_zenoh(self.spec)
+        self._unsubscribe = ctx.events.subscribe(self._on_daemon_event)
+        self._next_state_s = float(ctx.robots.t_s)
+        if self.scenario is not None:
+            log.info("scenario %s: %d events", self.scenario.name, len(self.scenario.events))
+
+    def _open_zenoh(self, spec: SessionSpec) -> None:
+        self._session = session = open_session(spec)
         binary = self.params.encoding == "binary"
         state = session.declare_publisher(
             f"{self.prefix}/state",
@@ -112,25 +124,21 @@ class TelemetryService:
         token = session.liveliness().declare_token(f"{self.prefix}/alive")
         queryable = session.declare_queryable(f"{self.prefix}/**", self._on_query)
         self._entities = [queryable, token, events, state]
-        self._unsubscribe = ctx.events.subscribe(self._on_daemon_event)
-        self._next_state_s = float(ctx.robots.t_s)
         log.info("telemetry: %s/** on %s (control %s)", self.prefix,
-                 ", ".join(self.spec.listen + self.spec.connect) or "zenoh config",
+                 ", ".join(spec.listen + spec.connect) or "zenoh config",
                  "allowed" if self.params.allow_control else "off")
-        if self.scenario is not None:
-            log.info("scenario %s: %d events", self.scenario.name, len(self.scenario.events))
 
     async def close(self) -> None:
         """Undeclare, drain the publisher threads (bounded) and close the session."""
         if self._unsubscribe is not None:
             self._unsubscribe()
+        for thread in self._threads:  # first: they put through the publishers
+            thread.close(timeout_s=0.5)
         for entity in self._entities:
             try:
                 entity.undeclare()
             except Exception:  # already gone with the session
                 log.debug("undeclare failed", exc_info=True)
-        for thread in self._threads:
-            thread.close(timeout_s=0.5)
         if self._session is not None:
             self._session.close()
             self._session = None
@@ -180,7 +188,8 @@ class TelemetryService:
         now = self._sim_time()
         self.counters["scenario_applied" if source == "scenario" else "control_applied"] += 1
         log.warning("%s %s at t = %.6f s: %s", source, request.name, now, change)
-        record = {"t_s": now, "kind": "control", "source": source, **change}
+        record = {"t_s": now, "kind": "control", "source": source,
+                  "control": request.name, "change": change}
         if t_s is not None:
             record["scheduled_t_s"] = t_s
         self.publish_event(record)

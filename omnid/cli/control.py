@@ -1,0 +1,74 @@
+"""``omnid control NAME key=value...``: a control request to a running daemon over zenoh."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+from omnid.cli.options import add_command, add_config_args
+from omnid.schema import ParameterError
+from omnid.telemetry.client import (
+    add_zenoh_args,
+    decode_value,
+    params_from_args,
+    parse_assignments,
+    robot_name,
+    session_spec,
+)
+from omnid.telemetry.requests import CONTROL_NAMES
+from omnid.telemetry.session import TelemetryConfigError, open_session
+
+
+def add_parser(subparsers: Any) -> None:
+    """Register ``omnid control``."""
+    parser = add_command(
+        subparsers, "control", "change friction, load, pose or faults of a running omnid",
+        "Send a control request (a zenoh query on omnid/<robot>/control/NAME with a JSON "
+        "payload built from key=value items; values are JSON, else strings). The daemon "
+        "refuses unless it runs with --allow-control. Exit 0 when applied, 1 when refused "
+        "or unanswered, 2 on bad usage.",
+        ["omnid control friction mu_max=0.4 model=atan",
+         "omnid control load extra_mass_kg=0.45",
+         "omnid control load normal_forces_n=[60,50,55]",
+         "omnid control pose x_m=0 y_m=0 heading_rad=0",
+         "omnid control fault kind=encoder_stuck wheel=2",
+         "omnid control fault kind=encoder_stuck wheel=2 active=false",
+         "omnid control fault kind=frame_drop rate=0.05"],
+    )
+    parser.add_argument("name", choices=CONTROL_NAMES, metavar="NAME",
+                        help="one of " + ", ".join(CONTROL_NAMES))
+    parser.add_argument("items", nargs="*", metavar="KEY=VALUE", help="request fields")
+    parser.add_argument("--timeout", type=float, default=2.0, metavar="S",
+                        help="seconds to wait for the reply (default 2)")
+    add_zenoh_args(parser)
+    add_config_args(parser)
+    parser.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Send the request; print the daemon's answer as JSON."""
+    params = params_from_args(args)
+    try:
+        payload = parse_assignments(args.items)
+    except ParameterError as exc:
+        print(f"omnid: error: {exc}", file=sys.stderr)
+        return 2
+    key = f"omnid/{robot_name(args, params)}/control/{args.name}"
+    try:
+        session = open_session(session_spec(args, params, daemon=False))
+    except TelemetryConfigError as exc:
+        print(f"omnid: error: {exc}", file=sys.stderr)
+        return 1
+    with session:
+        replies = list(session.get(key, payload=json.dumps(payload).encode(),
+                                   timeout=args.timeout))
+    for reply in replies:
+        if reply.ok is not None:
+            print(json.dumps(decode_value(reply.ok)))
+            return 0
+        print(f"omnid: refused: {json.dumps(decode_value(reply.err))}", file=sys.stderr)
+        return 1
+    print(f"omnid: no reply to {key} (is omnid run up and reachable?)", file=sys.stderr)
+    return 1

@@ -1,0 +1,56 @@
+"""Plugs telemetry into ``omnid run``: its options, and the service built from them.
+
+Options: ``--allow-control``, ``--scenario FILE``, ``--robot NAME``, ``--no-telemetry``,
+``--zenoh-config FILE``, ``--zenoh-listen``, ``--zenoh-connect``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+from omnid.config import ConfigError
+from omnid.telemetry.client import add_zenoh_args, robot_name, session_spec
+from omnid.telemetry.params import TelemetryParams
+from omnid.telemetry.scenario import ScenarioError, load_scenario
+from omnid.telemetry.service import TelemetryService, check_state_rate
+
+
+class TelemetryProvider:
+    """The :class:`~omnid.daemon.services.ServiceProvider` of the telemetry service."""
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        """Add the telemetry options to the ``omnid run`` parser."""
+        add_zenoh_args(parser, daemon=True)
+        group = parser.add_argument_group("control and scenarios")
+        group.add_argument("--allow-control", action="store_const", const=True, default=None,
+                           help="accept control requests over zenoh (default: refused)")
+        group.add_argument("--scenario", type=Path, metavar="FILE", default=None,
+                           help="TOML timeline of control events at simulation times")
+        group.add_argument("--no-telemetry", action="store_true",
+                           help="open no zenoh session (a --scenario still runs)")
+
+    def create(self, args: Any, config: Any, robot_params: Any) -> TelemetryService | None:
+        """The service, or None when telemetry is off and there is no scenario."""
+        params: TelemetryParams = config.build(TelemetryParams)
+        changes: dict[str, Any] = {"robot_name": robot_name(args, params)}
+        if getattr(args, "allow_control", None):
+            changes["allow_control"] = True
+        params = dataclasses.replace(params, **changes)
+        check_state_rate(params, float(robot_params.controller.rate_hz))
+        scenario = None
+        if getattr(args, "scenario", None) is not None:
+            try:
+                scenario = load_scenario(args.scenario, type(robot_params.friction))
+            except ScenarioError as exc:
+                raise ConfigError(str(exc), origin=str(args.scenario)) from exc
+        enabled = params.enabled and not getattr(args, "no_telemetry", False)
+        if not enabled and scenario is None:
+            return None
+        spec = session_spec(args, params, daemon=True) if enabled else None
+        return TelemetryService(params, spec, robot_params, scenario)
+
+
+PROVIDER = TelemetryProvider()
