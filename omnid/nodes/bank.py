@@ -6,7 +6,7 @@ from collections import Counter, deque
 from collections.abc import Iterable
 from typing import Any, NamedTuple
 
-from omnid.nodes.node import Node
+from omnid.nodes.node import DEFAULT_COUNTER_MODULUS, Node
 from omnid.nodes.params import FirmwareParams
 from omnid.nodes.state import FaultKind, NodeState
 from omnid.nodes.view import WHEELS, DriveView
@@ -58,6 +58,7 @@ class NodeBank:
         self._counts: Counter[str] = Counter()
         self._events: deque[FirmwareEvent] = deque(maxlen=max_events)
         self._supports = {k: bool(protocol.supports(k)) for k in FrameKind}
+        self._modulus = _counter_moduli(protocol)
         self.booted = False
         self.now_s = 0.0
 
@@ -153,11 +154,13 @@ class NodeBank:
         kind = type(decoded)
         if kind is Command:
             self._command(decoded.node, t_s, decoded.target_motor_rpm, decoded.mode,
-                          decoded.counter)
+                          decoded.counter, self._modulus[FrameKind.COMMAND])
         elif kind is CommandAll:
             self._counts["rx_command_all"] += 1
+            modulus = self._modulus[FrameKind.COMMAND_ALL]
             for n, rpm in zip(NODE_NUMBERS, decoded.target_motor_rpm, strict=True):
-                self._command(n, t_s, rpm, decoded.mode, decoded.counter, "rx_command_all_node")
+                self._command(n, t_s, rpm, decoded.mode, decoded.counter, modulus,
+                              "rx_command_all_node")
         elif kind is Request:
             return self._request(decoded, t_s)
         elif kind is Rejected:
@@ -169,13 +172,13 @@ class NodeBank:
         return []
 
     def _command(self, n: int, t_s: float, rpm: float, mode: int, counter: int | None,
-                 counter_name: str = "rx_command") -> None:
+                 modulus: int, counter_name: str = "rx_command") -> None:
         node = self.nodes.get(n)
         if node is None:
             self._counts["no_such_node"] += 1
             return
         self._counts[counter_name] += 1
-        outcome = node.command(t_s, rpm, mode, counter)
+        outcome = node.command(t_s, rpm, mode, counter, modulus)
         if outcome is not None:
             self._counts[outcome] += 1
 
@@ -260,3 +263,15 @@ def _check_rates(firmware: FirmwareParams, controller: object) -> None:
     if rate_hz and firmware.feedback_period_s * rate_hz < 1.0 - 1e-9:
         raise ParameterError("controller.feedback_period_s", firmware.feedback_period_s,
                              f">= the controller period 1 / controller.rate_hz = {1 / rate_hz:g} s")
+
+
+def _counter_moduli(protocol: Any) -> dict[FrameKind, int]:
+    """Rolling-counter modulus of Command and CommandAll (256 for a uint8 counter)."""
+    moduli = {FrameKind.COMMAND: DEFAULT_COUNTER_MODULUS,
+              FrameKind.COMMAND_ALL: DEFAULT_COUNTER_MODULUS}
+    for entry in getattr(protocol, "entries", ()):
+        if entry.kind in moduli:
+            for f in entry.fields:
+                if f.attr == "counter":
+                    moduli[entry.kind] = int(f.raw_hi - f.raw_lo) + 1
+    return moduli

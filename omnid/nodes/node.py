@@ -25,8 +25,8 @@ from omnid.protocol.frames import ErrorCode, Mode, Op
 EPS_S = 1e-9
 RPM_TO_RADPS = 2.0 * math.pi / 60.0
 RADPS_TO_RPM = 60.0 / (2.0 * math.pi)
-#: Modulus of the rolling command counter (uint8).
-COUNTER_MODULUS = 256
+#: Modulus of the rolling command counter of the default protocol (uint8).
+DEFAULT_COUNTER_MODULUS = 256
 
 #: (t_s, node, kind, detail) -> None
 EventSink = Callable[[float, int, str, str], None]
@@ -116,7 +116,8 @@ class Node:
             view.set_target_motor_radps(w, 0.0)
 
     # commands -----------------------------------------------------------------------------
-    def command(self, t_s: float, target_rpm: float, mode: int, counter: int | None) -> str | None:
+    def command(self, t_s: float, target_rpm: float, mode: int, counter: int | None,
+                counter_modulus: int = DEFAULT_COUNTER_MODULUS) -> str | None:
         """Apply a set point; returns None, ``"counter_gap"`` or the reason it was refused."""
         self.now_s = t_s
         if mode not in _VALID_MODES:
@@ -129,7 +130,7 @@ class Node:
         gap = False
         if counter is not None:
             last = self.last_counter
-            gap = last is not None and counter != (last + 1) % COUNTER_MODULUS
+            gap = last is not None and counter != (last + 1) % counter_modulus
             if gap:
                 self._latch(t_s, ErrorFlag.COUNTER_GAP, f"counter {counter} after {last}")
             self.last_counter = counter

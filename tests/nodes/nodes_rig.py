@@ -14,7 +14,7 @@ from dataclasses import dataclass, field, replace
 
 from omnid.nodes import DriveView, FirmwareParams, NodeBank
 from omnid.physics import RobotParams, Robots
-from omnid.protocol import CanFrame, load_default_protocol
+from omnid.protocol import CanFrame, Protocol, load_default_protocol
 
 RX, TX = "RX", "TX"
 Row = tuple[float, str, int, bytes]
@@ -32,12 +32,14 @@ class Rig:
 
     firmware: FirmwareParams = SLOW
     params: RobotParams = field(default_factory=RobotParams)
+    protocol: Protocol | None = None
     log: list[Row] = field(default_factory=list)
     ticks: int = 0
 
     def __post_init__(self) -> None:
         self.robots = Robots(self.params)
-        self.protocol = load_default_protocol()
+        if self.protocol is None:
+            self.protocol = load_default_protocol()
         self.view = DriveView(self.robots, 0)
         self.bank = NodeBank(self.protocol, self.view, self.firmware, self.params.controller)
         self.dt_s = self.params.controller.period_s
