@@ -8,7 +8,6 @@ whole before the daemon starts. Applying is in :mod:`omnid.telemetry.control`.
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -146,9 +145,11 @@ def parse_request(
         if not payload:
             raise ControlError("control.friction: give at least one friction field")
         _check_keys("friction", friction_cls, payload)
-        for key, value in payload.items():
-            if isinstance(value, float) and not math.isfinite(value):
-                raise ControlError(f"friction.{key} = {value!r}: a finite number")
+        values = {k: (tuple(v) if isinstance(v, list) else v) for k, v in payload.items()}
+        try:  # the values on their own (applying checks them against the current ones too)
+            friction_cls(**values).validate()
+        except ParameterError as exc:
+            raise ControlError(str(exc)) from exc
         return ControlRequest(name, dict(payload))
     raise ControlError(f"unknown control {name!r}; one of {', '.join(CONTROL_NAMES)}")
 

@@ -2,22 +2,13 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 
-from omnid.schema import param
+from omnid.physics import FrictionParams
 from omnid.telemetry.requests import ControlError, FaultRequest, parse_request
 from omnid.telemetry.scenario import ScenarioCursor, ScenarioError, load_scenario, parse_scenario
-
-
-@dataclass(frozen=True)
-class _Friction:
-    """Stands in for the physics friction section: only its field names matter to parsing."""
-
-    mu_max: float = param(0.25, unit="-", gt=0.0)
-    curve: str = param("atan", unit="-")
 
 
 def test_pose_request_defaults_and_values() -> None:
@@ -37,13 +28,15 @@ def test_pose_request_defaults_and_values() -> None:
         ("fault", {"kind": "frame_drop"}, "frame_drop needs a rate"),
         ("fault", {"kind": "frame_drop", "rate": 1.5}, "control.fault.rate = 1.5"),
         ("fault", {"kind": "frame_delay", "wheel": 1, "delay_s": 0.1}, "concerns the CAN bus"),
-        ("friction", {"grip": 2.0}, "friction: unknown key 'grip'; allowed: mu_max, curve"),
+        ("friction", {"grip": 2.0}, "friction: unknown key 'grip'; allowed: model, mu_max"),
         ("friction", {}, "at least one friction field"),
+        ("friction", {"mu_max": -0.1}, "friction.mu_max = -0.1"),
+        ("friction", {"model": "ice"}, "friction.model = 'ice': one of 'linear'"),
     ],
 )
 def test_bad_requests_are_refused_with_the_key(name: str, payload: dict, message: str) -> None:
     with pytest.raises(ControlError) as err:
-        parse_request(name, payload, _Friction)
+        parse_request(name, payload, FrictionParams)
     assert message in str(err.value)
 
 
@@ -75,7 +68,7 @@ control = "pose"
 
 
 def test_scenario_is_sorted_and_due_once() -> None:
-    scenario = parse_scenario(SCENARIO, "s.toml", _Friction)
+    scenario = parse_scenario(SCENARIO, "s.toml", FrictionParams)
     assert scenario.name == "carpet"
     assert [(e.t_s, e.request.name, e.number) for e in scenario.events] == [
         (0.5, "friction", 2), (2.0, "fault", 1), (2.0, "pose", 3)
@@ -104,7 +97,7 @@ def test_scenario_is_sorted_and_due_once() -> None:
 )
 def test_scenario_errors_name_file_event_and_key(text: str, message: str) -> None:
     with pytest.raises(ScenarioError) as err:
-        parse_scenario(text, "s.toml", _Friction)
+        parse_scenario(text, "s.toml", FrictionParams)
     assert message in str(err.value)
 
 
