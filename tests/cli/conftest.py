@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterator
 
 import pytest
@@ -17,6 +18,14 @@ def register_physics(mp: pytest.MonkeyPatch) -> None:
     missing = [(s, c) for s, c in PHYSICS_SECTIONS if c not in registered]
     if missing:
         mp.setattr(sections, "SECTIONS", missing + list(sections.SECTIONS))
+
+
+@pytest.fixture(autouse=True)
+def _no_omnid_environment(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Tests see no OMNID_* variables from the environment they run in."""
+    for name in list(os.environ):
+        if name.startswith("OMNID_"):
+            monkeypatch.delenv(name)
 
 
 @pytest.fixture
