@@ -156,7 +156,7 @@ class Protocol:
         for raw, f in zip(entry.layout.read(data), entry.fields, strict=True):
             if raw < f.raw_lo or raw > f.raw_hi:
                 return entry.rej_range
-            values.append(raw if f.is_int else raw * f.num / f.den + f.o)
+            values.append(raw if f.exact else raw * f.num / f.den + f.o)
         return entry.make(values)
 
     def _unknown(self, frame: CanFrame) -> Rejected:

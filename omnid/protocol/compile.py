@@ -63,6 +63,7 @@ class Entry:
     allow_empty: bool  #: a DLC 0 frame is valid (Sync without counter)
     layout: Layout
     fields: tuple[Field, ...]
+    signals: tuple[str, ...]  #: DBC signal name of each field
     getters: tuple[Callable[[Any], object], ...]
     make: Callable[[Sequence[object]], TypedFrame]
     rej_fd: Rejected
@@ -134,9 +135,11 @@ def _field(role: Role, sig: Any, slot: int, key: str, text: str) -> Field:
                         integer=not sig.is_float)
     if lo > hi:
         raise RoleError(key, text, f"a signal whose [min|max] fits its bits (signal {sig.name})")
+    identity = scale * factor == 1 and offset == 0
     return Field(role.attr, slot, role.is_int, role.wraps, bool(sig.is_float),
                  *split_scale(scale * factor), offset * factor, lo, hi,
-                 1.7976931348623157e308 if n == 64 else 3.4028234663852886e38)
+                 1.7976931348623157e308 if n == 64 else 3.4028234663852886e38,
+                 exact=role.is_int or (bool(sig.is_float) and identity))
 
 
 def _message(db: Any, kind: FrameKind, node: int | None,
@@ -209,7 +212,8 @@ def compile_entry(db: Any, kind: FrameKind, node: int | None,
     rej = {r: Rejected(r, node, kind) for r in RejectReason}
     return Entry(
         kind, node, message.name, fid, bool(message.is_extended_frame), message.length,
-        kind is FrameKind.SYNC, layout, tuple(fields), tuple(_getter(f) for f in fields),
+        kind is FrameKind.SYNC, layout, tuple(fields), tuple(s.name for s in specs),
+        tuple(_getter(f) for f in fields),
         _maker(kind, node, fields), rej[RejectReason.FD_FRAME], rej[RejectReason.REMOTE_FRAME],
         rej[RejectReason.WRONG_DLC], rej[RejectReason.OUT_OF_RANGE], rej[RejectReason.EXTENDED_ID],
     )

@@ -34,6 +34,7 @@ class Field:
     raw_lo: float
     raw_hi: float
     float_max: float = FLOAT32_MAX  #: largest finite raw of a float signal
+    exact: bool = False  #: value is the raw itself (ints; float signals with identity scaling)
 
     def to_raw(self, value: object) -> Raw:
         """Raw value for ``value``: wrapped or saturated to the signal's range, never raising."""
