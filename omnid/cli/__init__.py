@@ -24,6 +24,7 @@ EXIT_USAGE = 2
 
 #: Subcommand modules under omnid/cli/, in --help order. Add a line for a new subcommand.
 SUBCOMMANDS: tuple[str, ...] = (
+    "run",
     "simulate",
     "sweep",
     "plot",

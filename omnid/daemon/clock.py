@@ -11,6 +11,7 @@ import asyncio
 import ctypes
 import ctypes.util
 import logging
+import os
 import selectors
 import sys
 
@@ -40,6 +41,20 @@ def new_event_loop(precise: bool = True) -> asyncio.AbstractEventLoop:
     if not set_timer_slack_ns(1000):
         log.debug("could not lower the timer slack; wake-ups may be up to 50 us late")
     return asyncio.SelectorEventLoop(selectors.SelectSelector())
+
+
+def set_realtime_priority(priority: int) -> bool:
+    """SCHED_FIFO at ``priority`` for the calling thread (0: leave as is); False on refusal."""
+    if priority <= 0:
+        return True
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (OSError, AttributeError) as exc:
+        log.warning("cannot use SCHED_FIFO priority %d (%s); running with normal scheduling",
+                    priority, exc)
+        return False
+    log.info("control thread runs SCHED_FIFO priority %d", priority)
+    return True
 
 
 def ticks_per_period(period_s: float, rate_hz: float) -> int:

@@ -10,14 +10,16 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import gc
 import logging
+import time
 from collections.abc import Callable, Coroutine, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import can
 
-from omnid.daemon.clock import ticks_per_period
+from omnid.daemon.clock import set_realtime_priority, ticks_per_period
 from omnid.daemon.params import BusParams, DaemonParams
 from omnid.daemon.services import DaemonEvent, EventSink, FaultKnobs, Service, ServiceContext
 from omnid.daemon.stats import Counters, JitterStats, RateLimiter
@@ -112,6 +114,8 @@ class Daemon:
         """
         stop = stop if stop is not None else asyncio.Event()
         loop = self._loop = asyncio.get_running_loop()
+        self._warm_up()
+        set_realtime_priority(self.params.rt_priority)
         self._wall_start_s = loop.time()
         async with contextlib.AsyncExitStack() as stack:
             await self.transport.attach()
@@ -133,6 +137,16 @@ class Daemon:
         counters = self.snapshot()
         log.info("counters: %s", " ".join(f"{k}={v:g}" for k, v in counters.items()))
         return counters
+
+    def _warm_up(self) -> None:
+        """Compile the physics kernel on a scratch robot so the first real tick is on time."""
+        t0 = time.perf_counter()
+        Robots(self.setup.robot).tick()
+        # Everything loaded so far (numpy, numba, cantools) is long-lived: keep it out of the
+        # cyclic GC, whose full collections would otherwise stall a tick for tens of ms.
+        gc.collect()
+        gc.freeze()
+        log.debug("physics kernel ready in %.2f s", time.perf_counter() - t0)
 
     async def _bounded(self, what: str, close: Callable[[], Coroutine[Any, Any, None]]) -> None:
         try:

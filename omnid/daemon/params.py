@@ -126,6 +126,10 @@ class DaemonParams:
         True, unit="-",
         doc="use a select() event loop with microsecond timeouts and 1 us timer slack",
     )
+    rt_priority: int = param(
+        0, unit="-", ge=0, le=99,
+        doc="SCHED_FIFO priority of the control thread (needs CAP_SYS_NICE); 0 = normal",
+    )
     fault_seed: int = param(0, unit="-", ge=0, doc="seed of the frame-drop fault injection RNG")
 
     def validate(self) -> None:
