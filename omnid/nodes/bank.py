@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from collections import Counter, deque
-from collections.abc import Iterable
 from typing import Any, NamedTuple
 
 from omnid.nodes.node import DEFAULT_COUNTER_MODULUS, Node
@@ -15,7 +14,6 @@ from omnid.protocol.frames import (
     Command,
     CommandAll,
     ErrorCode,
-    Feedback,
     FrameKind,
     Heartbeat,
     Op,
@@ -55,6 +53,7 @@ class NodeBank:
         self.nodes: dict[int, Node] = {
             n: Node(n, view, firmware_params, controller_params, self._emit) for n in NODE_NUMBERS
         }
+        self._node_list = tuple(self.nodes.values())
         self._counts: Counter[str] = Counter()
         self._events: deque[FirmwareEvent] = deque(maxlen=max_events)
         self._supports = {k: bool(protocol.supports(k)) for k in FrameKind}
@@ -88,15 +87,19 @@ class NodeBank:
         return {n: node.errors() for n, node in self.nodes.items()}
 
     # output -------------------------------------------------------------------------------
-    def _encode(self, frames: Iterable[Any], out: list[CanFrame], counter: str) -> None:
+    def _encode(self, frames: list[Any], out: list[CanFrame], counter: str) -> None:
+        if not frames:
+            return
+        encode = self.protocol.encode
+        sent = 0
         for typed in frames:
             try:
-                out.append(self.protocol.encode(typed))
+                out.append(encode(typed))
+                sent += 1
             except ValueError as exc:  # a value the protocol cannot carry: count, never raise
                 self._counts["encode_errors"] += 1
                 self._emit(self.now_s, getattr(typed, "node", 0), "flag", f"encode: {exc}")
-                continue
-            self._counts[counter] += 1
+        self._counts[counter] += sent
 
     def boot(self, t_s: float) -> list[CanFrame]:
         """Boot all nodes: one heartbeat with state BOOT each, then DISABLED."""
@@ -115,21 +118,27 @@ class NodeBank:
         if not self.booted:
             return []
         self.now_s = t_s
-        nodes = self.nodes.values()
+        nodes = self._node_list
+        view = self.view
+        temps, limit_c = view.temperatures_c(), view.temperature_limit_c()
         for node in nodes:
-            happened = node.check(t_s)
+            happened = node.check(t_s, temps[node.wheel], limit_c)
             if happened is not None:
                 self._counts[happened] += 1
         out: list[CanFrame] = []
         sup = self._supports
         if sup[FrameKind.FEEDBACK]:
-            self._encode((Feedback(n.number, *n.feedback_values())
-                          for n in nodes if n.feedback.due(t_s)), out, "tx_feedback")
+            due = [n for n in nodes if n.feedback_due.due(t_s)]
+            if due:
+                counts, speeds, currents = view.feedback_rows()
+                self._encode([n.feedback(counts[n.wheel], speeds[n.wheel], currents[n.wheel])
+                              for n in due], out, "tx_feedback")
         if sup[FrameKind.STATUS]:
-            self._encode((self._status(n) for n in nodes if n.status.due(t_s)), out, "tx_status")
+            self._encode([self._status(n) for n in nodes if n.status_due.due(t_s)], out,
+                         "tx_status")
         if sup[FrameKind.HEARTBEAT]:
-            self._encode((Heartbeat(n.number, int(n.state))
-                          for n in nodes if n.heartbeat.due(t_s)), out, "tx_heartbeat")
+            self._encode([Heartbeat(n.number, int(n.state))
+                          for n in nodes if n.heartbeat_due.due(t_s)], out, "tx_heartbeat")
         return out
 
     def _status(self, node: Node) -> Status:

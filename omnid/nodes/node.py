@@ -19,7 +19,7 @@ from omnid.nodes.parameters import (
 from omnid.nodes.params import FirmwareParams
 from omnid.nodes.state import LATCHED_FLAGS, ErrorFlag, NodeEvent, NodeState, next_state
 from omnid.nodes.view import DriveView
-from omnid.protocol.frames import ErrorCode, Mode, Op
+from omnid.protocol.frames import ErrorCode, Feedback, Mode, Op
 
 #: Tolerance of deadline comparisons, s (simulation times are sums of float periods).
 EPS_S = 1e-9
@@ -79,9 +79,9 @@ class Node:
         self.target_radps = 0.0
         self.now_s = 0.0
         self._encoder_offset = 0
-        self.feedback = Deadline(firmware.feedback_period_s, 0.0)
-        self.status = Deadline(firmware.status_period_s, 0.0)
-        self.heartbeat = Deadline(firmware.heartbeat_period_s, 0.0)
+        self.feedback_due = Deadline(firmware.feedback_period_s, 0.0)
+        self.status_due = Deadline(firmware.status_period_s, 0.0)
+        self.heartbeat_due = Deadline(firmware.heartbeat_period_s, 0.0)
 
     # lifecycle ----------------------------------------------------------------------------
     def boot(self, t_s: float) -> None:
@@ -93,9 +93,9 @@ class Node:
         view.set_current_limit_a(w, float(self.controller.current_limit_a))
         self._apply_drive()
         self._encoder_offset = view.encoder_count(w)
-        self.feedback = Deadline(self.firmware.feedback_period_s, t_s)
-        self.status = Deadline(self.firmware.status_period_s, t_s)
-        self.heartbeat = Deadline(self.firmware.heartbeat_period_s, t_s)
+        self.feedback_due = Deadline(self.firmware.feedback_period_s, t_s)
+        self.status_due = Deadline(self.firmware.status_period_s, t_s)
+        self.heartbeat_due = Deadline(self.firmware.heartbeat_period_s, t_s)
         self._event(t_s, NodeEvent.BOOTED, "boot heartbeat sent")
 
     def _event(self, t_s: float, event: NodeEvent, why: str) -> None:
@@ -165,20 +165,23 @@ class Node:
             return f"overtemperature {temp:.1f} degC >= {self.view.temperature_limit_c():g}"
         return None
 
-    def check(self, t_s: float) -> str | None:
-        """Per-tick supervision: command timeout and fault causes; returns what happened."""
+    def check(self, t_s: float, temperature_c: float, limit_c: float) -> str | None:
+        """Per-tick supervision: command timeout and fault causes; returns what happened.
+
+        The caller passes the winding temperature and trip point read once for all nodes.
+        """
         self.now_s = t_s
-        if (self.state is NodeState.ENABLED
+        state = self.state
+        if (state is NodeState.ENABLED
                 and t_s - self.last_command_s > self.firmware.command_timeout_s + EPS_S):
             self.timed_out = True
             self._event(t_s, NodeEvent.TIMEOUT, "command timeout")
             return "timeouts"
-        if self.state is not NodeState.FAULT:
-            cause = self.fault_cause()
-            if cause is not None:
-                self._event(t_s, NodeEvent.FAULT, cause)
-                self._emit(t_s, self.number, "fault", cause)
-                return "faults"
+        if state is not NodeState.FAULT and (self.controller_fault or temperature_c >= limit_c):
+            cause = self.fault_cause() or f"overtemperature {temperature_c:.1f} degC"
+            self._event(t_s, NodeEvent.FAULT, cause)
+            self._emit(t_s, self.number, "fault", cause)
+            return "faults"
         return None
 
     def errors(self) -> int:
@@ -214,11 +217,10 @@ class Node:
         """The firmware's int32 encoder register (zero at boot, wraps)."""
         return wrap_int32(self.view.encoder_count(self.wheel) - self._encoder_offset)
 
-    def feedback_values(self) -> tuple[int, float, float]:
-        """Encoder count, measured speed (rpm) and current (A) for a Feedback frame."""
-        w, view = self.wheel, self.view
-        return (self.encoder_count(), view.measured_motor_radps(w) * RADPS_TO_RPM,
-                view.current_a(w))
+    def feedback(self, counts: int, measured_radps: float, current_a: float) -> Feedback:
+        """The Feedback frame from the wheel's physics encoder count, measured speed, current."""
+        return Feedback(self.number, wrap_int32(counts - self._encoder_offset),
+                        measured_radps * RADPS_TO_RPM, current_a)
 
     # parameters ---------------------------------------------------------------------------
     def controller_value(self, name: str) -> float:
@@ -249,9 +251,9 @@ class Node:
                                       f"feedback period below the controller period 1/{rate_hz}")
         self.firmware = new  # type: ignore[assignment]
         if name == "feedback_period_s":
-            self.feedback = Deadline(value, self.now_s)
+            self.feedback_due = Deadline(value, self.now_s)
         elif name == "status_period_s":
-            self.status = Deadline(value, self.now_s)
+            self.status_due = Deadline(value, self.now_s)
 
     def request(self, t_s: float, op: int, index: int, value: float) -> tuple[int, int, float]:
         """Serve a parameter request: (response op, error code, value)."""

@@ -113,6 +113,10 @@ class DriveView:
         """Winding temperature at which the firmware trips (``thermal.limit_c``), degC."""
         return float(self.robots.params(self.index).thermal.limit_c)
 
+    def temperatures_c(self) -> list[float]:
+        """Winding temperatures of all wheels at once, degC."""
+        return self.robots.temperature_c[self.index].tolist()  # type: ignore[no-any-return]
+
     def feedback_rows(self) -> tuple[list[int], list[float], list[float]]:
         """Encoder counts, measured speeds (rad/s) and currents (A) of all wheels at once."""
         i = self.index
