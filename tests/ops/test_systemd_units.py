@@ -166,3 +166,15 @@ def test_networkd_files_create_and_raise_vcan0() -> None:
     assert network["Match"]["Name"] == ["vcan0"]
     assert network["Link"]["RequiredForOnline"] == ["no"]
     assert network["Link"]["ActivationPolicy"] == ["always-up"]
+
+
+def test_exec_start_arguments_are_accepted_by_omnid_run() -> None:
+    """The unit's command line, with %i = vcan0, parses with the real `omnid` parser."""
+    from omnid.cli import build_parser
+
+    exec_start = directives(OMNID_UNIT)["Service"]["ExecStart"][0]
+    argv = exec_start.replace("%i", "vcan0").split()[1:]
+    args = build_parser().parse_args(argv)
+    assert args.command == "run"
+    assert args.channel == "vcan0"
+    assert [str(p) for p in args.config] == ["/etc/omnid/vcan0.toml"]
