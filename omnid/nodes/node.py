@@ -69,7 +69,7 @@ class Node:
         self.firmware = firmware
         self.controller = controller
         self._emit = emit
-        self.state = NodeState.BOOT
+        self._state = NodeState.BOOT
         self.latched = ErrorFlag(0)
         self.timed_out = False
         self.controller_fault = False
@@ -82,6 +82,11 @@ class Node:
         self.feedback_due = Deadline(firmware.feedback_period_s, 0.0)
         self.status_due = Deadline(firmware.status_period_s, 0.0)
         self.heartbeat_due = Deadline(firmware.heartbeat_period_s, 0.0)
+
+    @property
+    def state(self) -> NodeState:
+        """Current state; changed only by events through the transition table."""
+        return self._state
 
     # lifecycle ----------------------------------------------------------------------------
     def boot(self, t_s: float) -> None:
@@ -99,9 +104,9 @@ class Node:
         self._event(t_s, NodeEvent.BOOTED, "boot heartbeat sent")
 
     def _event(self, t_s: float, event: NodeEvent, why: str) -> None:
-        new = next_state(self.state, event)
-        if new is not self.state:
-            old, self.state = self.state, new
+        new = next_state(self._state, event)
+        if new is not self._state:
+            old, self._state = self._state, new
             self._apply_drive()
             self._emit(t_s, self.number, "state", f"{old.name} -> {new.name}: {why}")
 

@@ -251,3 +251,27 @@ def test_timeout_applies_to_brake_too() -> None:
     rig.run_until(0.05)
     assert rig.frames(0x283)[-1] == (0.05, H("01 02 00 00 c0 5d 19 00"))
     assert int(rig.robots.mode[0, 2]) == 0
+
+
+def test_command_all_enables_and_disables_all_three(rig: Rig) -> None:
+    table = [
+        (0.01, RX, 0x210, H("00 00 00 00 00 00 01 07")),  # 0, 0, 0 rpm, mode 1, counter 7
+        (0.05, TX, 0x281, H("02 00 00 00 c0 5d 19 07")),
+        (0.05, TX, 0x282, H("02 00 00 00 c0 5d 19 07")),
+        (0.05, TX, 0x283, H("02 00 00 00 c0 5d 19 07")),
+        (0.06, RX, 0x210, H("00 00 00 00 00 00 00 08")),  # mode 0, counter 8
+        (0.1, TX, 0x281, H("01 00 00 00 c0 5d 19 08")),
+        (0.1, TX, 0x282, H("01 00 00 00 c0 5d 19 08")),
+        (0.1, TX, 0x283, H("01 00 00 00 c0 5d 19 08")),
+    ]
+    rig.play(table)
+    assert rig.transcript([0x210, 0x281, 0x282, 0x283]) == table
+
+
+def test_command_all_and_command_share_the_node_counter(rig: Rig) -> None:
+    rig.send(0.01, 0x210, H("00 00 00 00 00 00 01 07"))
+    rig.send(0.02, 0x202, H("00 00 00 00 01 08 00 00"))  # node 2 continues at 8: no gap
+    rig.send(0.03, 0x201, H("00 00 00 00 01 05 00 00"))  # node 1 jumps back to 5: gap
+    rig.run_until(0.05)
+    assert [rig.frames(0x280 + n)[-1][1] for n in (1, 2, 3)] == [
+        H("02 40 00 00 c0 5d 19 05"), H("02 00 00 00 c0 5d 19 08"), H("02 00 00 00 c0 5d 19 07")]
