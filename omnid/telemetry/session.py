@@ -33,11 +33,17 @@ def daemon_spec(
     connect: str | None = None,
     config_file: str | None = None,
 ) -> SessionSpec:
-    """The daemon's session: listens where the config says; flags override the config."""
+    """The daemon's session: listens where the config says; flags override the config.
+
+    With a zenoh config file, its endpoints are used unless the flags name others.
+    """
+    file = params.zenoh_config_file if config_file is None else config_file
+    if file:
+        return SessionSpec(tuple(split_endpoints(listen or "")),
+                           tuple(split_endpoints(connect or "")), file)
     return SessionSpec(
         listen=tuple(split_endpoints(params.listen if listen is None else listen)),
         connect=tuple(split_endpoints(params.connect if connect is None else connect)),
-        config_file=params.zenoh_config_file if config_file is None else config_file,
         multicast_scouting=params.multicast_scouting,
     )
 
@@ -48,12 +54,18 @@ def client_spec(
     connect: str | None = None,
     config_file: str | None = None,
 ) -> SessionSpec:
-    """A client command's session: connects to where the daemon listens, listens nowhere."""
+    """A client command's session: connects to where the daemon listens, listens nowhere.
+
+    With a zenoh config file, its endpoints are used unless the flags name others.
+    """
+    file = params.zenoh_config_file if config_file is None else config_file
+    if file:
+        return SessionSpec(tuple(split_endpoints(listen or "")),
+                           tuple(split_endpoints(connect or "")), file)
     default_connect = params.connect or params.listen
     return SessionSpec(
         listen=tuple(split_endpoints(listen or "")),
         connect=tuple(split_endpoints(default_connect if connect is None else connect)),
-        config_file=params.zenoh_config_file if config_file is None else config_file,
         multicast_scouting=params.multicast_scouting,
     )
 
