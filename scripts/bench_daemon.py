@@ -1,0 +1,266 @@
+#!/usr/bin/env python3
+"""Benchmark of ``omnid run`` on python-can ``virtual``: CPU, feedback jitter, command latency.
+
+Two phases side by side, each with a fresh daemon at default rates for ``--seconds`` (10 s):
+without foreign traffic, and with a flood of ``--flood-fps`` (8,000) foreign frames/s (a full
+1 Mbit/s bus). The daemon runs in this process (``virtual`` is in-process only) on its own
+thread and precise event loop; the host side runs on other threads.
+
+Figures:
+- CPU: CPU time of the daemon's threads (control loop + bus reader) / wall time, % of one core.
+- Jitter: |interval - 1 ms| between consecutive feedback sends, daemon side (send instant) and
+  host side (the virtual bus's send timestamps of MC1_Feedback).
+- Command-to-effect latency: every 100 ms the host flips node 1's set speed between +1000 and
+  -1000 rpm. The controller has taken the new setpoint when the Current of MC1_Feedback has the
+  sign of the new direction with |I| > 1 A (the PI output reverses on the first tick that uses
+  it); latency = that frame's send time - the command's send time. A command with no such frame
+  before the next one is counted lost.
+
+Usage: .venv/bin/python scripts/bench_daemon.py [--seconds 10] [--flood-fps 8000] [--rt-priority N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import os
+import random
+import struct
+import threading
+import time
+from dataclasses import replace
+from typing import Any
+
+import can
+import numpy as np
+
+from omnid.config import load_config, sections
+from omnid.daemon.clock import new_event_loop
+from omnid.daemon.core import Daemon
+from omnid.daemon.runner import setup_from_config
+
+FLIP_PERIOD_S = 0.1
+SPEED_RPM = 1000.0
+
+
+def _config(channel: str, rt_priority: int) -> Any:
+    try:
+        from omnid.physics import PHYSICS_SECTIONS
+
+        known = {cls for _, cls in sections.SECTIONS}
+        sections.SECTIONS[:0] = [(s, c) for s, c in PHYSICS_SECTIONS if c not in known]
+    except ImportError:
+        pass
+    sets = ['bus.interface="virtual"', f'bus.channel="{channel}"', "daemon.jitter_window=100000",
+            f"daemon.rt_priority={rt_priority}"]
+    return load_config(preset=None, files=[], env={}, sets=sets)
+
+
+class DaemonThread:
+    """The daemon on its own thread and loop; CPU time of its threads measured."""
+
+    def __init__(self, setup: Any) -> None:
+        self.setup = setup
+        self.daemon: Daemon | None = None
+        self.counters: dict[str, float] = {}
+        self.thread = threading.Thread(target=self._main, name="bench-daemon")
+        self._stop: asyncio.Event | None = None
+        self._loop: asyncio.AbstractEventLoop | None = None
+
+    def _main(self) -> None:
+        loop = self._loop = new_event_loop(True)
+        self._stop = asyncio.Event()
+        self.daemon = Daemon(self.setup)
+        self.counters = loop.run_until_complete(self.daemon.run(self._stop))
+        loop.run_until_complete(loop.shutdown_default_executor())
+        loop.close()
+
+    def start(self) -> None:
+        self.thread.start()
+        while not (self.daemon and self.daemon.transport.attached and self.daemon._ready):
+            time.sleep(0.01)
+
+    def cpu_s(self) -> float:
+        threads = [self.thread] + [t for t in threading.enumerate() if t.name == "omnid-can-rx"]
+        total = 0.0
+        for t in threads:
+            if t.ident is not None and t.is_alive():
+                total += time.clock_gettime(time.pthread_getcpuclockid(t.ident))
+        return total
+
+    def stop(self) -> dict[str, float]:
+        assert self._loop is not None and self._stop is not None
+        self._loop.call_soon_threadsafe(self._stop.set)
+        self.thread.join(10)
+        return self.counters
+
+
+class Host:
+    """Robot software: records node 1's feedback, flips its set speed, optionally floods."""
+
+    def __init__(self, channel: str, flood_fps: int) -> None:
+        # one host bus (sends from two threads, receives on a third): each daemon frame is
+        # copied once, as for a single robot computer on the bus
+        self.bus = can.Bus(interface="virtual", channel=channel)
+        self.flood_fps = flood_fps
+        self.feedback: list[tuple[float, int]] = []  # (send time, current mA) of MC1_Feedback
+        self.commands: list[tuple[float, float]] = []  # (send time, rpm)
+        self.flood_sent = 0
+        self.running = True
+        self._threads = [threading.Thread(target=self._receive, name="bench-rx")]
+        if flood_fps:
+            self._threads.append(threading.Thread(target=self._flood, name="bench-flood"))
+
+    def start(self) -> None:
+        for t in self._threads:
+            t.start()
+
+    def _receive(self) -> None:
+        while self.running:
+            msg = self.bus.recv(0.05)
+            if msg is not None and msg.arbitration_id == 0x181:
+                self.feedback.append((msg.timestamp, struct.unpack_from("<h", msg.data, 6)[0]))
+
+    def _flood(self) -> None:
+        rng = random.Random(7)
+        per_ms = self.flood_fps / 1000.0
+        owed = 0.0
+        next_t = time.monotonic()
+        while self.running:
+            owed += per_ms
+            while owed >= 1.0:
+                data = rng.randbytes(8)
+                msg = can.Message(arbitration_id=rng.randrange(0x100, 0x180), data=data,
+                                  is_extended_id=False)
+                self.bus.send(msg)
+                self.flood_sent += 1
+                owed -= 1.0
+            next_t += 0.001
+            time.sleep(max(0.0, next_t - time.monotonic()))
+
+    def command(self, counter: int, rpm: float) -> None:
+        for node in (1, 2, 3):
+            value = rpm if node == 1 else 0.0
+            data = struct.pack("<iBBxx", round(value * 10), 1, counter & 0xFF)
+            msg = can.Message(arbitration_id=0x200 + node, data=data, is_extended_id=False)
+            t = time.time()
+            self.bus.send(msg)
+            if node == 1:
+                self.commands.append((t, rpm))
+
+    def close(self) -> None:
+        self.running = False
+        for t in self._threads:
+            t.join(2)
+        self.bus.shutdown()
+
+
+def latencies(host: Host) -> tuple[list[float], int]:
+    """Command-to-effect latencies (s) and the number of commands without effect."""
+    fb_t = np.array([t for t, _ in host.feedback])
+    fb_i = np.array([i for _, i in host.feedback])
+    out, lost = [], 0
+    cmds = host.commands[1:]  # the first command starts from rest
+    for k, (t_cmd, rpm) in enumerate(cmds):
+        t_end = cmds[k + 1][0] if k + 1 < len(cmds) else t_cmd + FLIP_PERIOD_S
+        sel = (fb_t >= t_cmd) & (fb_t < t_end) & (np.sign(fb_i) == np.sign(rpm)) & (
+            np.abs(fb_i) > 1000)
+        hits = np.nonzero(sel)[0]
+        if hits.size:
+            out.append(float(fb_t[hits[0]] - t_cmd))
+        else:
+            lost += 1
+    return out, lost
+
+
+def phase(seconds: float, flood_fps: int, rt_priority: int, tag: str) -> dict[str, float]:
+    channel = f"bench-{tag}"
+    cfg = _config(channel, rt_priority)
+    setup = setup_from_config(cfg)
+    setup = replace(setup, services=())
+    d = DaemonThread(setup)
+    d.start()
+    host = Host(channel, flood_fps)
+    host.start()
+    time.sleep(0.5)  # settle
+    cpu0, wall0 = d.cpu_s(), time.monotonic()
+    n_fb0 = len(host.feedback)
+    counter, t_next = 0, time.monotonic()
+    while time.monotonic() - wall0 < seconds:
+        host.command(counter, SPEED_RPM if counter % 2 == 0 else -SPEED_RPM)
+        counter += 1
+        t_next += FLIP_PERIOD_S
+        time.sleep(max(0.0, t_next - time.monotonic()))
+    cpu = (d.cpu_s() - cpu0) / (time.monotonic() - wall0)
+    host_fb = np.array([t for t, _ in host.feedback[n_fb0:]])
+    host.close()  # the flood stops before the daemon, so every flood frame is accounted for
+    time.sleep(0.2)
+    counters = d.stop()
+    lat, lost = latencies(host)
+    host_jit = np.abs(np.diff(host_fb) - 0.001) * 1e6
+    lat_ms = np.array(lat) * 1e3 if lat else np.array([np.nan])
+    return {
+        "cpu_pct": cpu * 100.0,
+        "jit_p50": counters["jitter_p50_us"], "jit_p99": counters["jitter_p99_us"],
+        "jit_max": counters["jitter_max_us"],
+        "host_p50": float(np.percentile(host_jit, 50)),
+        "host_p99": float(np.percentile(host_jit, 99)),
+        "host_max": float(host_jit.max()),
+        "overruns": counters.get("overruns", 0), "missed": counters.get("missed_ticks", 0),
+        "lat_p50": float(np.percentile(lat_ms, 50)), "lat_p99": float(np.percentile(lat_ms, 99)),
+        "lat_max": float(np.max(lat_ms)), "commands": len(host.commands) - 1, "lost": lost,
+        "rx_cmd": counters.get("node.rx_command", 0), "sent_cmd": 3 * len(host.commands),
+        "flood": host.flood_sent, "rx_overflow": counters.get("rx_overflow", 0),
+        "foreign": counters.get("node.foreign", 0),
+    }
+
+
+def pressure() -> str:
+    try:
+        with open("/proc/pressure/cpu") as f:
+            some = f.readline().split()[1]
+        return f"{some} (/proc/pressure/cpu), load {os.getloadavg()[0]:.2f}"
+    except OSError:
+        return f"load {os.getloadavg()[0]:.2f}"
+
+
+ROWS: list[tuple[str, Any, str]] = [
+    ("daemon CPU, % of one core", "cpu_pct", "{:.1f}"),
+    ("feedback jitter p50, us (daemon)", "jit_p50", "{:.0f}"),
+    ("feedback jitter p99, us (daemon)", "jit_p99", "{:.0f}"),
+    ("feedback jitter max, us (daemon)", "jit_max", "{:.0f}"),
+    ("feedback jitter p50, us (host)", "host_p50", "{:.0f}"),
+    ("feedback jitter p99, us (host)", "host_p99", "{:.0f}"),
+    ("feedback jitter max, us (host)", "host_max", "{:.0f}"),
+    ("overruns / missed ticks", ("overruns", "missed"), "{:.0f} / {:.0f}"),
+    ("command-to-effect p50, ms", "lat_p50", "{:.2f}"),
+    ("command-to-effect p99, ms", "lat_p99", "{:.2f}"),
+    ("command-to-effect max, ms", "lat_max", "{:.2f}"),
+    ("speed flips / without effect", ("commands", "lost"), "{:.0f} / {:.0f}"),
+    ("command frames sent / handled", ("sent_cmd", "rx_cmd"), "{:.0f} / {:.0f}"),
+    ("flood frames sent / counted foreign", ("flood", "foreign"), "{:.0f} / {:.0f}"),
+    ("receive-buffer drops", "rx_overflow", "{:.0f}"),
+]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--seconds", type=float, default=10.0)
+    ap.add_argument("--flood-fps", type=int, default=8000)
+    ap.add_argument("--rt-priority", type=int, default=0, help="daemon.rt_priority (SCHED_FIFO)")
+    args = ap.parse_args()
+    results = []
+    for tag, fps in (("quiet", 0), ("flood", args.flood_fps)):
+        print(f"phase {tag}: {args.seconds:g} s, machine {pressure()}", flush=True)
+        results.append(phase(args.seconds, fps, args.rt_priority, tag))
+    print(f"\n{'':38s}{'no flood':>14s}{f'flood {args.flood_fps}/s':>18s}")
+    for label, key, fmt in ROWS:
+        cells = []
+        for r in results:
+            vals = [r[k] for k in key] if isinstance(key, tuple) else [r[key]]
+            cells.append(fmt.format(*vals))
+        print(f"{label:38s}{cells[0]:>14s}{cells[1]:>18s}")
+
+
+if __name__ == "__main__":
+    main()
