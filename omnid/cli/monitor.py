@@ -20,6 +20,7 @@ from omnid.telemetry.client import (
     robot_name,
     session_spec,
 )
+from omnid.telemetry.record import flatten, state_code
 from omnid.telemetry.session import TelemetryConfigError, open_session
 from omnid.telemetry.view import render
 
@@ -33,8 +34,9 @@ def add_parser(subparsers: Any) -> None:
         subparsers, "monitor", "watch a running omnid live (terminal view or PlotJuggler)",
         "Subscribe to omnid/<robot>/state and events. Without options: a terminal view "
         "refreshed at 10 Hz (pose, velocities, per-wheel slip, force, current, temperature, "
-        "state, flags). With --plotjuggler: forward every state record as a JSON datagram to "
-        "PlotJuggler's UDP server (use field /t_s as the timestamp).",
+        "state, flags). With --plotjuggler: forward every state record as a flat JSON datagram "
+        "(the trace columns t_s, x_m, slip1_mps, ...) to PlotJuggler's UDP server (use field "
+        "/t_s as the timestamp).",
         ["omnid monitor", "omnid monitor --robot robot2",
          "omnid monitor --plotjuggler", "omnid monitor --plotjuggler 192.168.1.20:9870",
          "omnid monitor --once   # print one screen and exit"],
@@ -59,6 +61,15 @@ def parse_host_port(text: str) -> tuple[str, int]:
     if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
         raise ValueError(f"--plotjuggler {text!r}: expected HOST:PORT, e.g. {PLOTJUGGLER_DEFAULT}")
     return host.strip("[]"), int(port)
+
+
+def plotjuggler_datagram(record: dict[str, Any]) -> bytes:
+    """The numeric trace columns of a record (``t_s``, ``x_m``, ``slip1_mps``, ...) as JSON."""
+    flat = flatten(record)
+    numbers = {k: v for k, v in flat.items() if isinstance(v, (int, float))}
+    for i in (1, 2, 3):
+        numbers[f"state{i}"] = state_code(str(flat.get(f"state{i}", "")))
+    return json.dumps(numbers).encode()
 
 
 class _Feed:
@@ -144,9 +155,9 @@ def _loop(feed: _Feed, robot: str, target: tuple[str, int] | None, duration: flo
             records = feed.drain()
             if sock is not None and target is not None:
                 for record in records:
-                    sock.sendto(json.dumps(record).encode(), target)
+                    sock.sendto(plotjuggler_datagram(record), target)
                 sent += len(records)
-                if int(next_s / 1.0) != int((next_s + period_s) / 1.0):
+                if int(next_s) != int(next_s + period_s):  # about once a second
                     print(f"\r{sent} records sent to {target[0]}:{target[1]}", end="", flush=True)
             else:
                 age = time.monotonic() - feed.received_at if feed.record else None

@@ -68,8 +68,11 @@ def _state_lines(record: dict[str, Any]) -> list[str]:
     return lines
 
 
-def _event_text(event: dict[str, Any]) -> str:
+def _event_text(event: dict[str, Any], width: int = 110) -> str:
     t = event.get("t_s")
-    rest = {k: v for k, v in event.items() if k not in ("t_s", "kind")}
+    rest = {k: v for k, v in event.items() if k not in ("t_s", "kind", "source")}
+    change = rest.pop("change", None)
+    if isinstance(change, dict):
+        rest.update({k: v for k, v in change.items() if k not in ("control", "active_faults")})
     body = " ".join(f"{k}={v}" for k, v in rest.items())
-    return f"{_num(t, 9, 3)} s  {event.get('kind', '?')}  {body}"[:160]
+    return f"{_num(t, 9, 3)} s  {event.get('kind', '?')}  {body}"[:width]

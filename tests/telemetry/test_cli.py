@@ -84,3 +84,27 @@ async def test_monitor_once_shows_the_wheel_table(endpoint: str, capsys, encodin
     rows = [line.split() for line in screen.splitlines() if line.strip()[:1] in "123"]
     assert [r[0] for r in rows[-3:]] == ["1", "2", "3"]
     assert all(r[8] == "enabled" for r in rows[-3:])
+
+
+async def test_monitor_plotjuggler_sends_flat_json_datagrams(endpoint: str) -> None:
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as udp:
+        udp.bind(("127.0.0.1", 0))
+        udp.settimeout(0.01)
+        port = udp.getsockname()[1]
+        async with running(telemetry_service(endpoint)) as h:
+            argv = _cli(endpoint, "monitor", "--plotjuggler", f"127.0.0.1:{port}",
+                        "--duration", "2")
+            assert await _run_while_driving(h, argv) == 0
+        datagrams = []
+        while True:
+            try:
+                datagrams.append(json.loads(udp.recv(65536)))
+            except TimeoutError:
+                break
+    assert len(datagrams) > 5
+    last = datagrams[-1]
+    assert set(TRACE_COLUMNS) <= set(last)
+    assert last["state1"] == 2  # enabled
+    assert last["t_s"] > datagrams[0]["t_s"]
