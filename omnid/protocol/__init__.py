@@ -4,7 +4,7 @@ Pure package (no bus, no asyncio, no logging, no clock); the only file access is
 :mod:`omnid.protocol.files`.
 """
 
-from omnid.protocol.codec import Protocol
+from omnid.protocol.codec import Protocol, shifted_dbc_text
 from omnid.protocol.files import (
     default_dbc_text,
     load_default_protocol,
@@ -46,6 +46,7 @@ __all__ = [
     "load_default_protocol",
     "load_protocol",
     "read_dbc_text",
+    "shifted_dbc_text",
     "CanFrame",
     "Command",
     "CommandAll",

@@ -66,6 +66,16 @@ def parse_dbc(text: str) -> Any:
         raise ProtocolError(f"the DBC does not parse: {exc}") from None
 
 
+def shifted_dbc_text(text: str, id_offset: int) -> str:
+    """The DBC with every frame ID moved by ``id_offset``, for ``cantools decode`` of a bus
+    where omnid runs with ``protocol.id_offset`` (comments, value tables and units kept)."""
+    db = parse_dbc(text)
+    for message in db.messages:
+        message.frame_id += id_offset
+    db.refresh()
+    return str(db.as_dbc_string())
+
+
 def _mapping_of(mapping: Mapping[str, str] | ProtocolParams | None) -> dict[str, str]:
     if mapping is None:
         return ProtocolParams().roles()
@@ -152,12 +162,7 @@ class Protocol:
             if entry.allow_empty and not data:
                 return _EMPTY_SYNC
             return entry.rej_dlc
-        values = []
-        for raw, f in zip(entry.layout.read(data), entry.fields, strict=True):
-            if raw < f.raw_lo or raw > f.raw_hi:
-                return entry.rej_range
-            values.append(raw if f.exact else raw * f.num / f.den + f.o)
-        return entry.make(values)
+        return entry.decode_data(data)
 
     def _unknown(self, frame: CanFrame) -> Rejected:
         if frame.is_extended:
@@ -177,6 +182,5 @@ class Protocol:
             raise ProtocolError(f"{self.name} has no message for {frame!r}")
         if entry.allow_empty and frame.counter is None:  # type: ignore[union-attr]
             return CanFrame(entry.frame_id, b"", entry.is_extended)
-        raws = [f.to_raw(get(frame)) for f, get in zip(entry.fields, entry.getters, strict=True)]
-        return CanFrame(entry.frame_id, entry.layout.write(raws), entry.is_extended)
+        return entry.encode_frame(frame)
 

@@ -11,8 +11,10 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from omnid.protocol.fastpath import Arg, build_decoder, build_encoder
 from omnid.protocol.fields import Field, raw_bounds, split_scale
 from omnid.protocol.frames import (
+    CanFrame,
     Command,
     CommandAll,
     Feedback,
@@ -64,8 +66,8 @@ class Entry:
     layout: Layout
     fields: tuple[Field, ...]
     signals: tuple[str, ...]  #: DBC signal name of each field
-    getters: tuple[Callable[[Any], object], ...]
-    make: Callable[[Sequence[object]], TypedFrame]
+    decode_data: Callable[[bytes], TypedFrame | Rejected]  #: payload of the right DLC -> frame
+    encode_frame: Callable[[Any], CanFrame]  #: typed frame -> raw frame
     rej_fd: Rejected
     rej_remote: Rejected
     rej_dlc: Rejected
@@ -73,26 +75,31 @@ class Entry:
     rej_ext: Rejected
 
 
-def _maker(kind: FrameKind, node: int | None,
-           fields: Sequence[Field]) -> Callable[[Sequence[object]], TypedFrame]:
-    """Build typed frames from converted values; unmapped fields get their defaults."""
-    names = list(DEFAULTS[kind])
-    template: list[object] = ([node] if kind in PER_NODE else []) + list(DEFAULTS[kind].values())
-    base = 1 if kind in PER_NODE else 0
-    placement = [(base + names.index(f"t{f.slot + 1}" if f.slot >= 0 else f.attr), i)
-                 for i, f in enumerate(fields)]
-    cls = _CLASS[kind]
+def _slot_args(kind: FrameKind, node: int | None, fields: Sequence[Field]) -> list[Arg]:
+    """Typed-frame constructor arguments: a field index where mapped, else the default."""
+    where = {(f"t{f.slot + 1}" if f.slot >= 0 else f.attr): i for i, f in enumerate(fields)}
+    args: list[Arg] = [repr(node)] if kind in PER_NODE else []
+    for name, default in DEFAULTS[kind].items():
+        args.append(where.get(name, repr(default)))
     if kind is FrameKind.COMMAND_ALL:
-        def cls(t1: float, t2: float, t3: float, mode: int, counter: int | None) -> CommandAll:
-            return CommandAll((t1, t2, t3), mode, counter)
+        args = [tuple(args[:3]), *args[3:]]
+    return args
 
-    def make(values: Sequence[object]) -> TypedFrame:
-        args = template.copy()
-        for pos, i in placement:
-            args[pos] = values[i]
-        return cls(*args)  # type: ignore[no-any-return]
 
-    return make
+def _getter_expr(f: Field) -> str:
+    return f"frame.{f.attr}[{f.slot}]" if f.slot >= 0 else f"frame.{f.attr}"
+
+
+def _slow_encoder(fields: Sequence[Field], frame_id: int, is_extended: bool,
+                  layout: Layout) -> Callable[[Any], CanFrame]:
+    """Encoder tolerant of any value (None, strings, NaN for ints): each field's to_raw."""
+    getters = [_getter(f) for f in fields]
+
+    def encode(frame: Any) -> CanFrame:
+        raws = [f.to_raw(get(frame)) for f, get in zip(fields, getters, strict=True)]
+        return CanFrame(frame_id, layout.write(raws), is_extended)
+
+    return encode
 
 
 def _getter(f: Field) -> Callable[[Any], object]:
@@ -139,7 +146,8 @@ def _field(role: Role, sig: Any, slot: int, key: str, text: str) -> Field:
     return Field(role.attr, slot, role.is_int, role.wraps, bool(sig.is_float),
                  *split_scale(scale * factor), offset * factor, lo, hi,
                  1.7976931348623157e308 if n == 64 else 3.4028234663852886e38,
-                 exact=role.is_int or (bool(sig.is_float) and identity))
+                 exact=role.is_int or (bool(sig.is_float) and identity),
+                 bit_lo=bit_lo, bit_hi=bit_hi)
 
 
 def _message(db: Any, kind: FrameKind, node: int | None,
@@ -209,13 +217,17 @@ def compile_entry(db: Any, kind: FrameKind, node: int | None,
         raise RoleError(f"protocol.{items[0][0].name}", items[0][1],
                         f"a message whose signals fit ({exc})") from None
     fid = _frame_id(message, id_offset)
+    ext = bool(message.is_extended_frame)
     rej = {r: Rejected(r, node, kind) for r in RejectReason}
+    decode_data = build_decoder(layout.read, fields, _slot_args(kind, node, fields),
+                                _CLASS[kind], rej[RejectReason.OUT_OF_RANGE])
+    encode_frame = build_encoder(layout.write, fields, [_getter_expr(f) for f in fields], fid,
+                                 ext, _slow_encoder(fields, fid, ext, layout))
     return Entry(
-        kind, node, message.name, fid, bool(message.is_extended_frame), message.length,
-        kind is FrameKind.SYNC, layout, tuple(fields), tuple(s.name for s in specs),
-        tuple(_getter(f) for f in fields),
-        _maker(kind, node, fields), rej[RejectReason.FD_FRAME], rej[RejectReason.REMOTE_FRAME],
-        rej[RejectReason.WRONG_DLC], rej[RejectReason.OUT_OF_RANGE], rej[RejectReason.EXTENDED_ID],
+        kind, node, message.name, fid, ext, message.length, kind is FrameKind.SYNC, layout,
+        tuple(fields), tuple(s.name for s in specs), decode_data, encode_frame,
+        rej[RejectReason.FD_FRAME], rej[RejectReason.REMOTE_FRAME], rej[RejectReason.WRONG_DLC],
+        rej[RejectReason.OUT_OF_RANGE], rej[RejectReason.EXTENDED_ID],
     )
 
 

@@ -35,6 +35,8 @@ class Field:
     raw_hi: float
     float_max: float = FLOAT32_MAX  #: largest finite raw of a float signal
     exact: bool = False  #: value is the raw itself (ints; float signals with identity scaling)
+    bit_lo: float = -math.inf  #: smallest raw the signal's bits can hold
+    bit_hi: float = math.inf  #: largest raw the signal's bits can hold
 
     def to_raw(self, value: object) -> Raw:
         """Raw value for ``value``: wrapped or saturated to the signal's range, never raising."""

@@ -148,50 +148,52 @@ class Layout:
         self.read, self.write = read, write
 
     def _compile_bits(self, specs: Sequence[SignalSpec], fixed: Sequence[SignalSpec]) -> None:
-        nbits = 8 * self.length_bytes
-        n = self.length_bytes
+        """Generate straight-line shift/mask read and write functions for these signals."""
+        n, nbits = self.length_bytes, 8 * self.length_bytes
 
         def shift_of(s: SignalSpec) -> int:
             return nbits - s.bitstring_start() - s.length if s.big_endian else s.start
 
-        fields = [(s.big_endian, shift_of(s), (1 << s.length) - 1, s.signed, s.length,
-                   _FLOAT_CODES.get(s.length) if s.is_float else None) for s in specs]
-        fixed_le = fixed_be = 0
+        fixed_bits = {False: 0, True: 0}
         for s in fixed:
-            bits = _raw_to_bits(s.initial_raw, s.length, _FLOAT_CODES.get(s.length)
-                                if s.is_float else None)
-            if s.big_endian:
-                fixed_be |= bits << shift_of(s)
-            else:
-                fixed_le |= bits << shift_of(s)
-        need_le = any(not f[0] for f in fields)
-        need_be = any(f[0] for f in fields)
+            fcode = _FLOAT_CODES.get(s.length) if s.is_float else None
+            fixed_bits[s.big_endian] |= _raw_to_bits(s.initial_raw, s.length, fcode) << shift_of(s)
+        read = ["def read(data):"]
+        for big in (False, True):
+            if any(s.big_endian is big for s in specs):
+                order = "big" if big else "little"
+                read.append(f"    {order[0]}e = from_bytes(data, '{order}')")
+        write = ["def write(raws):", f"    le, be = {fixed_bits[False]}, {fixed_bits[True]}"]
+        names = [f"r{i}" for i in range(len(specs))]
+        if names:
+            write.append(f"    {', '.join(names)}, = raws")
+        for i, s in enumerate(specs):
+            src, shift, mask = ("be" if s.big_endian else "le"), shift_of(s), (1 << s.length) - 1
+            fcode = _FLOAT_CODES.get(s.length) if s.is_float else None
+            read.append(f"    r{i} = ({src} >> {shift}) & {mask}")
+            if fcode:
+                read.append(f"    r{i} = bits_to_float(r{i}, '{fcode}')")
+                write.append(f"    {src} |= float_to_bits(r{i}, '{fcode}') << {shift}")
+                continue
+            if s.signed:
+                read.append(f"    r{i} -= (r{i} >> {s.length - 1}) << {s.length}")
+            write.append(f"    {src} |= (int(r{i}) & {mask}) << {shift}")
+        read.append(f"    return ({''.join(x + ', ' for x in names)})")
+        write.append(f"    return (le | from_bytes(be.to_bytes({n}, 'big'), 'little'))"
+                     f".to_bytes({n}, 'little')")
+        scope: dict[str, object] = {"from_bytes": int.from_bytes, "bits_to_float": _bits_to_float,
+                                    "float_to_bits": _float_to_bits}
+        exec("\n".join(read) + "\n\n" + "\n".join(write) + "\n", scope)  # noqa: S102
+        self.read = scope["read"]  # type: ignore[assignment]
+        self.write = scope["write"]  # type: ignore[assignment]
 
-        def read(data: bytes) -> Sequence[Raw]:
-            le = int.from_bytes(data, "little") if need_le else 0
-            be = int.from_bytes(data, "big") if need_be else 0
-            out: list[Raw] = []
-            for big, shift, mask, signed, length, fcode in fields:
-                raw = ((be if big else le) >> shift) & mask
-                if fcode is not None:
-                    out.append(struct.unpack("<" + fcode, raw.to_bytes(length // 8, "little"))[0])
-                elif signed and raw >> (length - 1):
-                    out.append(raw - (1 << length))
-                else:
-                    out.append(raw)
-            return out
 
-        def write(raws: Sequence[Raw]) -> bytes:
-            le, be = fixed_le, fixed_be
-            for (big, shift, mask, _s, length, fcode), raw in zip(fields, raws, strict=True):
-                bits = _raw_to_bits(raw, length, fcode) & mask
-                if big:
-                    be |= bits << shift
-                else:
-                    le |= bits << shift
-            return (le | int.from_bytes(be.to_bytes(n, "big"), "little")).to_bytes(n, "little")
+def _bits_to_float(bits: int, fcode: str) -> float:
+    return struct.unpack("<" + fcode, bits.to_bytes(struct.calcsize(fcode), "little"))[0]  # type: ignore[no-any-return]
 
-        self.read, self.write = read, write
+
+def _float_to_bits(value: float, fcode: str) -> int:
+    return int.from_bytes(struct.pack("<" + fcode, value), "little")
 
 
 def _raw_to_bits(raw: Raw, length: int, fcode: str | None) -> int:

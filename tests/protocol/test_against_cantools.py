@@ -1,4 +1,4 @@
-"""The compiled codec agrees with cantools' generic encode/decode (hypothesis over signal ranges)."""
+"""The compiled codec agrees with cantools' generic encode/decode (hypothesis, signal ranges)."""
 
 from __future__ import annotations
 

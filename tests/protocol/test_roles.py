@@ -20,6 +20,7 @@ from omnid.protocol import (
     default_dbc_text,
     default_roles,
     load_protocol,
+    shifted_dbc_text,
 )
 
 TEXT = default_dbc_text()
@@ -122,6 +123,15 @@ def test_id_offset_shifts_every_id() -> None:
     assert proto.decode(CanFrame(0x211, bytes(8))).__class__.__name__ == "Command"
     assert proto.decode(CanFrame(0x220, bytes(8))).__class__.__name__ == "CommandAll"
     assert proto.decode(CanFrame(0x181, bytes(8))) == Rejected(RejectReason.UNKNOWN_ID)
+
+
+def test_shifted_dbc_matches_the_offset_protocol() -> None:
+    proto = _compile(id_offset=0x10)
+    shifted = Protocol.from_dbc_text(shifted_dbc_text(TEXT, 0x10), default_roles())
+    assert sorted(e.frame_id for e in shifted.entries) == sorted(e.frame_id for e in proto.entries)
+    frame = proto.encode(Feedback(2, 7, 1.0, 0.25))
+    assert shifted.decode(frame) == proto.decode(frame) == Feedback(2, 7, 1.0, 0.25)
+    assert 'VAL_ 529 Mode 0 "Disable"' in shifted_dbc_text(TEXT, 0x10)  # 0x211
 
 
 def test_id_offset_out_of_11_bits() -> None:
