@@ -27,16 +27,17 @@ def _bank() -> NodeBank:
     return bank
 
 
-def _median_us(fn: Callable[[int], None], calls: int, repeats: int = 5) -> float:
+def _median_us(fn: Callable[[int], None], calls: int, repeats: int = 7) -> str:
+    """Median and best of the repeats, us per call (the best shows the cost on an idle core)."""
     runs = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         fn(calls)
         runs.append((time.perf_counter() - t0) / calls * 1e6)
-    return statistics.median(runs)
+    return f"{statistics.median(runs):8.2f} {min(runs):8.2f}"
 
 
-def _tick_us(bank: NodeBank, null_encode: bool) -> float:
+def _tick_us(bank: NodeBank, null_encode: bool) -> str:
     """on_tick at 1 kHz with a command every 10 ms; optionally without the protocol encode."""
     if null_encode:
         bank.protocol = _NullEncode(bank.protocol)
@@ -68,9 +69,9 @@ class _NullEncode:
 
 
 def main() -> None:
-    print("firmware cost (median of 5), microseconds per call")
-    print(f"  on_tick at default rates, command every 10 ms  {_tick_us(_bank(), False):8.2f}")
-    print(f"    of which firmware (protocol encode removed)   {_tick_us(_bank(), True):8.2f}")
+    print("firmware cost, microseconds per call: median and best of 7 repeats")
+    print(f"  on_tick at default rates, command every 10 ms  {_tick_us(_bank(), False)}")
+    print(f"    of which firmware (protocol encode removed)   {_tick_us(_bank(), True)}")
     bank = _bank()
 
     def frames(frame: CanFrame) -> Callable[[int], None]:
@@ -86,7 +87,7 @@ def main() -> None:
         ("handle(foreign 0x123)", CanFrame(0x123, bytes(8))),
         ("handle(wrong DLC)", CanFrame(0x201, bytes(3))),
     ]:
-        print(f"  {name:46s} {_median_us(frames(frame), 20_000):8.2f}")
+        print(f"  {name:46s} {_median_us(frames(frame), 20_000)}")
 
 
 COMMAND = CanFrame(0x201, bytes.fromhex("10 27 00 00 01 00 00 00"))

@@ -57,6 +57,10 @@ class NodeBank:
         self._counts: Counter[str] = Counter()
         self._events: deque[FirmwareEvent] = deque(maxlen=max_events)
         self._supports = {k: bool(protocol.supports(k)) for k in FrameKind}
+        # plain bools for the per-tick path (an Enum dict key hashes in Python)
+        self._tx_feedback = self._supports[FrameKind.FEEDBACK]
+        self._tx_status = self._supports[FrameKind.STATUS]
+        self._tx_heartbeat = self._supports[FrameKind.HEARTBEAT]
         self._modulus = _counter_moduli(protocol)
         self.booted = False
         self.now_s = 0.0
@@ -126,17 +130,16 @@ class NodeBank:
             if happened is not None:
                 self._counts[happened] += 1
         out: list[CanFrame] = []
-        sup = self._supports
-        if sup[FrameKind.FEEDBACK]:
+        if self._tx_feedback:
             due = [n for n in nodes if n.feedback_due.due(t_s)]
             if due:
                 counts, speeds, currents = view.feedback_rows()
                 self._encode([n.feedback(counts[n.wheel], speeds[n.wheel], currents[n.wheel])
                               for n in due], out, "tx_feedback")
-        if sup[FrameKind.STATUS]:
+        if self._tx_status:
             self._encode([self._status(n) for n in nodes if n.status_due.due(t_s)], out,
                          "tx_status")
-        if sup[FrameKind.HEARTBEAT]:
+        if self._tx_heartbeat:
             self._encode([Heartbeat(n.number, int(n.state))
                           for n in nodes if n.heartbeat_due.due(t_s)], out, "tx_heartbeat")
         return out
