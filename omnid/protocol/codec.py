@@ -34,7 +34,7 @@ from omnid.protocol.frames import (
     Sync,
     TypedFrame,
 )
-from omnid.protocol.roles import ProtocolError, ProtocolParams, check_role_text
+from omnid.protocol.roles import ProtocolError, ProtocolParams, RoleError, check_role_text
 
 _EXAMPLE_NODE = """
 BO_ {cmd} MC{n}_Command: 8 Host
@@ -58,12 +58,12 @@ _MALFORMED = Rejected(RejectReason.MALFORMED)
 _EMPTY_SYNC = Sync(None)
 
 
-def parse_dbc(text: str) -> Any:
+def parse_dbc(text: str, name: str = "DBC") -> Any:
     """Parse DBC text with cantools (strict: overlapping signals are an error)."""
     try:
         return cantools.database.load_string(text, database_format="dbc", strict=True)
     except Exception as exc:  # cantools raises several unrelated types
-        raise ProtocolError(f"the DBC does not parse: {exc}") from None
+        raise RoleError("protocol.dbc", name, f"a DBC that parses ({exc})") from None
 
 
 def shifted_dbc_text(text: str, id_offset: int) -> str:
@@ -112,7 +112,7 @@ class Protocol:
                       id_offset: int = 0, name: str = "custom DBC") -> Protocol:
         """Compile ``text`` (a DBC) with a role mapping (None = the omnid.dbc roles)."""
         roles = _mapping_of(mapping)
-        db = parse_dbc(text)
+        db = parse_dbc(text, name)
         entries = []
         for kind, items in group_roles(roles).items():
             for node in NODES if kind in PER_NODE else (None,):

@@ -6,7 +6,7 @@ from importlib import resources
 from pathlib import Path
 
 from omnid.protocol.codec import Protocol
-from omnid.protocol.roles import ProtocolError, ProtocolParams
+from omnid.protocol.roles import ProtocolParams, RoleError
 
 DEFAULT_DBC_NAME = "omnid.dbc"
 
@@ -17,11 +17,12 @@ def default_dbc_text() -> str:
 
 
 def read_dbc_text(path: str | Path) -> str:
-    """Text of the DBC at ``path``; a missing or unreadable file is a ProtocolError."""
+    """Text of the DBC at ``path``; a missing or unreadable file is a RoleError (protocol.dbc)."""
     try:
-        return Path(path).read_text(encoding="utf-8", errors="replace")
+        return Path(path).expanduser().read_text(encoding="utf-8", errors="replace")
     except OSError as exc:
-        raise ProtocolError(f"protocol.dbc = {str(path)!r}: cannot read: {exc.strerror}") from None
+        reason = f"a readable DBC file ({exc.strerror})"
+        raise RoleError("protocol.dbc", str(path), reason) from None
 
 
 def load_default_protocol() -> Protocol:

@@ -142,8 +142,8 @@ def test_id_offset_out_of_11_bits() -> None:
 
 
 def test_bad_dbc_text() -> None:
-    with pytest.raises(ProtocolError, match="does not parse"):
-        Protocol.from_dbc_text("BO_ x", default_roles())
+    with pytest.raises(RoleError, match="protocol.dbc = 'x.dbc': a DBC that parses"):
+        Protocol.from_dbc_text("BO_ x", default_roles(), name="x.dbc")
 
 
 def test_overlapping_signals_are_refused() -> None:
@@ -154,7 +154,7 @@ def test_overlapping_signals_are_refused() -> None:
 
 
 def test_missing_dbc_file_is_a_clear_error(tmp_path: object) -> None:
-    with pytest.raises(ProtocolError, match="protocol.dbc = .*cannot read"):
+    with pytest.raises(RoleError, match="protocol.dbc = .*a readable DBC file"):
         load_protocol(ProtocolParams(dbc="/nonexistent/boards.dbc"))
 
 
