@@ -9,6 +9,7 @@ frozen typed frame through its slot descriptors (about 3x cheaper than a frozen 
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -102,11 +103,11 @@ def build_encoder(write: Callable[[Sequence[Any]], bytes], fields: Sequence[Fiel
     for i, (f, get) in enumerate(zip(fields, getters, strict=True)):
         lines += ["    " + line for line in _raw_expr(f, i, get)]
     ws = ", ".join(f"w{i}" for i in range(len(fields)))
-    lines += ["    except (TypeError, AttributeError, ValueError, OverflowError):",
+    lines += [f"        data = write(({ws}{',' if len(fields) == 1 else ''}))",
+              "    except (TypeError, AttributeError, ValueError, OverflowError, struct_error):",
               "        return slow(frame)",
-              f"    return canframe({frame_id}, write(({ws}{',' if len(fields) == 1 else ''})), "
-              f"{is_extended}, False, False, False)"]
+              f"    return canframe({frame_id}, data, {is_extended}, False, False, False)"]
     scope: dict[str, Any] = {"write": write, "fields": fields, "slow": slow,
-                             "canframe": _CANFRAME}
+                             "canframe": _CANFRAME, "struct_error": struct.error}
     exec("\n".join(lines) + "\n", scope)  # noqa: S102 - generated from compiled numbers only
     return scope["encode"]  # type: ignore[no-any-return]

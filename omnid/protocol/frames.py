@@ -3,6 +3,7 @@
 Pure module. Values in typed frames are in engineering units (rpm, A, V, degC); the codec applies
 the DBC scaling and any unit conversion (mA -> A). Enum-valued fields are plain ``int`` so that a
 decoded frame is cheap to build; the ``IntEnum`` classes below name the values and compare equal.
+The codec builds frames through their slot descriptors, so keep them free of ``__post_init__``.
 """
 
 from __future__ import annotations

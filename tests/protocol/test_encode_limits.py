@@ -99,3 +99,14 @@ def test_encode_of_a_node_outside_1_to_3_is_a_clear_error(proto: Protocol) -> No
 def test_encode_of_an_unsupported_kind_is_a_clear_error(acme: Protocol) -> None:
     with pytest.raises(ProtocolError, match="no message for"):
         acme.encode(Command(1, 0.0, 1, 0))
+
+
+def test_numpy_values_encode_like_python_numbers(proto: Protocol) -> None:
+    np = pytest.importorskip("numpy")
+    plain = proto.encode(Feedback(1, 2**31 + 1, 1234.4, 0.5))
+    for cast in (np.float64, np.float32):
+        got = proto.encode(Feedback(1, np.int64(2**31 + 1), cast(1234.4), cast(0.5)))  # type: ignore[arg-type]
+        assert got == plain, cast
+    assert proto.encode(Feedback(1, np.uint32(7), np.int16(-3), np.int64(2))).data == \
+        bytes.fromhex("07000000FDFFD007")  # type: ignore[arg-type]
+    assert proto.encode(Feedback(1, np.float64(5.0), 0.0, 0.0)).data[:4] == b"\x05\x00\x00\x00"  # type: ignore[arg-type]
