@@ -73,6 +73,10 @@ def main() -> None:
     acme_mix = [(0x100, "00C8FF9B07D0A100"), (0x312, "FFFFFE03E805DC00"),
                 (0x323, "020509926E")]
     _bench("acme.dbc (shift/mask path)", acme, acme_db, acme_mix, args.frames // len(acme_mix))
+    foreign = [CanFrame(0x400 + i % 64, bytes(8)) for i in range(args.frames)]
+    decode = default.decode
+    ns = _time_ns(lambda: [decode(f) for f in foreign], len(foreign))
+    print(f"{'foreign frame (unknown ID)':<28} decode {ns:7.0f} ns/frame -> Rejected(unknown_id)")
     t0 = time.perf_counter()
     load_default_protocol()
     print(f"compile omnid.dbc + roles: {(time.perf_counter() - t0) * 1e3:.1f} ms (once, at start)")
