@@ -4,12 +4,14 @@ from __future__ import annotations
 
 from omnid.daemon.params import BusParams, DaemonParams
 from omnid.nodes.params import FirmwareParams
+from omnid.physics.robot_params import PHYSICS_SECTIONS
 from omnid.protocol.roles import ProtocolParams
 from omnid.telemetry.params import TelemetryParams
 
 # (section name, dataclass) pairs; fields of dataclasses sharing a section are disjoint.
 # Each part of omnid adds its own dataclasses here.
 SECTIONS: list[tuple[str, type]] = [
+    *PHYSICS_SECTIONS,
     ("bus", BusParams),
     ("daemon", DaemonParams),
     ("controller", FirmwareParams),

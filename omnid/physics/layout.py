@@ -1,0 +1,119 @@
+"""Column layout of the batched state and parameter arrays shared by the kernel and ``Robots``.
+
+State ``S`` is (N, NS) float64: chassis scalars, then blocks of three per-wheel columns.
+Parameters ``P`` are (N, NP) float64, one packed row per robot (:func:`pack_params`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from omnid.physics.geometry import (
+    drive_directions,
+    load_transfer_matrix,
+    static_normal_forces_n,
+)
+from omnid.physics.params import ANTI_WINDUP_MODES
+from omnid.physics.robot_params import RobotParams
+
+# --- state: chassis scalars
+X, Y, HEADING, VX, VY, OMEGA, FX, FY = range(8)
+#: per-wheel blocks, each 3 columns starting at CHASSIS + 3 * block
+CHASSIS = 8
+WHEEL_BLOCKS = (
+    "motor_radps", "motor_angle_rad", "wheel_radps", "measured_motor_radps", "current_a",
+    "voltage_v", "temperature_c", "slip_mps", "force_n", "normal_force_n", "integrator_v",
+    "encoder_reading", "voltage_command_v", "target_motor_radps", "kp", "ki", "kd",
+    "current_limit_a", "encoder_noise_counts",
+)
+(
+    W_MOTOR, W_ANGLE, W_WHEEL, W_MEAS, W_CUR, W_VOLT, W_TEMP, W_SLIP, W_FORCE, W_NORMAL,
+    W_INTEG, W_READING, W_UCMD, W_TARGET, W_KP, W_KI, W_KD, W_ILIM, W_NOISE,
+) = (CHASSIS + 3 * k for k in range(len(WHEEL_BLOCKS)))
+NS = CHASSIS + 3 * len(WHEEL_BLOCKS)
+
+# --- parameters
+P_NAMES = (
+    "mass", "inertia", "etx0", "etx1", "etx2", "ety0", "ety1", "ety2", "dist",
+    "n0", "n1", "n2", "lt00", "lt01", "lt10", "lt11", "lt20", "lt21",
+    "wheel_radius", "ratio", "efficiency", "motor_inertia", "coulomb", "viscous", "smooth",
+    "fmodel", "mu", "vc", "mu_slide", "mu_roll",
+    "resistance", "ku", "kt", "supply", "tempco",
+    "cpr", "period", "anti_windup", "rth", "cth", "ambient", "substeps", "seed",
+)
+(
+    P_MASS, P_INERTIA, P_ETX, _P1, _P2, P_ETY, _P4, _P5, P_DIST,
+    P_N, _P10, _P11, P_LT, _P13, _P14, _P15, _P16, _P17,
+    P_RADIUS, P_RATIO, P_EFF, P_JM, P_COUL, P_VISC, P_SMOOTH,
+    P_FMODEL, P_MU, P_VC, P_MUSLIDE, P_MUROLL,
+    P_RES, P_KU, P_KT, P_SUPPLY, P_TEMPCO,
+    P_CPR, P_PERIOD, P_AW, P_RTH, P_CTH, P_AMBIENT, P_SUBSTEPS, P_SEED,
+) = range(len(P_NAMES))
+NP = len(P_NAMES)
+
+#: the seed column holds the seed modulo 2**52 so that it is exact in a float64
+_SEED_MOD = 2**52
+
+
+def pack_params(params: RobotParams) -> NDArray[np.float64]:
+    """One kernel parameter row (NP,) from validated ``params``."""
+    row = np.zeros(NP)
+    e = drive_directions(params.wheels.angles_rad)
+    g = params.drivetrain.total_ratio
+    row[P_MASS] = params.robot.mass_kg
+    row[P_INERTIA] = params.robot.inertia_kg_m2
+    row[P_ETX : P_ETX + 3] = e[:, 0]
+    row[P_ETY : P_ETY + 3] = e[:, 1]
+    row[P_DIST] = params.wheels.distance_m
+    row[P_N : P_N + 3] = static_normal_forces_n(params)
+    row[P_LT : P_LT + 6] = load_transfer_matrix(params).ravel()
+    row[P_RADIUS] = params.wheels.radius_m
+    row[P_RATIO] = g
+    row[P_EFF] = params.drivetrain.efficiency
+    row[P_JM] = params.motor_side_inertia_kg_m2
+    row[P_COUL] = params.drivetrain.bearing_friction_nm / g
+    row[P_VISC] = params.drivetrain.viscous_friction_nm_s_per_rad / g**2
+    row[P_SMOOTH] = params.drivetrain.friction_smoothing_radps * g
+    row[P_FMODEL] = params.friction.model_code
+    row[P_MU] = params.friction.mu_max
+    row[P_VC] = params.friction.slip_velocity_mps
+    row[P_MUSLIDE] = params.friction.slide_ratio * params.friction.mu_max
+    row[P_MUROLL] = params.wheels.roller_friction
+    row[P_RES] = params.motor.resistance_ohm
+    row[P_KU] = params.motor.back_emf_v_s_per_rad
+    row[P_KT] = params.motor.torque_constant_nm_per_a
+    row[P_SUPPLY] = params.motor.supply_voltage_v
+    row[P_TEMPCO] = params.motor.resistance_tempco_per_k
+    row[P_CPR] = params.encoder.counts_per_rev
+    row[P_PERIOD] = params.controller.period_s
+    row[P_AW] = 1.0 if params.controller.anti_windup == ANTI_WINDUP_MODES[0] else 0.0
+    row[P_RTH] = params.thermal.thermal_resistance_k_per_w
+    row[P_CTH] = params.thermal.capacity_j_per_k
+    row[P_AMBIENT] = params.thermal.ambient_c
+    row[P_SUBSTEPS] = params.simulation.substeps
+    row[P_SEED] = params.simulation.seed % _SEED_MOD
+    return row
+
+
+def initial_state(params: RobotParams) -> NDArray[np.float64]:
+    """State row (NS,) of a robot at rest at the origin, controller idle, gains from params."""
+    s = np.zeros(NS)
+    s[W_TEMP : W_TEMP + 3] = params.thermal.ambient_c
+    s[W_NORMAL : W_NORMAL + 3] = static_normal_forces_n(params)
+    set_gains(s, params)
+    return s
+
+
+def set_gains(s: NDArray[np.float64], params: RobotParams) -> None:
+    """Write the controller gains and current limit of ``params`` into state row ``s``."""
+    c = params.controller
+    s[W_KP : W_KP + 3] = c.kp
+    s[W_KI : W_KI + 3] = c.ki
+    s[W_KD : W_KD + 3] = c.kd
+    s[W_ILIM : W_ILIM + 3] = c.current_limit_a
+
+
+TWO_PI = 2.0 * math.pi
