@@ -67,7 +67,12 @@ def run(args: argparse.Namespace) -> int:
         return 0
     figure_path = out / "figure.png"
     try:
-        trace_figure(read_trace(trace_path), figure_path, _figure_title(command, cfg.preset))
+        trace_figure(
+            read_trace(trace_path),
+            figure_path,
+            _figure_title(command, cfg.preset),
+            (command.vx_mps, command.vy_mps, command.omega_radps),
+        )
     except PlotUnavailable:
         print(
             f"omnid simulate: no figure: {PLOT_HINT}, then run `omnid plot {trace_path}`",

@@ -55,7 +55,8 @@ def render_example(index: SchemaIndex) -> str:
     """Every key with its documentation, unit, allowed values and default (commented out)."""
     out = [
         "# omnid configuration file: every key, with its unit, allowed values and default.",
-        f"# Generated from the parameter schema by `{EXAMPLE_COMMAND}`; do not edit by hand.",
+        "# Generated from the parameter schema (do not edit by hand) by",
+        f"#   {EXAMPLE_COMMAND}",
         "#",
         "# Layers, later wins: built-in defaults < --preset (default 'paper')",
         "# < this file (--config) < OMNID_SECTION__KEY environment variables",

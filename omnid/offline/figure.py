@@ -50,8 +50,16 @@ def _path(ax: Any, data: Mapping[str, np.ndarray]) -> None:
     ax.grid(True, alpha=0.3)
 
 
-def trace_figure(data: Mapping[str, np.ndarray], path: Path, title: str = "") -> Path:
-    """Write the six-panel figure of a trace (columns as in omnid.trace) to ``path``."""
+def trace_figure(
+    data: Mapping[str, np.ndarray],
+    path: Path,
+    title: str = "",
+    command: tuple[float, float, float] | None = None,
+) -> Path:
+    """Write the six-panel figure of a trace (columns as in omnid.trace) to ``path``.
+
+    ``command`` (vx, vy, omega), when known, is drawn dashed in the body-velocity panel.
+    """
     fig = _figure(12.0, 10.0)
     axes = fig.subplots(3, 2)
     t = data["t_s"]
@@ -69,6 +77,10 @@ def trace_figure(data: Mapping[str, np.ndarray], path: Path, title: str = "") ->
     ax.plot(t, data["vy_mps"], label="vy [m/s]", color="tab:cyan", lw=1.2)
     ax.plot(t, data["omega_radps"], label="omega [rad/s]", color="tab:gray", lw=1.2)
     ax.axhline(0.0, color="0.6", lw=0.6)
+    if command is not None:
+        for value, colour in zip(command, ("tab:red", "tab:cyan", "tab:gray"), strict=True):
+            if value != 0.0:
+                ax.axhline(value, color=colour, lw=0.8, ls="--")
     ax.set_title("(c) body velocity, robot frame", loc="left", fontsize=10)
     ax.legend(loc="best", fontsize=8)
     ax.grid(True, alpha=0.3)

@@ -120,3 +120,15 @@ def test_every_subcommand_has_help_with_an_example(capsys: pytest.CaptureFixture
     for action in ("show", "check", "example"):
         assert main(["config", action, "--help"]) == 0
         assert "examples:\n  " in capsys.readouterr().out
+
+
+def test_paper_is_the_default_preset(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["config", "show", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["preset"] == "paper"
+    assert data["values"]["friction.mu_max"] == {
+        "value": 0.25,
+        "source": "preset:paper",
+        "unit": data["values"]["friction.mu_max"]["unit"],
+    }
+    assert data["values"]["robot.normal_forces_n"]["value"] == [60.43, 50.63, 55.53]

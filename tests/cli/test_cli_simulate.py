@@ -95,3 +95,13 @@ def test_without_matplotlib_the_csv_is_still_written(
     err = capsys.readouterr().err
     assert "pip install 'omnid[plot]'" in err
     assert f"omnid plot {tmp_path / 'trace.csv'}" in err
+
+
+def test_unwritable_output_is_a_runtime_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    argv = ["simulate", "--preset", "none", "--duration", "0.01", "--out", str(blocker / "sub")]
+    assert main(argv) == 1
+    assert "omnid: error:" in capsys.readouterr().err
