@@ -12,15 +12,14 @@ from omnid.cli import main
 from omnid.config import load_config
 from omnid.trace import TRACE_COLUMNS, read_trace
 
-pytestmark = pytest.mark.usefixtures("physics_sections")
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.fixture(scope="module")
-def paper_run(tmp_path_factory: pytest.TempPathFactory, physics_module: None) -> Path:
-    """One 3 s run of the default robot with the default command (2, 0, 0)."""
+def paper_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """One 3 s run of the paper robot with the default command (2, 0, 0)."""
     out = tmp_path_factory.mktemp("sim")
-    assert main(["simulate", "--preset", "none", "--duration", "3", "--out", str(out)]) == 0
+    assert main(["simulate", "--preset", "paper", "--duration", "3", "--out", str(out)]) == 0
     return out
 
 

@@ -12,13 +12,12 @@ from omnid.offline.metrics import METRIC_COLUMNS, BodyCommand, trace_metrics
 from omnid.offline.sweep_csv import read_sweep_csv
 from omnid.trace import columns_to_rows, read_trace
 
-pytestmark = pytest.mark.usefixtures("physics_sections")
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 BASE = ["--preset", "none", "--duration", "2.5"]
 
 
 @pytest.fixture(scope="module")
-def sweep_dir(tmp_path_factory: pytest.TempPathFactory, physics_module: None) -> Path:
+def sweep_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("sweep")
     argv = ["sweep", *BASE, "--set", "friction.mu_max=0.2:0.4:3", "--set", "robot.mass_kg=15:19:2"]
     assert main([*argv, "--out", str(out)]) == 0
