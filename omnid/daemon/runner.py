@@ -11,11 +11,8 @@ import logging
 import os
 import signal
 import sys
-from importlib import resources
-from pathlib import Path
 from typing import Any
 
-from omnid.config import ConfigError
 from omnid.daemon.clock import new_event_loop
 from omnid.daemon.core import Daemon, DaemonSetup
 from omnid.daemon.params import BusParams, DaemonParams
@@ -71,32 +68,14 @@ def run_daemon(setup: DaemonSetup, stop: asyncio.Event | None = None,
         loop.close()
 
 
-def load_protocol(config: Any) -> tuple[Any, str]:
-    """The protocol of the ``protocol`` config section and its name (the DBC file name).
-
-    Raises ConfigError naming ``protocol.dbc`` when a custom DBC cannot be read.
-    """
-    from omnid.protocol.codec import Protocol
-    from omnid.protocol.roles import ProtocolParams
-
-    params = config.build(ProtocolParams)
-    if not params.dbc:
-        text = resources.files("omnid.protocol").joinpath("omnid.dbc").read_text("utf-8")
-        return Protocol.from_params(params, text, "omnid.dbc"), "omnid.dbc"
-    path = Path(params.dbc).expanduser()
-    try:
-        text = path.read_text("utf-8")
-    except OSError as exc:
-        raise ConfigError(f"protocol.dbc = {params.dbc!r}: cannot read the DBC file ({exc})",
-                          key="protocol.dbc") from exc
-    return Protocol.from_params(params, text, path.name), str(path)
-
-
 def setup_from_config(config: Any, **extra: Any) -> DaemonSetup:
     """A :class:`DaemonSetup` from a loaded config; ``extra`` sets the other fields."""
     from omnid.nodes import FirmwareParams
+    from omnid.protocol import ProtocolParams, load_protocol
 
-    protocol, name = load_protocol(config)
+    params = config.build(ProtocolParams)
+    protocol = load_protocol(params)
+    name = params.dbc or "omnid.dbc"
     return DaemonSetup(
         bus=config.build(BusParams), daemon=config.build(DaemonParams),
         robot=config.robot_params(), firmware=config.build(FirmwareParams),
