@@ -79,8 +79,9 @@ from omnid.physics.layout import (
 
 FREE, SPEED, BRAKE = 0, 1, 2
 #: rows of the (NWK, 3) per-wheel scratch array
-K_F, K_SEC, K_TNET, K_DAMP, K_EFF, K_CUR, K_VOLT, K_LIM, K_ROLL, K_RES = range(10)
-NWK = 10
+(K_F, K_SEC, K_TNET, K_DAMP, K_EFF, K_CUR, K_VOLT, K_LIM, K_ROLL, K_RES, K_ALPHA,
+ K_BETA) = range(12)
+NWK = 12
 #: layout of the ODE state vector used by :func:`derivative`
 NY = 15
 
@@ -209,20 +210,16 @@ def _update_loads(p, s):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, inline='always')
-def substep(p, s, mode, opened, wk, h, limited):  # type: ignore[no-untyped-def]
-    """Advance one robot by ``h`` seconds, linearly implicit in the slip and motor damping.
+def _implicit(p, wk, h, fx, fy, mz):  # type: ignore[no-untyped-def]
+    """Backward-Euler velocity increments (d_vx, d_vy, d_omega) with frozen secants.
 
-    The friction secants and motor damping enter a backward-Euler step whose motor unknowns
-    are eliminated, leaving a 3x3 SPD system for the body velocity; the omega x v term is an
-    exact rotation of the body velocity, so it never creates kinetic energy.
+    Motor unknowns are eliminated per wheel (dw = alpha + beta a . dq, kept in ``wk``),
+    leaving a 3x3 SPD system for the body velocity increment dq.
     """
-    _update_loads(p, s)
-    fx, fy, mz = terms(p, s, mode, opened, wk)
-    m = p[P_MASS]
     jm = p[P_JM]
     rho = p[P_RADIUS] / p[P_RATIO]
     r = p[P_DIST]
-    a00, a01, a02, a11, a12, a22 = m, 0.0, 0.0, m, 0.0, p[P_INERTIA]
+    a00, a01, a02, a11, a12, a22 = p[P_MASS], 0.0, 0.0, p[P_MASS], 0.0, p[P_INERTIA]
     b0, b1, b2 = fx, fy, mz
     for j in range(3):
         ax, ay = p[P_ETX + j], p[P_ETY + j]
@@ -230,8 +227,8 @@ def substep(p, s, mode, opened, wk, h, limited):  # type: ignore[no-untyped-def]
         damp = jm + h * wk[K_DAMP, j]
         den = damp + h * wk[K_EFF, j] * rho * rho * k
         alpha = h * wk[K_TNET, j] / den
-        wk[K_TNET, j] = alpha
-        wk[K_DAMP, j] = h * wk[K_EFF, j] * rho * k / den
+        wk[K_ALPHA, j] = alpha
+        wk[K_BETA, j] = h * wk[K_EFF, j] * rho * k / den
         g = h * k * damp / den
         kr = h * wk[K_ROLL, j]
         a00 += g * ax * ax + kr * ay * ay
@@ -244,7 +241,68 @@ def substep(p, s, mode, opened, wk, h, limited):  # type: ignore[no-untyped-def]
         b0 += q * ax
         b1 += q * ay
         b2 += q * r
-    d0, d1, d2 = _solve3(a00, a01, a02, a11, a12, a22, h * b0, h * b1, h * b2)
+    return _solve3(a00, a01, a02, a11, a12, a22, h * b0, h * b1, h * b2)
+
+
+@njit(cache=True, inline='always')
+def _cap_traction(p, s, wk, d0, d1, d2):  # type: ignore[no-untyped-def]
+    """Freeze at +-mu_max N the traction of wheels whose linearised force would exceed it.
+
+    Returns the change of (Fx, Fy, Mz) and whether any wheel was capped.
+    """
+    rho = p[P_RADIUS] / p[P_RATIO]
+    r = p[P_DIST]
+    dfx, dfy, dmz = 0.0, 0.0, 0.0
+    capped = False
+    for j in range(3):
+        ax, ay = p[P_ETX + j], p[P_ETY + j]
+        k = wk[K_SEC, j]
+        if k == 0.0:
+            continue
+        dq = ax * d0 + ay * d1 + r * d2
+        w = s[W_MOTOR + j] + wk[K_ALPHA, j] + wk[K_BETA, j] * dq
+        vs = rho * w - (ax * (s[VX] + d0) + ay * (s[VY] + d1) + r * (s[OMEGA] + d2))
+        cap = p[P_MU] * s[W_NORMAL + j]
+        if abs(k * vs) > cap:
+            df = (cap if vs > 0.0 else -cap) - wk[K_F, j]
+            wk[K_F, j] += df
+            wk[K_SEC, j] = 0.0
+            wk[K_TNET, j] -= wk[K_EFF, j] * rho * df
+            dfx += df * ax
+            dfy += df * ay
+            dmz += df * r
+            capped = True
+    return dfx, dfy, dmz, capped
+
+
+@njit(cache=True, inline='always')
+def substep(p, s, mode, opened, wk, h, limited):  # type: ignore[no-untyped-def]
+    """Advance one robot by ``h`` seconds, linearly implicit in the slip and motor damping.
+
+    Friction secants and motor damping enter a backward-Euler step (:func:`_implicit`);
+    a wheel whose linearised traction would pass mu_max N is held at that limit and the
+    step solved again. The omega x v term is an exact rotation of the body velocity, so it
+    never creates kinetic energy.
+    """
+    _update_loads(p, s)
+    fx, fy, mz = terms(p, s, mode, opened, wk)
+    d0, d1, d2 = _implicit(p, wk, h, fx, fy, mz)
+    for _ in range(3):
+        dfx, dfy, dmz, capped = _cap_traction(p, s, wk, d0, d1, d2)
+        if not capped:
+            break
+        fx += dfx
+        fy += dfy
+        mz += dmz
+        d0, d1, d2 = _implicit(p, wk, h, fx, fy, mz)
+    _commit(p, s, wk, h, d0, d1, d2, limited)
+    s[FX], s[FY] = fx, fy
+
+
+@njit(cache=True, inline='always')
+def _commit(p, s, wk, h, d0, d1, d2, limited):  # type: ignore[no-untyped-def]
+    """Apply the velocity increments; integrate pose, motor angles and winding temperature."""
+    r = p[P_DIST]
     om = s[OMEGA] + d2
     vx = s[VX] + d0
     vy = s[VY] + d1
@@ -259,10 +317,9 @@ def substep(p, s, mode, opened, wk, h, limited):  # type: ignore[no-untyped-def]
     s[X] += h * (ch * s[VX] - sh * s[VY])
     s[Y] += h * (sh * s[VX] + ch * s[VY])
     s[HEADING] += h * om
-    s[FX], s[FY] = fx, fy
     for j in range(3):
         ax, ay = p[P_ETX + j], p[P_ETY + j]
-        w = s[W_MOTOR + j] + wk[K_TNET, j] + wk[K_DAMP, j] * (ax * d0 + ay * d1 + r * d2)
+        w = s[W_MOTOR + j] + wk[K_ALPHA, j] + wk[K_BETA, j] * (ax * d0 + ay * d1 + r * d2)
         s[W_MOTOR + j] = w
         s[W_ANGLE + j] += h * w
         i = wk[K_CUR, j]

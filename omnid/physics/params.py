@@ -292,8 +292,9 @@ class SimulationParams:
     """Section ``simulation``: integrator substeps and the noise seed."""
 
     substeps: int = param(
-        4, unit="-", ge=1, le=1000,
-        doc="integrator substeps per controller period (4 = 0.25 ms at 1 kHz)",
+        2, unit="-", ge=1, le=1000,
+        doc="integrator substeps per controller period (2 = 0.5 ms at 1 kHz; the slip "
+        "coupling is semi-implicit, so the step need not resolve the slip time constant)",
     )
     seed: int = param(0, unit="-", ge=0, le=2**62, doc="seed of the encoder-noise generator")
 

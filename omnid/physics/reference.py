@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from omnid.physics import layout as L
-from omnid.physics.kernel import K_CUR, K_VOLT, NY, control_all, derivative, finish_tick
+from omnid.physics.kernel import K_CUR, K_LIM, K_VOLT, NY, control_all, derivative, finish_tick
 from omnid.physics.robots import Robots
 
 
@@ -59,6 +59,8 @@ def run_reference(
             p, s, mode, robots.encoder_count[0], robots.current_limited[0],
             robots.voltage_saturated[0], robots.ticks,
         )
+        derivative(p, s, mode, opened, wk, y, dy)
+        limited = wk[K_LIM] > 0.0  # current limit at the start or the end of the period
         sol = solve_ivp(fun, (t0, t0 + period), y, method=method, rtol=rtol, atol=atol)
         if not sol.success:
             raise RuntimeError(f"solve_ivp failed at t = {t0:.4f} s: {sol.message}")
@@ -66,6 +68,7 @@ def run_reference(
         derivative(p, s, mode, opened, wk, y, dy)  # writes y back into the state row
         s[L.W_CUR : L.W_CUR + 3] = wk[K_CUR]
         s[L.W_VOLT : L.W_VOLT + 3] = wk[K_VOLT]
+        robots.current_limited[0] = limited | (wk[K_LIM] > 0.0)
         finish_tick(p, s, robots.encoder_stuck[0], robots.encoder_count[0])
         robots._tick += 1
         out[k] = y

@@ -83,7 +83,8 @@ class RobotParams:
             part: Any = getattr(self, name)
             if type(part) is not cls:
                 raise ParameterError(name, part, f"a {cls.__name__}")
-            part.validate()
+            section: Any = part
+            section.validate()
         self._check_loads()
 
     def _check_loads(self) -> None:
