@@ -76,7 +76,8 @@ def _check_number(key: str, value: object, f: dataclasses.Field[Any], whole: obj
     m = f.metadata
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ParameterError(key, whole, allowed_text(f))
-    if isinstance(f.default, int) and not isinstance(f.default, bool) and not isinstance(value, int):
+    integer_field = isinstance(f.default, int) and not isinstance(f.default, bool)
+    if integer_field and not isinstance(value, int):
         raise ParameterError(key, whole, allowed_text(f))
     if not math.isfinite(value):
         raise ParameterError(key, whole, allowed_text(f))
