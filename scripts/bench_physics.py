@@ -84,7 +84,11 @@ def bench_batch(sizes: tuple[int, ...], repeats: int) -> None:
         ticks = max(20, min(5000, int(2e6 / n)))
         r = _robots(n)
         r.tick(1)
-        wall = _median_time(lambda r=r, ticks=ticks: r.tick(ticks), repeats)
+
+        def run(r: Robots = r, ticks: int = ticks) -> None:
+            r.tick(ticks)
+
+        wall = _median_time(run, repeats)
         rate = n * ticks * r.period_s / wall
         print(f"batch N = {n:6d}, tick({ticks:4d})            : {rate:9.0f} robot-s/s")
 
