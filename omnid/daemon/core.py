@@ -96,14 +96,20 @@ class Daemon:
         if p.lockstep and self.sync_key is None:
             raise ParameterError("daemon.lockstep", True, "false: the protocol maps no Sync frame")
         self.jitter = JitterStats(setup.firmware.feedback_period_s / p.time_scale, p.jitter_window)
+        # realtime: a virtual bus is read once per tick (see BusTransport.poll), not by a thread
         self.transport = BusTransport(setup.spec, p, self.counters, self.faults, self._on_frame,
-                                      self._on_bus_state, setup.bus_factory)
+                                      self._on_bus_state, setup.bus_factory,
+                                      poll_rx=not p.lockstep)
         self.notifier: Notifier = setup.notifier or SdNotifier(None)
+        self._watchdog = self.notifier.watchdog_interval_s is not None
         self.services = list(setup.services)
         self._loop: asyncio.AbstractEventLoop | None = None
         self._ready = False
         self._overrun_log = RateLimiter(p.overrun_log_interval_s)
         self._wall_start_s = 0.0
+        self._deadline_s = 0.0
+        self._tick_handle: asyncio.TimerHandle | None = None
+        self._tick_failed: asyncio.Future[None] | None = None
 
     # -- lifecycle ---------------------------------------------------------------------------
 
@@ -196,25 +202,54 @@ class Daemon:
             await self._realtime(stop)
 
     async def _realtime(self, stop: asyncio.Event) -> None:
-        """Tick against absolute deadlines; after an overrun skip to the next deadline."""
+        """Tick against absolute deadlines until ``stop``; a failing tick ends the daemon.
+
+        Each tick is a plain ``call_at`` callback (:meth:`_tick`): one loop iteration and one
+        wake-up per tick, no task switch or future in between.
+        """
         loop = asyncio.get_running_loop()
-        period = self.wall_tick_s
-        catchup = self.params.max_catchup_ticks
-        deadline = loop.time() + period
-        while not stop.is_set():
-            delay = deadline - loop.time()
-            if delay > 0.0:
-                await asyncio.sleep(delay)
+        failed: asyncio.Future[None] = loop.create_future()
+        self._tick_failed = failed
+        self._deadline_s = loop.time() + self.wall_tick_s
+        self._tick_handle = loop.call_at(self._deadline_s, self._tick)
+        stopped = loop.create_task(stop.wait())
+        try:
+            await asyncio.wait((stopped, failed), return_when=asyncio.FIRST_COMPLETED)
+        finally:
+            if self._tick_handle is not None:
+                self._tick_handle.cancel()
+            stopped.cancel()
+        if failed.done():
+            raise failed.exception() or RuntimeError("control tick failed")
+
+    def _tick(self) -> None:
+        """One realtime tick; after an overrun skip to the next deadline (never drift)."""
+        assert self._loop is not None
+        loop = self._loop
+        try:
             now = loop.time()
+            period = self.wall_tick_s
+            deadline = self._deadline_s
             behind = int((now - deadline) / period)
+            self.transport.poll()  # frames received since the last tick, before it uses them
             if behind > 0:
+                catchup = self.params.max_catchup_ticks
                 self._overrun(behind, now, catchup)
                 deadline += behind * period
-            self.robots.tick(count=1 + min(behind, catchup))
+                self.robots.tick(1 + min(behind, catchup))
+            else:
+                self.robots.tick()
             self._after_tick(self.bank.on_tick(self.robots.t_s))
             self.counters.inc("ticks")
-            self.notifier.watchdog_if_due(now)
-            deadline += period
+            if self._watchdog:
+                self.notifier.watchdog_if_due(now)
+        except Exception as exc:
+            failed = self._tick_failed
+            if failed is not None and not failed.done():
+                failed.set_exception(exc)
+            return
+        self._deadline_s = deadline = deadline + period
+        self._tick_handle = loop.call_at(deadline, self._tick)
 
     def _overrun(self, behind: int, now: float, catchup: int) -> None:
         c = self.counters
@@ -249,18 +284,20 @@ class Daemon:
     def _after_tick(self, frames: list[CanFrame]) -> None:
         """Send a tick's frames, measure feedback jitter, hand out events, run services."""
         if frames:
-            if not self.params.lockstep and _frame_key(frames[0]) in self.feedback_keys:
+            first = frames[0]
+            if not self.params.lockstep and (first.can_id, first.is_extended) in self.feedback_keys:
                 assert self._loop is not None
                 self.jitter.mark(self._loop.time())
                 if not self._ready:
                     self._mark_ready()
-            send = self.transport.send
-            for frame in frames:
-                send(frame)
+            self.transport.send_many(frames)
+        if self.bank.has_events():
+            for event in self.bank.drain_events():
+                log.debug("node event %s", event)
+                self.events.emit(event)
+        if not self.services:
+            return
         t_s = self.robots.t_s
-        for event in self.bank.drain_events():
-            log.debug("node event %s", event)
-            self.events.emit(event)
         for svc in self.services:
             try:
                 svc.after_tick(t_s)

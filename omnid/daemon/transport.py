@@ -2,10 +2,13 @@
 
 ``can.Message`` exists only here: frames cross into the daemon as :class:`CanFrame`.
 Receive is bounded: buses with a file descriptor are read from the event loop with at most
-``rx_batch_frames`` per wake-up (the kernel socket buffer is the bound); others (``virtual``,
-most USB adapters) are read by one thread into a buffer of ``rx_queue_frames``, and frames
-beyond it are dropped and counted. Sends never block: ENOBUFS / "Transmit buffer full" puts the
-frame in a bounded backlog retried with doubling delays, dropped (counted) after ``tx_retries``.
+``rx_batch_frames`` per wake-up (the kernel socket buffer is the bound). The in-process
+``virtual`` bus is polled by the owner's :meth:`BusTransport.poll` (once per control tick) when
+``poll_rx`` is set: no thread, no cross-thread wake-up per frame. Other buses (most USB
+adapters, ``virtual`` without ``poll_rx``) are read by one thread into a buffer of
+``rx_queue_frames``. Frames beyond ``rx_queue_frames`` are dropped and counted. Sends never
+block: ENOBUFS / "Transmit buffer full" puts the frame in a bounded backlog retried with
+doubling delays, dropped (counted) after ``tx_retries``.
 """
 
 from __future__ import annotations
@@ -20,17 +23,20 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import can
+from can.interfaces.virtual import VirtualBus
 
 from omnid.daemon.params import DaemonParams
 from omnid.daemon.services import FaultKnobs
 from omnid.daemon.stats import Counters, RateLimiter
 from omnid.protocol import CanFrame
+from omnid.protocol.fastpath import frame_builder
 
 log = logging.getLogger(__name__)
 
 _TRANSIENT_ERRNOS = {errno.ENOBUFS, errno.EAGAIN, errno.EINTR}
 _TRANSIENT_TEXT = ("buffer full", "one or more recipients", "timed out")
 _READER_POLL_S = 0.05
+_new_frame = frame_builder(CanFrame)  # positional, skips the frozen __init__ (hot path)
 
 
 class BusAttachError(RuntimeError):
@@ -67,12 +73,10 @@ def to_message(frame: CanFrame) -> can.Message:
 
 def from_message(msg: can.Message) -> CanFrame:
     """can.Message -> CanFrame; an RTR frame keeps no data bytes."""
-    data = b"" if msg.is_remote_frame else bytes(msg.data[: msg.dlc] if not msg.is_fd else msg.data)
-    return CanFrame(
-        msg.arbitration_id, data, is_extended=bool(msg.is_extended_id),
-        is_remote=bool(msg.is_remote_frame), is_error=bool(msg.is_error_frame),
-        is_fd=bool(msg.is_fd),
-    )
+    remote, fd = bool(msg.is_remote_frame), bool(msg.is_fd)
+    data = b"" if remote else bytes(msg.data if fd else msg.data[: msg.dlc])
+    return _new_frame(msg.arbitration_id, data, bool(msg.is_extended_id), remote,
+                      bool(msg.is_error_frame), fd)
 
 
 def is_transient(exc: BaseException) -> bool:
@@ -107,6 +111,7 @@ class BusTransport:
         on_frame: Callable[[CanFrame], None],
         on_state: Callable[[str, str], None],
         bus_factory: Callable[[], can.BusABC] | None = None,
+        poll_rx: bool = False,
     ) -> None:
         self.spec = spec
         self.params = params
@@ -115,6 +120,8 @@ class BusTransport:
         self._on_frame = on_frame
         self._on_state = on_state  # (kind "bus_down" | "bus_up", reason)
         self._factory = bus_factory or spec.open
+        self.poll_rx = poll_rx  # the owner calls poll() regularly: read virtual buses there
+        self._polled: VirtualBus | None = None
         self._loop: asyncio.AbstractEventLoop | None = None
         self.bus: can.BusABC | None = None
         self._fd: int | None = None
@@ -159,6 +166,9 @@ class BusTransport:
             self._fd = fd
             self._loop.add_reader(fd, self._on_readable, bus)
             return
+        if self.poll_rx and isinstance(bus, VirtualBus):
+            self._polled = bus
+            return
         self._thread_stop = threading.Event()
         self._thread = threading.Thread(
             target=self._reader, args=(bus, self._thread_stop, self._loop),
@@ -167,15 +177,52 @@ class BusTransport:
         self._thread.start()
 
     def _on_readable(self, bus: can.BusABC) -> None:
-        for _ in range(self.params.rx_batch_frames):
-            try:
+        n = 0
+        try:
+            while n < self.params.rx_batch_frames:
                 msg = bus.recv(0.0)
-            except (can.CanError, OSError) as exc:
-                self._failed(bus, exc)
-                return
-            if msg is None:
-                return
-            self._deliver(msg)
+                if msg is None:
+                    break
+                n += 1
+                self._deliver(msg)
+        except (can.CanError, OSError) as exc:
+            self._failed(bus, exc)
+        finally:
+            if n:
+                self.counters.inc("rx_frames", n)
+
+    @property
+    def polling(self) -> bool:
+        """Whether received frames wait for :meth:`poll` (a polled ``virtual`` bus)."""
+        return self._polled is not None
+
+    def poll(self) -> None:
+        """Handle the frames a polled bus holds: at most ``rx_batch_frames`` now, the rest on
+        the next call; beyond ``rx_queue_frames`` waiting, the oldest are dropped and counted."""
+        bus = self._polled
+        if bus is None:
+            return
+        pending = bus.queue.qsize()
+        if not pending:
+            return
+        n = 0
+        p = self.params
+        try:
+            excess = pending - min(pending, p.rx_batch_frames) - p.rx_queue_frames
+            for _ in range(excess):
+                bus.recv(0.0)
+                self._rx_overflow += 1
+            while n < p.rx_batch_frames:
+                msg = bus.recv(0.0)
+                if msg is None:
+                    break
+                n += 1
+                self._deliver(msg)
+        except (can.CanError, OSError) as exc:
+            self._failed(bus, exc)
+        finally:
+            if n:
+                self.counters.inc("rx_frames", n)
 
     def _reader(
         self, bus: can.BusABC, stop: threading.Event, loop: asyncio.AbstractEventLoop
@@ -204,16 +251,18 @@ class BusTransport:
     def _drain(self) -> None:
         self._wake_pending = False
         rxq = self._rxq
-        for _ in range(self.params.rx_batch_frames):
-            if not rxq:
-                return
+        n = 0
+        while rxq and n < self.params.rx_batch_frames:
+            n += 1
             self._deliver(rxq.popleft())
+        if n:
+            self.counters.inc("rx_frames", n)
         if rxq and not self._wake_pending and self._loop is not None:
             self._wake_pending = True
             self._loop.call_soon(self._drain)
 
     def _deliver(self, msg: can.Message) -> None:
-        self.counters.inc("rx_frames")
+        """Convert and hand on one received frame (the caller counts ``rx_frames``)."""
         try:
             frame = from_message(msg)
         except (ValueError, TypeError):
@@ -243,6 +292,26 @@ class BusTransport:
         return self._rx_overflow
 
     # -- send --------------------------------------------------------------------------------
+
+    def send_many(self, frames: list[CanFrame]) -> None:
+        """Send a tick's frames in order, as :meth:`send` each; one fast pass while all is well
+        (bus attached, no backlog or fault knobs), the careful path from the first error on."""
+        bus = self.bus
+        if bus is None or self._backlog or self._down_logged or self.faults.active:
+            for frame in frames:
+                self.send(frame)
+            return
+        sent = 0
+        try:
+            for frame in frames:
+                bus.send(to_message(frame), timeout=0.0)
+                sent += 1
+        except Exception:  # sorted out by the careful path, which sends this frame again
+            for frame in frames[sent:]:
+                self.send(frame)
+        finally:
+            if sent:
+                self.counters.inc("tx_frames", sent)
 
     def send(self, frame: CanFrame) -> None:
         """Send without blocking: now, or after the backlog, or dropped and counted."""
@@ -354,6 +423,7 @@ class BusTransport:
             self._fd = None
         self._thread_stop.set()
         self._thread = None
+        self._polled = None
         if bus is not None:
             try:
                 bus.shutdown()

@@ -71,6 +71,10 @@ class NodeBank:
             self._counts["events_dropped"] += 1
         self._events.append(FirmwareEvent(t_s, node, kind, detail))
 
+    def has_events(self) -> bool:
+        """Whether :meth:`drain_events` has anything (cheap; checked every tick)."""
+        return bool(self._events)
+
     def drain_events(self) -> list[FirmwareEvent]:
         """Events since the last call, oldest first (a bounded queue; overflow is counted)."""
         out = list(self._events)
