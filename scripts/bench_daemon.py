@@ -4,10 +4,17 @@
 Two phases side by side, each with a fresh daemon at default rates for ``--seconds`` (10 s):
 without foreign traffic, and with a flood of ``--flood-fps`` (8,000) foreign frames/s (a full
 1 Mbit/s bus). The daemon runs in this process (``virtual`` is in-process only) on its own
-thread and precise event loop; the host side runs on other threads.
+thread and precise event loop; the host side runs on other threads and is kept light: its
+receiver polls every 5 ms rather than blocking, so daemon sends do not wake it (timing uses the
+bus's send timestamps). A third column, "floor", is an empty 1 kHz tick on the same kind of
+event loop: what this machine charges for waking up 1000 times a second.
 
 Figures:
-- CPU: CPU time of the daemon's threads (control loop + bus reader) / wall time, % of one core.
+- CPU: per-thread CPU clocks (``pthread_getcpuclockid``) of the daemon's threads only (event
+  loop thread + bus reader thread, if any) over wall time, % of one core. The host's threads
+  (receiver, flood sender, main) are shown on their own row. Each daemon send to the virtual bus
+  copies the frame for the host (``deepcopy``) on the daemon's thread: that bus cost is included.
+- Wake-up lateness (floor only): loop time at the start of a tick minus its deadline.
 - Jitter: |interval - 1 ms| between consecutive feedback sends, daemon side (send instant) and
   host side (the virtual bus's send timestamps of MC1_Feedback).
 - Command-to-effect latency: every 100 ms the host flips node 1's set speed between +1000 and
@@ -35,11 +42,12 @@ import can
 import numpy as np
 
 from omnid.config import load_config, sections
-from omnid.daemon.clock import new_event_loop
+from omnid.daemon.clock import new_event_loop, set_realtime_priority
 from omnid.daemon.core import Daemon
 from omnid.daemon.runner import setup_from_config
 
 FLIP_PERIOD_S = 0.1
+RX_POLL_S = 0.005
 SPEED_RPM = 1000.0
 
 
@@ -51,9 +59,23 @@ def _config(channel: str, rt_priority: int) -> Any:
         sections.SECTIONS[:0] = [(s, c) for s, c in PHYSICS_SECTIONS if c not in known]
     except ImportError:
         pass
+    # the window holds the whole run (percentiles are taken once, at the end: the status
+    # loop computes none with no notify socket and no debug log)
     sets = ['bus.interface="virtual"', f'bus.channel="{channel}"', "daemon.jitter_window=100000",
             f"daemon.rt_priority={rt_priority}"]
     return load_config(preset=None, files=[], env={}, sets=sets)
+
+
+def _thread_cpu_s(names: tuple[str, ...]) -> float:
+    total = 0.0
+    for t in threading.enumerate():
+        if t.name in names and t.ident is not None and t.is_alive():
+            total += time.clock_gettime(time.pthread_getcpuclockid(t.ident))
+    return total
+
+
+DAEMON_THREADS = ("bench-daemon", "omnid-can-rx")
+HOST_THREADS = ("MainThread", "bench-rx", "bench-flood")
 
 
 class DaemonThread:
@@ -81,12 +103,8 @@ class DaemonThread:
             time.sleep(0.01)
 
     def cpu_s(self) -> float:
-        threads = [self.thread] + [t for t in threading.enumerate() if t.name == "omnid-can-rx"]
-        total = 0.0
-        for t in threads:
-            if t.ident is not None and t.is_alive():
-                total += time.clock_gettime(time.pthread_getcpuclockid(t.ident))
-        return total
+        """CPU seconds of the daemon's threads so far."""
+        return _thread_cpu_s(DAEMON_THREADS)
 
     def stop(self) -> dict[str, float]:
         assert self._loop is not None and self._stop is not None
@@ -116,10 +134,17 @@ class Host:
             t.start()
 
     def _receive(self) -> None:
+        # Polls every RX_POLL_S instead of blocking in recv(): a blocked receiver makes every
+        # daemon send wake this thread and hand the GIL over (a cost of the in-process bus and
+        # of sharing one interpreter, not of the daemon). Timing uses the send timestamps that
+        # the virtual bus stamps, so polling changes no figure.
+        recv = self.bus.recv
         while self.running:
-            msg = self.bus.recv(0.05)
-            if msg is not None and msg.arbitration_id == 0x181:
-                self.feedback.append((msg.timestamp, struct.unpack_from("<h", msg.data, 6)[0]))
+            time.sleep(RX_POLL_S)
+            while (msg := recv(0.0)) is not None:
+                if msg.arbitration_id == 0x181:
+                    self.feedback.append((msg.timestamp,
+                                          struct.unpack_from("<h", msg.data, 6)[0]))
 
     def _flood(self) -> None:
         rng = random.Random(7)
@@ -183,7 +208,7 @@ def phase(seconds: float, flood_fps: int, rt_priority: int, tag: str) -> dict[st
     host = Host(channel, flood_fps)
     host.start()
     time.sleep(0.5)  # settle
-    cpu0, wall0 = d.cpu_s(), time.monotonic()
+    cpu0, host0, wall0 = d.cpu_s(), _thread_cpu_s(HOST_THREADS), time.monotonic()
     n_fb0 = len(host.feedback)
     counter, t_next = 0, time.monotonic()
     while time.monotonic() - wall0 < seconds:
@@ -191,7 +216,8 @@ def phase(seconds: float, flood_fps: int, rt_priority: int, tag: str) -> dict[st
         counter += 1
         t_next += FLIP_PERIOD_S
         time.sleep(max(0.0, t_next - time.monotonic()))
-    cpu = (d.cpu_s() - cpu0) / (time.monotonic() - wall0)
+    wall = time.monotonic() - wall0
+    cpu, host_cpu = (d.cpu_s() - cpu0) / wall, (_thread_cpu_s(HOST_THREADS) - host0) / wall
     host_fb = np.array([t for t, _ in host.feedback[n_fb0:]])
     host.close()  # the flood stops before the daemon, so every flood frame is accounted for
     time.sleep(0.2)
@@ -200,7 +226,7 @@ def phase(seconds: float, flood_fps: int, rt_priority: int, tag: str) -> dict[st
     host_jit = np.abs(np.diff(host_fb) - 0.001) * 1e6
     lat_ms = np.array(lat) * 1e3 if lat else np.array([np.nan])
     return {
-        "cpu_pct": cpu * 100.0,
+        "cpu_pct": cpu * 100.0, "host_cpu_pct": host_cpu * 100.0,
         "jit_p50": counters["jitter_p50_us"], "jit_p99": counters["jitter_p99_us"],
         "jit_max": counters["jitter_max_us"],
         "host_p50": float(np.percentile(host_jit, 50)),
@@ -215,6 +241,44 @@ def phase(seconds: float, flood_fps: int, rt_priority: int, tag: str) -> dict[st
     }
 
 
+def floor(seconds: float, rt_priority: int) -> dict[str, float]:
+    """An empty 1 kHz ``call_at`` tick on the daemon's kind of loop: CPU, lateness, jitter."""
+    out: dict[str, float] = {}
+
+    def main() -> None:
+        loop = new_event_loop(True)
+        set_realtime_priority(rt_priority)
+        done: asyncio.Future[None] = loop.create_future()
+        late: list[float] = []
+        state = {"deadline": loop.time() + 0.5}  # settle, as the daemon phases do
+
+        def tick() -> None:
+            now = loop.time()
+            late.append(now - state["deadline"])
+            state["deadline"] += 0.001
+            if len(late) < 1000 * seconds:
+                loop.call_at(state["deadline"], tick)
+            elif not done.done():
+                done.set_result(None)
+
+        loop.call_at(state["deadline"], tick)
+        loop.run_until_complete(asyncio.sleep(0.5))
+        cpu0, wall0 = time.thread_time(), time.monotonic()
+        loop.run_until_complete(done)
+        out["cpu_pct"] = 100.0 * (time.thread_time() - cpu0) / (time.monotonic() - wall0)
+        loop.close()
+        lat = np.array(late) * 1e6
+        jit = np.abs(np.diff(lat))  # |interval - 1 ms|, as the daemon's jitter
+        out.update(wake_p50=float(np.percentile(lat, 50)), wake_p99=float(np.percentile(lat, 99)),
+                   jit_p50=float(np.percentile(jit, 50)), jit_p99=float(np.percentile(jit, 99)),
+                   jit_max=float(jit.max()))
+
+    t = threading.Thread(target=main, name="bench-floor")
+    t.start()
+    t.join()
+    return out
+
+
 def pressure() -> str:
     try:
         with open("/proc/pressure/cpu") as f:
@@ -226,6 +290,9 @@ def pressure() -> str:
 
 ROWS: list[tuple[str, Any, str]] = [
     ("daemon CPU, % of one core", "cpu_pct", "{:.1f}"),
+    ("host threads CPU, % (not counted above)", "host_cpu_pct", "{:.1f}"),
+    ("tick wake-up lateness p50, us", "wake_p50", "{:.0f}"),
+    ("tick wake-up lateness p99, us", "wake_p99", "{:.0f}"),
     ("feedback jitter p50, us (daemon)", "jit_p50", "{:.0f}"),
     ("feedback jitter p99, us (daemon)", "jit_p99", "{:.0f}"),
     ("feedback jitter max, us (daemon)", "jit_max", "{:.0f}"),
@@ -243,6 +310,13 @@ ROWS: list[tuple[str, Any, str]] = [
 ]
 
 
+def _cell(r: dict[str, float], key: Any, fmt: str) -> str:
+    keys = key if isinstance(key, tuple) else (key,)
+    if any(k not in r for k in keys):
+        return "-"
+    return fmt.format(*(r[k] for k in keys))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=10.0)
@@ -253,13 +327,15 @@ def main() -> None:
     for tag, fps in (("quiet", 0), ("flood", args.flood_fps)):
         print(f"phase {tag}: {args.seconds:g} s, machine {pressure()}", flush=True)
         results.append(phase(args.seconds, fps, args.rt_priority, tag))
-    print(f"\n{'':38s}{'no flood':>14s}{f'flood {args.flood_fps}/s':>18s}")
+    print(f"phase floor: {args.seconds:g} s, machine {pressure()}", flush=True)
+    results.append(floor(args.seconds, args.rt_priority))
+    heads = ("no flood", f"flood {args.flood_fps}/s", "floor")
+    print(f"\n{'':42s}{heads[0]:>12s}{heads[1]:>14s}{heads[2]:>10s}")
     for label, key, fmt in ROWS:
-        cells = []
-        for r in results:
-            vals = [r[k] for k in key] if isinstance(key, tuple) else [r[key]]
-            cells.append(fmt.format(*vals))
-        print(f"{label:38s}{cells[0]:>14s}{cells[1]:>18s}")
+        cells = [_cell(r, key, fmt) for r in results]
+        print(f"{label:42s}{cells[0]:>12s}{cells[1]:>14s}{cells[2]:>10s}")
+    print("\nCPU: per-thread CPU clocks of the daemon's threads only; floor: an empty 1 kHz tick "
+          "on the same event loop (this machine's wake-up cost).")
 
 
 if __name__ == "__main__":

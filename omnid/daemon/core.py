@@ -110,6 +110,7 @@ class Daemon:
         self._deadline_s = 0.0
         self._tick_handle: asyncio.TimerHandle | None = None
         self._tick_failed: asyncio.Future[None] | None = None
+        self._after_tick_waiter: asyncio.Future[None] | None = None
 
     # -- lifecycle ---------------------------------------------------------------------------
 
@@ -250,6 +251,11 @@ class Daemon:
             return
         self._deadline_s = deadline = deadline + period
         self._tick_handle = loop.call_at(deadline, self._tick)
+        waiter = self._after_tick_waiter
+        if waiter is not None:
+            self._after_tick_waiter = None
+            if not waiter.done():
+                waiter.set_result(None)
 
     def _overrun(self, behind: int, now: float, catchup: int) -> None:
         c = self.counters
@@ -334,17 +340,34 @@ class Daemon:
         return out
 
     async def _status_loop(self, stop: asyncio.Event) -> None:
-        """About once per status interval: STATUS= line (sd_notify) and a debug line."""
+        """About once per status interval: STATUS= line (sd_notify) and a debug line.
+
+        Skipped while neither has a reader (no notify socket, no debug log); otherwise done
+        right after a tick, in the slack before the next one (the percentiles take ~0.1 ms).
+        """
         interval = self.params.status_interval_s
         last = self.snapshot()
         while not stop.is_set():
             with contextlib.suppress(TimeoutError):
                 await asyncio.wait_for(stop.wait(), interval)
+            if getattr(self.notifier, "enabled", True) is False and not log.isEnabledFor(
+                    logging.DEBUG):
+                continue
+            await self._tick_done()
             now = self.snapshot()
             text = self.status_text(last, now, interval)
             last = now
             self.notifier.status(text)
             log.debug("%s", text)
+
+    async def _tick_done(self) -> None:
+        """Return right after the next realtime tick (at once in lockstep or when stopped)."""
+        if self.params.lockstep or self._tick_handle is None or self._loop is None:
+            return
+        if self._after_tick_waiter is None:
+            self._after_tick_waiter = self._loop.create_future()
+        with contextlib.suppress(TimeoutError):
+            await asyncio.wait_for(asyncio.shield(self._after_tick_waiter), 0.1)
 
     def status_text(self, last: dict[str, float], now: dict[str, float], dt_s: float) -> str:
         """``t 12.0 s, tick 1000/s, rx 10/s, tx 3300/s, jitter p99 40 us, ...``."""

@@ -1,6 +1,7 @@
 """The bus edge: python-can bus attach and re-attach, bounded receive, non-blocking send with retry.
 
-``can.Message`` exists only here: frames cross into the daemon as :class:`CanFrame`.
+``can.Message`` exists only here and in :mod:`omnid.daemon.busio` (spec, conversion, error
+classification, re-exported here): frames cross into the daemon as :class:`CanFrame`.
 Receive is bounded: buses with a file descriptor are read from the event loop with at most
 ``rx_batch_frames`` per wake-up (the kernel socket buffer is the bound). The in-process
 ``virtual`` bus is polled by the owner's :meth:`BusTransport.poll` (once per control tick) when
@@ -14,89 +15,33 @@ doubling delays, dropped (counted) after ``tx_retries``.
 from __future__ import annotations
 
 import asyncio
-import errno
 import logging
 import threading
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Any
 
 import can
 from can.interfaces.virtual import VirtualBus
 
+from omnid.daemon.busio import (
+    BusAttachError,
+    BusSpec,
+    attach_hint,
+    from_message,
+    is_transient,
+    to_message,
+)
 from omnid.daemon.params import DaemonParams
 from omnid.daemon.services import FaultKnobs
 from omnid.daemon.stats import Counters, RateLimiter
 from omnid.protocol import CanFrame
-from omnid.protocol.fastpath import frame_builder
+
+__all__ = ["BusAttachError", "BusSpec", "BusTransport", "attach_hint", "from_message",
+           "is_transient", "to_message"]
 
 log = logging.getLogger(__name__)
 
-_TRANSIENT_ERRNOS = {errno.ENOBUFS, errno.EAGAIN, errno.EINTR}
-_TRANSIENT_TEXT = ("buffer full", "one or more recipients", "timed out")
 _READER_POLL_S = 0.05
-_new_frame = frame_builder(CanFrame)  # positional, skips the frozen __init__ (hot path)
-
-
-class BusAttachError(RuntimeError):
-    """The bus could not be opened at start; the message names the fix."""
-
-
-@dataclass(frozen=True)
-class BusSpec:
-    """Arguments of ``can.Bus``; ``kwargs`` are passed through (``--bus-arg key=value``)."""
-
-    interface: str
-    channel: str
-    kwargs: dict[str, object] = field(default_factory=dict)
-
-    def open(self) -> can.BusABC:
-        """Open the bus (raises whatever python-can raises)."""
-        extra: dict[str, Any] = dict(self.kwargs)
-        return can.Bus(interface=self.interface, channel=self.channel, **extra)
-
-    def describe(self) -> str:
-        """``socketcan:vcan0`` plus extra arguments."""
-        extra = "".join(f" {k}={v!r}" for k, v in self.kwargs.items())
-        return f"{self.interface}:{self.channel}{extra}"
-
-
-def to_message(frame: CanFrame) -> can.Message:
-    """CanFrame -> can.Message (``is_extended_id`` always explicit)."""
-    return can.Message(
-        arbitration_id=frame.can_id, data=frame.data, dlc=len(frame.data),
-        is_extended_id=frame.is_extended, is_remote_frame=frame.is_remote,
-        is_error_frame=frame.is_error, is_fd=frame.is_fd, check=False,
-    )
-
-
-def from_message(msg: can.Message) -> CanFrame:
-    """can.Message -> CanFrame; an RTR frame keeps no data bytes."""
-    remote, fd = bool(msg.is_remote_frame), bool(msg.is_fd)
-    data = b"" if remote else bytes(msg.data if fd else msg.data[: msg.dlc])
-    return _new_frame(msg.arbitration_id, data, bool(msg.is_extended_id), remote,
-                      bool(msg.is_error_frame), fd)
-
-
-def is_transient(exc: BaseException) -> bool:
-    """Whether a send error means "try again shortly" (ENOBUFS, a full transmit buffer)."""
-    code = getattr(exc, "error_code", None) or getattr(exc, "errno", None)
-    if code in _TRANSIENT_ERRNOS:
-        return True
-    text = str(exc).lower()
-    return isinstance(exc, can.CanOperationError) and any(t in text for t in _TRANSIENT_TEXT)
-
-
-def attach_hint(spec: BusSpec, exc: BaseException) -> str:
-    """The message of a failed first attach, naming the fix."""
-    if spec.interface == "socketcan":
-        return (
-            f"cannot open SocketCAN interface {spec.channel!r} ({exc}). Create it with "
-            f"'sudo scripts/setup-vcan {spec.channel}' (vcan), bring it up with "
-            f"'ip link set {spec.channel} up', or choose another bus, e.g. --interface virtual"
-        )
-    return f"cannot open python-can bus {spec.describe()} ({type(exc).__name__}: {exc})"
 
 
 class BusTransport:
@@ -306,12 +251,17 @@ class BusTransport:
             for frame in frames:
                 bus.send(to_message(frame), timeout=0.0)
                 sent += 1
-        except Exception:  # sorted out by the careful path, which sends this frame again
-            for frame in frames[sent:]:
-                self.send(frame)
-        finally:
+        except Exception as exc:
             if sent:
                 self.counters.inc("tx_frames", sent)
+            if not self._send_failed(bus, frames[sent], exc):
+                self._backlog.append(frames[sent])
+                self._schedule_retry()
+            for frame in frames[sent + 1:]:
+                self.send(frame)
+            return
+        if sent:
+            self.counters.inc("tx_frames", sent)
 
     def send(self, frame: CanFrame) -> None:
         """Send without blocking: now, or after the backlog, or dropped and counted."""
@@ -347,22 +297,29 @@ class BusTransport:
             return True
         try:
             bus.send(to_message(frame), timeout=0.0)
-        except (can.CanError, OSError) as exc:
-            if is_transient(exc):
-                self.counters.inc("tx_busy")
-                return False
-            self._failed(bus, exc)
-            return True
-        except (ValueError, TypeError) as exc:
-            self.counters.inc("tx_invalid")
-            log.error("frame %r could not be sent: %s", frame, exc)
-            return True
+        except Exception as exc:
+            return self._send_failed(bus, frame, exc)
         self.counters.inc("tx_frames")
         if self._down_logged:
             self._down_logged = False
             log.warning("CAN bus %s is back; sending again", self.spec.describe())
             self._on_state("bus_up", "sending again")
         return True
+
+    def _send_failed(self, bus: can.BusABC, frame: CanFrame, exc: Exception) -> bool:
+        """Sort out a failed send: False keeps the frame for a retry (transient error); a bus
+        error detaches; an unsendable frame is counted. Anything else is raised."""
+        if isinstance(exc, (can.CanError, OSError)):
+            if is_transient(exc):
+                self.counters.inc("tx_busy")
+                return False
+            self._failed(bus, exc)
+            return True
+        if isinstance(exc, (ValueError, TypeError)):
+            self.counters.inc("tx_invalid")
+            log.error("frame %r could not be sent: %s", frame, exc)
+            return True
+        raise exc
 
     def _schedule_retry(self) -> None:
         if self._loop is None or self._retry_handle is not None:

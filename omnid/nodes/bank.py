@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections import Counter, deque
 from typing import Any, NamedTuple
 
-from omnid.nodes.node import DEFAULT_COUNTER_MODULUS, Node
+from omnid.nodes.node import DEFAULT_COUNTER_MODULUS, EPS_S, Node
 from omnid.nodes.params import FirmwareParams
 from omnid.nodes.state import FaultKind, NodeState
 from omnid.nodes.view import WHEELS, DriveView
@@ -134,18 +134,23 @@ class NodeBank:
             if happened is not None:
                 self._counts[happened] += 1
         out: list[CanFrame] = []
+        t_due = t_s + EPS_S  # a deadline's next_s within this is due (the cheap pre-check)
         if self._tx_feedback:
-            due = [n for n in nodes if n.feedback_due.due(t_s)]
+            due = [n for n in nodes if t_due >= n.feedback_due.next_s and n.feedback_due.due(t_s)]
             if due:
                 counts, speeds, currents = view.feedback_rows()
                 self._encode([n.feedback(counts[n.wheel], speeds[n.wheel], currents[n.wheel])
                               for n in due], out, "tx_feedback")
         if self._tx_status:
-            self._encode([self._status(n) for n in nodes if n.status_due.due(t_s)], out,
-                         "tx_status")
+            due = [n for n in nodes if t_due >= n.status_due.next_s and n.status_due.due(t_s)]
+            if due:
+                self._encode([self._status(n) for n in due], out, "tx_status")
         if self._tx_heartbeat:
-            self._encode([Heartbeat(n.number, int(n.state))
-                          for n in nodes if n.heartbeat_due.due(t_s)], out, "tx_heartbeat")
+            due = [n for n in nodes
+                   if t_due >= n.heartbeat_due.next_s and n.heartbeat_due.due(t_s)]
+            if due:
+                self._encode([Heartbeat(n.number, int(n.state)) for n in due], out,
+                             "tx_heartbeat")
         return out
 
     def _status(self, node: Node) -> Status:

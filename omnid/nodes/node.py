@@ -19,6 +19,7 @@ from omnid.nodes.parameters import (
 from omnid.nodes.params import FirmwareParams
 from omnid.nodes.state import LATCHED_FLAGS, ErrorFlag, NodeEvent, NodeState, next_state
 from omnid.nodes.view import DriveView
+from omnid.protocol.fastpath import frame_builder
 from omnid.protocol.frames import ErrorCode, Feedback, Mode, Op
 
 #: Tolerance of deadline comparisons, s (simulation times are sums of float periods).
@@ -32,6 +33,7 @@ DEFAULT_COUNTER_MODULUS = 256
 EventSink = Callable[[float, int, str, str], None]
 
 _VALID_MODES = frozenset(int(m) for m in Mode)
+_new_feedback = frame_builder(Feedback)  # positional, skips the frozen __init__ (every tick)
 
 
 def wrap_int32(value: int) -> int:
@@ -176,7 +178,7 @@ class Node:
         The caller passes the winding temperature and trip point read once for all nodes.
         """
         self.now_s = t_s
-        state = self.state
+        state = self._state
         if (state is NodeState.ENABLED
                 and t_s - self.last_command_s > self.firmware.command_timeout_s + EPS_S):
             self.timed_out = True
@@ -224,8 +226,8 @@ class Node:
 
     def feedback(self, counts: int, measured_radps: float, current_a: float) -> Feedback:
         """The Feedback frame from the wheel's physics encoder count, measured speed, current."""
-        return Feedback(self.number, wrap_int32(counts - self._encoder_offset),
-                        measured_radps * RADPS_TO_RPM, current_a)
+        return _new_feedback(self.number, wrap_int32(counts - self._encoder_offset),
+                             measured_radps * RADPS_TO_RPM, current_a)
 
     # parameters ---------------------------------------------------------------------------
     def controller_value(self, name: str) -> float:

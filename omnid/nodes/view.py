@@ -21,6 +21,11 @@ class DriveView:
             raise IndexError(f"robot index {index} outside the batch of {count}")
         self.robots = robots
         self.index = index
+        # views of this robot's rows, read every tick (the arrays live as long as ``robots``)
+        self._temps = robots.temperature_c[index]
+        self._counts = robots.encoder_count[index]
+        self._speeds = robots.measured_motor_radps[index]
+        self._currents = robots.current_a[index]
 
     # set points and firmware settings -----------------------------------------------------
     def set_target_motor_radps(self, wheel: int, value: float) -> None:
@@ -115,11 +120,8 @@ class DriveView:
 
     def temperatures_c(self) -> list[float]:
         """Winding temperatures of all wheels at once, degC."""
-        return self.robots.temperature_c[self.index].tolist()  # type: ignore[no-any-return]
+        return self._temps.tolist()  # type: ignore[no-any-return]
 
     def feedback_rows(self) -> tuple[list[int], list[float], list[float]]:
         """Encoder counts, measured speeds (rad/s) and currents (A) of all wheels at once."""
-        i = self.index
-        r = self.robots
-        return (r.encoder_count[i].tolist(), r.measured_motor_radps[i].tolist(),
-                r.current_a[i].tolist())
+        return self._counts.tolist(), self._speeds.tolist(), self._currents.tolist()

@@ -1,0 +1,80 @@
+"""The python-can edge of the bus: bus spec, frame conversion, error classification.
+
+With :mod:`omnid.daemon.transport` the only place where ``can.Message`` exists: frames cross into
+the daemon as :class:`~omnid.protocol.CanFrame`.
+"""
+
+from __future__ import annotations
+
+import errno
+from dataclasses import dataclass, field
+from typing import Any
+
+import can
+
+from omnid.protocol import CanFrame
+from omnid.protocol.fastpath import frame_builder
+
+_TRANSIENT_ERRNOS = {errno.ENOBUFS, errno.EAGAIN, errno.EINTR}
+_TRANSIENT_TEXT = ("buffer full", "one or more recipients", "timed out")
+_new_frame = frame_builder(CanFrame)  # positional, skips the frozen __init__ (hot path)
+
+
+class BusAttachError(RuntimeError):
+    """The bus could not be opened at start; the message names the fix."""
+
+
+@dataclass(frozen=True)
+class BusSpec:
+    """Arguments of ``can.Bus``; ``kwargs`` are passed through (``--bus-arg key=value``)."""
+
+    interface: str
+    channel: str
+    kwargs: dict[str, object] = field(default_factory=dict)
+
+    def open(self) -> can.BusABC:
+        """Open the bus (raises whatever python-can raises)."""
+        extra: dict[str, Any] = dict(self.kwargs)
+        return can.Bus(interface=self.interface, channel=self.channel, **extra)
+
+    def describe(self) -> str:
+        """``socketcan:vcan0`` plus extra arguments."""
+        extra = "".join(f" {k}={v!r}" for k, v in self.kwargs.items())
+        return f"{self.interface}:{self.channel}{extra}"
+
+
+def to_message(frame: CanFrame) -> can.Message:
+    """CanFrame -> can.Message (``is_extended_id`` always explicit)."""
+    return can.Message(
+        arbitration_id=frame.can_id, data=frame.data, dlc=len(frame.data),
+        is_extended_id=frame.is_extended, is_remote_frame=frame.is_remote,
+        is_error_frame=frame.is_error, is_fd=frame.is_fd, check=False,
+    )
+
+
+def from_message(msg: can.Message) -> CanFrame:
+    """can.Message -> CanFrame; an RTR frame keeps no data bytes."""
+    remote, fd = bool(msg.is_remote_frame), bool(msg.is_fd)
+    data = b"" if remote else bytes(msg.data if fd else msg.data[: msg.dlc])
+    return _new_frame(msg.arbitration_id, data, bool(msg.is_extended_id), remote,
+                      bool(msg.is_error_frame), fd)
+
+
+def is_transient(exc: BaseException) -> bool:
+    """Whether a send error means "try again shortly" (ENOBUFS, a full transmit buffer)."""
+    code = getattr(exc, "error_code", None) or getattr(exc, "errno", None)
+    if code in _TRANSIENT_ERRNOS:
+        return True
+    text = str(exc).lower()
+    return isinstance(exc, can.CanOperationError) and any(t in text for t in _TRANSIENT_TEXT)
+
+
+def attach_hint(spec: BusSpec, exc: BaseException) -> str:
+    """The message of a failed first attach, naming the fix."""
+    if spec.interface == "socketcan":
+        return (
+            f"cannot open SocketCAN interface {spec.channel!r} ({exc}). Create it with "
+            f"'sudo scripts/setup-vcan {spec.channel}' (vcan), bring it up with "
+            f"'ip link set {spec.channel} up', or choose another bus, e.g. --interface virtual"
+        )
+    return f"cannot open python-can bus {spec.describe()} ({type(exc).__name__}: {exc})"
