@@ -1,10 +1,12 @@
 """A python-can SocketCAN client run as a second process by the vcan tests.
 
-    python vcan_client.py CHANNEL [--send ID#HEX] [--period S] [--duration S] [--max-frames N]
+    python vcan_client.py CHANNEL [--send ID#HEX] [--counter-byte I] [--period S] [--duration S]
+                                  [--max-frames N]
 
 Opens ``can.Bus(interface="socketcan", channel=CHANNEL)``, prints ``ready``, then for
-``--duration`` seconds sends the ``--send`` frame every ``--period`` seconds (once when no period)
-and records every received frame with its kernel timestamp. At the end it prints one JSON object:
+``--duration`` seconds sends the ``--send`` frame every ``--period`` seconds (once when no period;
+data byte ``--counter-byte``, if given, counts the sends: a rolling counter) and records every
+received frame with its kernel timestamp. At the end it prints one JSON object:
 ``{"sent": n, "send_errors": n, "frames": [[timestamp_s, can_id, is_extended, hexdata], ...]}``.
 """
 
@@ -39,6 +41,8 @@ def run(args: argparse.Namespace) -> dict[str, object]:
         next_send = start if args.send is not None else float("inf")
         while (now := time.monotonic()) < end and len(frames) < args.max_frames:
             if now >= next_send:
+                if args.counter_byte is not None:
+                    args.send.data[args.counter_byte] = sent % 256
                 try:
                     bus.send(args.send, timeout=0.1)
                     sent += 1
@@ -59,6 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("channel")
     parser.add_argument("--send", type=parse_frame)
+    parser.add_argument("--counter-byte", type=int)
     parser.add_argument("--period", type=float, default=0.0)
     parser.add_argument("--duration", type=float, default=5.0)
     parser.add_argument("--max-frames", type=int, default=1_000_000)

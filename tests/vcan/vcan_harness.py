@@ -6,13 +6,16 @@ cantools, so a test sees the bus exactly as a user's own tooling does.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import json
 import os
 import re
+import shlex
 import shutil
 import signal
 import socket
+import struct
 import subprocess
 import sys
 import time
@@ -146,7 +149,10 @@ class Candump:
         """Start candump and return once the kernel lists its receive filter on the interface."""
         before = _raw_receivers(self.iface)
         self._out = self.path.open("wb")
-        self._proc = subprocess.Popen(["candump", "-L", self.iface], stdout=self._out)
+        # -D: keep running while the interface is down; -d: log DROPCOUNT lines on overflow
+        self._proc = subprocess.Popen(
+            ["candump", "-L", "-D", "-d", "-r", str(4 << 20), self.iface], stdout=self._out
+        )
         if before < 0:
             time.sleep(0.5)
         elif not wait_until(lambda: _raw_receivers(self.iface) > before, timeout_s):
@@ -172,6 +178,11 @@ class Candump:
             self._out.close()
             self._out = None
         return read_candump_log(self.path)
+
+
+def shipped_dbc_path() -> contextlib.AbstractContextManager[Path]:
+    """The shipped DBC as a file path (context manager), for command-line tools."""
+    return resources.as_file(resources.files("omnid.protocol").joinpath("omnid.dbc"))
 
 
 @cache
@@ -210,15 +221,44 @@ def decode_frames(frames: Iterable[LoggedFrame]) -> list[Decoded]:
     return out
 
 
-def omnid_executable() -> str:
-    """The ``omnid`` console script of the running venv (falls back to PATH)."""
+def command(node: int, rpm: float, mode: int, counter: int) -> str:
+    """``MCn_Command`` in cansend syntax, laid out by hand from the protocol table.
+
+    >>> command(1, 100.0, 1, 7)
+    '201#E803000001070000'
+    """
+    data = struct.pack("<iBBxx", round(rpm * 10), mode, counter)
+    return f"{0x200 + node:03X}#{data.hex().upper()}"
+
+
+def request(node: int, op: int, index: int, value: float = 0.0) -> str:
+    """``MCn_Request`` in cansend syntax (op 0x40 read, 0x23 write; value float32).
+
+    >>> request(2, 0x23, 0x01, 0.5)
+    '602#230100000000003F'
+    """
+    data = struct.pack("<BBxxf", op, index, value)
+    return f"{0x600 + node:03X}#{data.hex().upper()}"
+
+
+def named(decoded: Iterable[Decoded], name: str) -> list[Decoded]:
+    """The decoded frames of one message name, in order."""
+    return [d for d in decoded if d.name == name]
+
+
+def omnid_command() -> list[str]:
+    """The ``omnid`` command: ``$OMNID_VCAN_COMMAND`` (split like a shell would) if set, else
+    the console script of the running venv, else the one on PATH."""
+    override = os.environ.get("OMNID_VCAN_COMMAND")
+    if override:
+        return shlex.split(override)
     beside = Path(sys.executable).with_name("omnid")
     if beside.exists():
-        return str(beside)
+        return [str(beside)]
     found = shutil.which("omnid")
     if found is None:
         raise RuntimeError("the omnid command is not installed: pip install -e .")
-    return found
+    return [found]
 
 
 class Daemon:
@@ -226,7 +266,7 @@ class Daemon:
 
     def __init__(self, iface: str, args: Sequence[str], log_path: Path) -> None:
         self.iface = iface
-        self.argv = [omnid_executable(), "run", "--channel", iface, *args]
+        self.argv = [*omnid_command(), "run", "--channel", iface, *args]
         self.log_path = log_path
         self._log: IO[bytes] | None = None
         self.proc: subprocess.Popen[bytes] | None = None

@@ -1,0 +1,200 @@
+"""``omnid run`` on a real kernel bus, as candump, cansend, cantools and python-can see it.
+
+Every daemon runs at TIME_SCALE (slow motion): expected wall-clock figures are the simulated
+ones divided by it, and the bounds are generous where the VM's emulated timing shows through.
+"""
+
+from __future__ import annotations
+
+import statistics
+import struct
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+
+import pytest
+from conftest import TIME_SCALE, Robot, settled_feedback, speed_tolerance_rpm, wall_s
+from vcan_harness import (
+    Candump,
+    Client,
+    Decoded,
+    LoggedFrame,
+    cansend,
+    command,
+    decode_frames,
+    named,
+    request,
+    shipped_dbc_path,
+    wait_until,
+)
+
+from omnid.config import load_config
+from omnid.nodes import FirmwareParams
+
+pytestmark = pytest.mark.vcan
+
+FW = FirmwareParams()
+STATE_BOOT, STATE_DISABLED, STATE_ENABLED = 0, 1, 2
+FLAG_TIMEOUT, FLAG_BAD_FRAME = 1 << 1, 1 << 3
+OP_READ, OP_WRITE, OP_READ_OK, OP_WRITE_OK, OP_ERROR = 0x40, 0x23, 0x43, 0x60, 0x80
+INDEX_KP, INDEX_MOTOR_SPEED, INDEX_ERRORS = 0x01, 0x10, 0x20
+
+
+def after(decoded: list[Decoded], t_s: float) -> list[Decoded]:
+    return [d for d in decoded if d.timestamp_s > t_s]
+
+
+def wait_decoded(dump: Candump, name: str, count: int, timeout_s: float = 30.0) -> list[Decoded]:
+    """Wait until ``count`` frames of message ``name`` are in the capture; all of them."""
+    wait_until(lambda: len(named(decode_frames(dump.frames()), name)) >= count, timeout_s, 0.05)
+    found = named(decode_frames(dump.frames()), name)
+    assert len(found) >= count, f"{len(found)} {name} frames within {timeout_s} s, want {count}"
+    return found
+
+
+def float32(x: float) -> float:
+    return float(struct.unpack("<f", struct.pack("<f", x))[0])
+
+
+def test_boot_heartbeats_and_frame_rates(vcan0: str, robot: Callable[..., Robot]) -> None:
+    r = robot(vcan0)
+    time.sleep(wall_s(1.0))
+    decoded = decode_frames(r.dump.stop())
+
+    for node in (1, 2, 3):
+        beats = named(decoded, f"MC{node}_Heartbeat")
+        assert beats[0].signals["State"] == STATE_BOOT  # sent once at boot
+        assert {b.signals["State"] for b in beats[1:]} == {STATE_DISABLED}
+        assert {s.signals["State"] for s in named(decoded, f"MC{node}_Status")} == {STATE_DISABLED}
+    # rates over the steady part of the capture, on the kernel's receive timestamps
+    t0 = named(decoded, "MC1_Feedback")[0].timestamp_s + wall_s(0.2)
+    steady = after(decoded, t0)
+    span_s = steady[-1].timestamp_s - t0
+    for name, period_s in (("Feedback", FW.feedback_period_s), ("Status", FW.status_period_s),
+                           ("Heartbeat", FW.heartbeat_period_s)):
+        for node in (1, 2, 3):
+            rate = len(named(steady, f"MC{node}_{name}")) / span_s
+            assert rate == pytest.approx(TIME_SCALE / period_s, rel=0.15), (name, node, rate)
+
+
+def test_kernel_timestamps_show_the_configured_feedback_period(
+    vcan0: str, robot: Callable[..., Robot]
+) -> None:
+    period_s = 0.01
+    r = robot(vcan0, "--set", f"controller.feedback_period_s={period_s}")
+    time.sleep(wall_s(1.5))
+    stamps = [d.timestamp_s for d in named(decode_frames(r.dump.stop()), "MC1_Feedback")][5:]
+    gaps = [b - a for a, b in zip(stamps, stamps[1:], strict=False)]
+    expected = wall_s(period_s)
+    assert len(gaps) > 50
+    assert statistics.median(gaps) == pytest.approx(expected, rel=0.05)
+    assert (stamps[-1] - stamps[0]) / len(gaps) == pytest.approx(expected, rel=0.05)
+
+
+def test_encoder_progress_matches_commanded_speed(vcan0: str, robot: Callable[..., Robot]) -> None:
+    rpm = 1000.0
+    counts_per_rev = load_config(preset=None, env={}).robot_params().encoder.counts_per_rev
+    r = robot(vcan0)
+    client = Client(vcan0, "--send", command(1, rpm, 1, 0), "--counter-byte", "5",
+                    "--period", f"{wall_s(0.02):.4f}", "--duration", f"{wall_s(1.2):.3f}")
+    summary = client.result(timeout_s=wall_s(1.2) + 60)
+    decoded = decode_frames(r.dump.stop())
+
+    assert summary["sent"] > 40 and summary["send_errors"] == 0
+    settled = settled_feedback(decoded, 1)
+    assert len(settled) > 100
+    first, last = settled[0], settled[-1]
+    counts_per_sim_s = (last.signals["EncoderCount"] - first.signals["EncoderCount"]) / (
+        (last.timestamp_s - first.timestamp_s) * TIME_SCALE)
+    assert counts_per_sim_s == pytest.approx(rpm / 60.0 * counts_per_rev, rel=0.10)
+    assert all(abs(d.signals["ActualSpeed"] - rpm) <= speed_tolerance_rpm(rpm) for d in settled)
+    # the second process saw the same feedback, through python-can and its own socket
+    seen = named(decode_frames(LoggedFrame(t, vcan0, can_id, bytes.fromhex(h), ext)
+                               for t, can_id, ext, h in summary["frames"]), "MC1_Feedback")
+    assert abs(seen[-1].signals["ActualSpeed"] - rpm) <= speed_tolerance_rpm(rpm)
+
+
+def test_command_timeout_disables_and_flags(vcan0: str, robot: Callable[..., Robot]) -> None:
+    r = robot(vcan0)
+    cansend(vcan0, command(1, 500.0, 1, 1))
+    time.sleep(wall_s(3 * FW.command_timeout_s) + 0.5)
+    decoded = decode_frames(r.dump.stop())
+
+    t_cmd = named(decoded, "MC1_Command")[0].timestamp_s
+    status = after(named(decoded, "MC1_Status"), t_cmd)
+    enabled = [s for s in status if s.signals["State"] == STATE_ENABLED]
+    timed_out = [s for s in status if s.signals["State"] == STATE_DISABLED
+                 and s.signals["Errors"] & FLAG_TIMEOUT]
+    assert enabled and timed_out, [s.signals for s in status[:5]]
+    delay_s = timed_out[0].timestamp_s - t_cmd
+    lo = wall_s(FW.command_timeout_s) * 0.9
+    hi = wall_s(FW.command_timeout_s + 2 * FW.status_period_s) * 1.5
+    assert lo <= delay_s <= hi
+    assert enabled[-1].timestamp_s < timed_out[0].timestamp_s
+    # the node no command went to never enabled and never timed out
+    other = named(decoded, "MC2_Status")
+    assert all(s.signals["State"] == STATE_DISABLED and not s.signals["Errors"] & FLAG_TIMEOUT
+               for s in other)
+
+
+def test_parameter_read_and_write(vcan0: str, robot: Callable[..., Robot]) -> None:
+    r = robot(vcan0)
+    cansend(vcan0, request(1, OP_READ, INDEX_KP))
+    first = wait_decoded(r.dump, "MC1_Response", 1)[0].signals
+    assert (first["Op"], first["Index"], first["ErrorCode"]) == (OP_READ_OK, INDEX_KP, 0)
+    kp = float32(first["Value"] * 0.5)
+    assert kp > 0.0
+
+    for frame in (request(1, OP_WRITE, INDEX_KP, kp), request(1, OP_READ, INDEX_KP),
+                  request(1, OP_WRITE, INDEX_MOTOR_SPEED, 1.0), request(1, OP_READ, 0x7E)):
+        cansend(vcan0, frame)
+    cansend(vcan0, request(2, OP_READ, INDEX_KP))
+    replies = [d.signals for d in wait_decoded(r.dump, "MC1_Response", 5)]
+    other = wait_decoded(r.dump, "MC2_Response", 1)[0].signals
+
+    got = [(s["Op"], s["Index"], s["ErrorCode"]) for s in replies[1:]]
+    assert got == [(OP_WRITE_OK, INDEX_KP, 0), (OP_READ_OK, INDEX_KP, 0),
+                   (OP_ERROR, INDEX_MOTOR_SPEED, 2), (OP_ERROR, 0x7E, 1)]
+    assert replies[1]["Value"] == replies[2]["Value"] == kp
+    assert other["Value"] == first["Value"]  # each node keeps its own parameters
+
+
+def test_bad_frame_flag_latches_until_cleared(vcan0: str, robot: Callable[..., Robot]) -> None:
+    r = robot(vcan0)
+    cansend(vcan0, "201#0102")  # MC1_Command with 2 data bytes instead of 8
+    time.sleep(wall_s(5 * FW.status_period_s) + 0.5)
+    cansend(vcan0, request(1, OP_WRITE, INDEX_ERRORS, 0.0))
+    reply = wait_decoded(r.dump, "MC1_Response", 1)[0]
+    time.sleep(wall_s(5 * FW.status_period_s) + 0.5)
+    decoded = decode_frames(r.dump.stop())
+
+    t_bad = next(f.timestamp_s for f in r.dump.frames() if f.can_id == 0x201)
+    assert (reply.signals["Op"], reply.signals["ErrorCode"]) == (OP_WRITE_OK, 0)
+    status = named(decoded, "MC1_Status")
+    before = [s.signals["Errors"] & FLAG_BAD_FRAME for s in status if s.timestamp_s < t_bad]
+    flagged = [s.signals["Errors"] & FLAG_BAD_FRAME for s in status
+               if t_bad + wall_s(2 * FW.status_period_s) < s.timestamp_s < reply.timestamp_s]
+    cleared = [s.signals["Errors"] & FLAG_BAD_FRAME for s in status
+               if s.timestamp_s > reply.timestamp_s + wall_s(2 * FW.status_period_s)]
+    assert before and not any(before)
+    assert len(flagged) >= 3 and all(flagged)  # latched, not a one-status blip
+    assert cleared and not any(cleared)
+    assert not any(s.signals["Errors"] & FLAG_BAD_FRAME for s in named(decoded, "MC2_Status"))
+
+
+def test_cantools_decode_cli_reads_the_capture(vcan0: str, robot: Callable[..., Robot]) -> None:
+    r = robot(vcan0)
+    time.sleep(wall_s(0.3))
+    r.dump.stop()
+    with r.dump.path.open("rb") as log, shipped_dbc_path() as dbc:
+        out = subprocess.run([sys.executable, "-m", "cantools", "decode", "--single-line",
+                              str(dbc)], stdin=log, capture_output=True, text=True, timeout=300)
+    (r.dump.path.parent / "cantools-decode.txt").write_text(out.stdout)
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    for name in ("Feedback", "Status", "Heartbeat"):
+        for node in (1, 2, 3):
+            assert any(f":: MC{node}_{name}(" in line for line in lines), (name, node)
+    assert any("ActualSpeed: 0 rpm" in line for line in lines)
+    assert not any("Unknown frame id" in line for line in lines)
