@@ -13,7 +13,8 @@ Figures:
 - CPU: per-thread CPU clocks (``pthread_getcpuclockid``) of the daemon's threads only (event
   loop thread + bus reader thread, if any) over wall time, % of one core. The host's threads
   (receiver, flood sender, main) are shown on their own row. Each daemon send to the virtual bus
-  copies the frame for the host (``deepcopy``) on the daemon's thread: that bus cost is included.
+  copies the frame for the host (``deepcopy``) on the daemon's thread: that bus cost is included
+  in the total and also shown on its own (thread CPU time inside ``VirtualBus.send``).
 - Wake-up lateness (floor only): loop time at the start of a tick minus its deadline.
 - Jitter: |interval - 1 ms| between consecutive feedback sends, daemon side (send instant) and
   host side (the virtual bus's send timestamps of MC1_Feedback).
@@ -40,6 +41,7 @@ from typing import Any
 
 import can
 import numpy as np
+from can.interfaces.virtual import VirtualBus
 
 from omnid.config import load_config, sections
 from omnid.daemon.clock import new_event_loop, set_realtime_priority
@@ -76,6 +78,21 @@ def _thread_cpu_s(names: tuple[str, ...]) -> float:
 
 DAEMON_THREADS = ("bench-daemon", "omnid-can-rx")
 HOST_THREADS = ("MainThread", "bench-rx", "bench-flood")
+
+
+class TimedVirtualBus(VirtualBus):
+    """The daemon's virtual bus, unchanged, with the thread CPU time spent in ``send`` summed:
+    python-can copies every frame for each receiver (``deepcopy``), a cost of this in-process
+    bus that a SocketCAN send does not have."""
+
+    send_cpu_s = 0.0
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        t0 = time.thread_time()
+        try:
+            super().send(msg, timeout)
+        finally:
+            TimedVirtualBus.send_cpu_s += time.thread_time() - t0
 
 
 class DaemonThread:
@@ -202,13 +219,14 @@ def phase(seconds: float, flood_fps: int, rt_priority: int, tag: str) -> dict[st
     channel = f"bench-{tag}"
     cfg = _config(channel, rt_priority)
     setup = setup_from_config(cfg)
-    setup = replace(setup, services=())
+    setup = replace(setup, services=(), bus_factory=lambda: TimedVirtualBus(channel=channel))
     d = DaemonThread(setup)
     d.start()
     host = Host(channel, flood_fps)
     host.start()
     time.sleep(0.5)  # settle
     cpu0, host0, wall0 = d.cpu_s(), _thread_cpu_s(HOST_THREADS), time.monotonic()
+    bus0 = TimedVirtualBus.send_cpu_s
     n_fb0 = len(host.feedback)
     counter, t_next = 0, time.monotonic()
     while time.monotonic() - wall0 < seconds:
@@ -218,6 +236,7 @@ def phase(seconds: float, flood_fps: int, rt_priority: int, tag: str) -> dict[st
         time.sleep(max(0.0, t_next - time.monotonic()))
     wall = time.monotonic() - wall0
     cpu, host_cpu = (d.cpu_s() - cpu0) / wall, (_thread_cpu_s(HOST_THREADS) - host0) / wall
+    bus_cpu = (TimedVirtualBus.send_cpu_s - bus0) / wall
     host_fb = np.array([t for t, _ in host.feedback[n_fb0:]])
     host.close()  # the flood stops before the daemon, so every flood frame is accounted for
     time.sleep(0.2)
@@ -226,7 +245,8 @@ def phase(seconds: float, flood_fps: int, rt_priority: int, tag: str) -> dict[st
     host_jit = np.abs(np.diff(host_fb) - 0.001) * 1e6
     lat_ms = np.array(lat) * 1e3 if lat else np.array([np.nan])
     return {
-        "cpu_pct": cpu * 100.0, "host_cpu_pct": host_cpu * 100.0,
+        "cpu_pct": cpu * 100.0, "host_cpu_pct": host_cpu * 100.0, "bus_cpu_pct": bus_cpu * 100.0,
+        "own_cpu_pct": (cpu - bus_cpu) * 100.0,
         "jit_p50": counters["jitter_p50_us"], "jit_p99": counters["jitter_p99_us"],
         "jit_max": counters["jitter_max_us"],
         "host_p50": float(np.percentile(host_jit, 50)),
@@ -290,6 +310,8 @@ def pressure() -> str:
 
 ROWS: list[tuple[str, Any, str]] = [
     ("daemon CPU, % of one core", "cpu_pct", "{:.1f}"),
+    ("  of which in python-can virtual send", "bus_cpu_pct", "{:.1f}"),
+    ("  daemon's own (the rest)", "own_cpu_pct", "{:.1f}"),
     ("host threads CPU, % (not counted above)", "host_cpu_pct", "{:.1f}"),
     ("tick wake-up lateness p50, us", "wake_p50", "{:.0f}"),
     ("tick wake-up lateness p99, us", "wake_p99", "{:.0f}"),

@@ -219,7 +219,11 @@ class Daemon:
         finally:
             if self._tick_handle is not None:
                 self._tick_handle.cancel()
+            self._tick_handle = None
             stopped.cancel()
+            waiter, self._after_tick_waiter = self._after_tick_waiter, None
+            if waiter is not None and not waiter.done():
+                waiter.set_result(None)  # no more ticks: release a waiting status line
         if failed.done():
             raise failed.exception() or RuntimeError("control tick failed")
 
