@@ -16,6 +16,7 @@ from typing import Any
 from omnid.daemon.clock import new_event_loop
 from omnid.daemon.core import Daemon, DaemonSetup
 from omnid.daemon.params import BusParams, DaemonParams
+from omnid.daemon.services import ServiceStartError
 from omnid.daemon.transport import BusAttachError
 
 log = logging.getLogger("omnid.daemon")
@@ -56,7 +57,7 @@ def run_daemon(setup: DaemonSetup, stop: asyncio.Event | None = None,
         daemon = Daemon(setup)
         loop.run_until_complete(daemon.run(stop))
         return EXIT_OK
-    except BusAttachError as exc:
+    except (BusAttachError, ServiceStartError) as exc:
         print(f"omnid: error: {exc}", file=sys.stderr)
         return EXIT_RUNTIME
     finally:

@@ -21,6 +21,10 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 
 
+class ServiceStartError(RuntimeError):
+    """A service cannot start (e.g. its port is taken): ``omnid run`` prints it and exits 1."""
+
+
 @dataclass(frozen=True, slots=True)
 class DaemonEvent:
     """Something the daemon itself noticed: bus down/up, overrun, start, stop."""

@@ -15,6 +15,7 @@ from typing import Any
 import zenoh
 
 from omnid import __version__
+from omnid.daemon.services import ServiceStartError
 from omnid.schema import ParameterError
 from omnid.telemetry.control import ControlTarget
 from omnid.telemetry.events import event_record
@@ -30,7 +31,7 @@ from omnid.telemetry.record import (
 )
 from omnid.telemetry.requests import ControlError, ControlRequest, parse_request
 from omnid.telemetry.scenario import Scenario, ScenarioCursor
-from omnid.telemetry.session import SessionSpec, open_session
+from omnid.telemetry.session import SessionSpec, TelemetryConfigError, open_session
 
 log = logging.getLogger(__name__)
 
@@ -94,7 +95,14 @@ class TelemetryService:
         check_state_rate(self.params, float(self.robot_params.controller.rate_hz))
         self.target = ControlTarget(ctx.robots, self.index, ctx.bank, ctx.faults, self.robot_params)
         if self.spec is not None:
-            self._open_zenoh(self.spec)
+            try:
+                self._open_zenoh(self.spec)
+            except TelemetryConfigError as exc:
+                raise ServiceStartError(
+                    f"telemetry: {exc}\n  fix: another omnid (or zenoh peer) may hold the "
+                    "port; give this daemon its own endpoint (--zenoh-listen tcp/127.0.0.1:7449 or "
+                    "telemetry.listen in its config), or run it with --no-telemetry"
+                ) from exc
         self._unsubscribe = ctx.events.subscribe(self._on_daemon_event)
         self._next_state_s = float(ctx.robots.t_s)
         if self.scenario is not None:

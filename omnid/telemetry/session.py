@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -113,4 +114,5 @@ def open_session(spec: SessionSpec) -> zenoh.Session:
         return zenoh.open(config)
     except Exception as exc:
         where = ", ".join(spec.listen) or "no endpoint"
-        raise TelemetryConfigError(f"cannot open zenoh session (listen {where}): {exc}") from exc
+        reason = re.sub(r" at /\S+\.rs:\d+\.?", "", str(exc))  # zenoh appends Rust source paths
+        raise TelemetryConfigError(f"cannot open zenoh session (listen {where}): {reason}") from exc

@@ -108,3 +108,20 @@ async def test_monitor_plotjuggler_sends_flat_json_datagrams(endpoint: str) -> N
     assert set(TRACE_COLUMNS) <= set(last)
     assert last["state1"] == 2  # enabled
     assert last["t_s"] > datagrams[0]["t_s"]
+
+
+def test_run_with_taken_telemetry_port_exits_1_naming_the_fix(endpoint: str, capsys) -> None:
+    """A second daemon on the same zenoh port: a one-paragraph error and exit 1, no traceback."""
+    import socket
+
+    port = int(endpoint.rsplit(":", 1)[1])
+    with socket.socket() as holder:
+        holder.bind(("127.0.0.1", port))
+        holder.listen()
+        argv = ["run", "--interface", "virtual", "--channel", "taken-port",
+                "--zenoh-listen", endpoint]
+        assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert f"cannot open zenoh session (listen {endpoint})" in err
+    assert "--zenoh-listen" in err and "--no-telemetry" in err
+    assert "Traceback" not in err and ".rs:" not in err
