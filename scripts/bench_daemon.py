@@ -81,18 +81,33 @@ HOST_THREADS = ("MainThread", "bench-rx", "bench-flood")
 
 
 class TimedVirtualBus(VirtualBus):
-    """The daemon's virtual bus, unchanged, with the thread CPU time spent in ``send`` summed:
+    """The daemon's virtual bus, unchanged, with the thread CPU time spent in ``send`` sampled:
     python-can copies every frame for each receiver (``deepcopy``), a cost of this in-process
-    bus that a SocketCAN send does not have."""
+    bus that a SocketCAN send does not have. One send in ``SAMPLE`` is timed (a thread CPU clock
+    read is a system call) and the total estimated as ``timed * sends / timed sends``."""
 
-    send_cpu_s = 0.0
+    SAMPLE = 8
+    sends = 0
+    timed = 0
+    timed_cpu_s = 0.0
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        cls = TimedVirtualBus
+        cls.sends += 1
+        if cls.sends % cls.SAMPLE:
+            super().send(msg, timeout)
+            return
         t0 = time.thread_time()
         try:
             super().send(msg, timeout)
         finally:
-            TimedVirtualBus.send_cpu_s += time.thread_time() - t0
+            cls.timed_cpu_s += time.thread_time() - t0
+            cls.timed += 1
+
+    @classmethod
+    def estimate_cpu_s(cls) -> float:
+        """Estimated CPU seconds spent in all sends so far."""
+        return cls.timed_cpu_s * cls.sends / cls.timed if cls.timed else 0.0
 
 
 class DaemonThread:
@@ -226,7 +241,7 @@ def phase(seconds: float, flood_fps: int, rt_priority: int, tag: str) -> dict[st
     host.start()
     time.sleep(0.5)  # settle
     cpu0, host0, wall0 = d.cpu_s(), _thread_cpu_s(HOST_THREADS), time.monotonic()
-    bus0 = TimedVirtualBus.send_cpu_s
+    bus0 = TimedVirtualBus.estimate_cpu_s()
     n_fb0 = len(host.feedback)
     counter, t_next = 0, time.monotonic()
     while time.monotonic() - wall0 < seconds:
@@ -236,7 +251,7 @@ def phase(seconds: float, flood_fps: int, rt_priority: int, tag: str) -> dict[st
         time.sleep(max(0.0, t_next - time.monotonic()))
     wall = time.monotonic() - wall0
     cpu, host_cpu = (d.cpu_s() - cpu0) / wall, (_thread_cpu_s(HOST_THREADS) - host0) / wall
-    bus_cpu = (TimedVirtualBus.send_cpu_s - bus0) / wall
+    bus_cpu = (TimedVirtualBus.estimate_cpu_s() - bus0) / wall
     host_fb = np.array([t for t, _ in host.feedback[n_fb0:]])
     host.close()  # the flood stops before the daemon, so every flood frame is accounted for
     time.sleep(0.2)
