@@ -213,15 +213,19 @@ class BusTransport:
         except (ValueError, TypeError):
             self.counters.inc("rx_unconvertible")
             return
+        self._via_faults(frame, "rx_fault_dropped", self._handle)
+
+    def _via_faults(self, frame: CanFrame, dropped: str, then: Callable[[CanFrame], None]) -> None:
+        """Hand ``frame`` to ``then`` through the fault knobs: dropped (counted) or delayed."""
         faults = self.faults
         if faults.active:
             if faults.drop():
-                self.counters.inc("rx_fault_dropped")
+                self.counters.inc(dropped)
                 return
             if faults.delay_s > 0.0 and self._loop is not None:
-                self._loop.call_later(faults.delay_s, self._handle, frame)
+                self._loop.call_later(faults.delay_s, then, frame)
                 return
-        self._handle(frame)
+        then(frame)
 
     def _handle(self, frame: CanFrame) -> None:
         try:
@@ -265,15 +269,7 @@ class BusTransport:
 
     def send(self, frame: CanFrame) -> None:
         """Send without blocking: now, or after the backlog, or dropped and counted."""
-        faults = self.faults
-        if faults.active:
-            if faults.drop():
-                self.counters.inc("tx_fault_dropped")
-                return
-            if faults.delay_s > 0.0 and self._loop is not None:
-                self._loop.call_later(faults.delay_s, self._send, frame)
-                return
-        self._send(frame)
+        self._via_faults(frame, "tx_fault_dropped", self._send)
 
     def _send(self, frame: CanFrame) -> None:
         if self.bus is None:
