@@ -28,6 +28,16 @@ class SessionSpec:
     multicast_scouting: bool = False
 
 
+def _file_spec(params: TelemetryParams, listen: str | None, connect: str | None,
+               config_file: str | None) -> SessionSpec | None:
+    """With a zenoh config file: its endpoints, unless the flags name others; else None."""
+    file = params.zenoh_config_file if config_file is None else config_file
+    if not file:
+        return None
+    return SessionSpec(tuple(split_endpoints(listen or "")),
+                       tuple(split_endpoints(connect or "")), file)
+
+
 def daemon_spec(
     params: TelemetryParams,
     listen: str | None = None,
@@ -38,10 +48,9 @@ def daemon_spec(
 
     With a zenoh config file, its endpoints are used unless the flags name others.
     """
-    file = params.zenoh_config_file if config_file is None else config_file
-    if file:
-        return SessionSpec(tuple(split_endpoints(listen or "")),
-                           tuple(split_endpoints(connect or "")), file)
+    file_spec = _file_spec(params, listen, connect, config_file)
+    if file_spec is not None:
+        return file_spec
     return SessionSpec(
         listen=tuple(split_endpoints(params.listen if listen is None else listen)),
         connect=tuple(split_endpoints(params.connect if connect is None else connect)),
@@ -59,10 +68,9 @@ def client_spec(
 
     With a zenoh config file, its endpoints are used unless the flags name others.
     """
-    file = params.zenoh_config_file if config_file is None else config_file
-    if file:
-        return SessionSpec(tuple(split_endpoints(listen or "")),
-                           tuple(split_endpoints(connect or "")), file)
+    file_spec = _file_spec(params, listen, connect, config_file)
+    if file_spec is not None:
+        return file_spec
     default_connect = params.connect or params.listen
     return SessionSpec(
         listen=tuple(split_endpoints(listen or "")),
