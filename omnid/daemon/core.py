@@ -109,6 +109,8 @@ class Daemon:
         self._wall_start_s = 0.0
         self._deadline_s = 0.0
         self._tick_handle: asyncio.TimerHandle | None = None
+        #: realtime: the frames of the state at the next deadline, sent first thing at it
+        self._due_frames: list[CanFrame] = []
         self._tick_failed: asyncio.Future[None] | None = None
         self._after_tick_waiter: asyncio.Future[None] | None = None
 
@@ -236,6 +238,8 @@ class Daemon:
             period = self.wall_tick_s
             deadline = self._deadline_s
             behind = int((now - deadline) / period)
+            due, self._due_frames = self._due_frames, []
+            self._send(due)  # right at the wake-up: the tick's work adds no send jitter
             self.transport.poll()  # frames received since the last tick, before it uses them
             if behind > 0:
                 catchup = self.params.max_catchup_ticks
@@ -244,9 +248,11 @@ class Daemon:
                 self.robots.tick(1 + min(behind, catchup))
             else:
                 self.robots.tick()
-            self._after_tick(self.bank.on_tick(self.robots.t_s))
+            # frames for simulation time t_s go out when the wall clock reaches it: next tick
+            self._due_frames = self.bank.on_tick(self.robots.t_s)
+            self._after_tick([])
             self.counters.inc("ticks")
-            if self._watchdog:
+            if self._watchdog and self._ready:
                 self.notifier.watchdog_if_due(now)
         except Exception as exc:
             failed = self._tick_failed
@@ -291,16 +297,21 @@ class Daemon:
             self._after_tick(self.bank.on_tick(self.robots.t_s))
             self.counters.inc("ticks")
 
+    def _send(self, frames: list[CanFrame]) -> None:
+        """Send a tick's frames; realtime: mark feedback jitter and READY at the first feedback."""
+        if not frames:
+            return
+        first = frames[0]
+        if not self.params.lockstep and (first.can_id, first.is_extended) in self.feedback_keys:
+            assert self._loop is not None
+            self.jitter.mark(self._loop.time())
+            if not self._ready:
+                self._mark_ready()
+        self.transport.send_many(frames)
+
     def _after_tick(self, frames: list[CanFrame]) -> None:
-        """Send a tick's frames, measure feedback jitter, hand out events, run services."""
-        if frames:
-            first = frames[0]
-            if not self.params.lockstep and (first.can_id, first.is_extended) in self.feedback_keys:
-                assert self._loop is not None
-                self.jitter.mark(self._loop.time())
-                if not self._ready:
-                    self._mark_ready()
-            self.transport.send_many(frames)
+        """Send ``frames``, hand out the firmware's events, run the services' after_tick."""
+        self._send(frames)
         if self.bank.has_events():
             for event in self.bank.drain_events():
                 log.debug("node event %s", event)
