@@ -150,24 +150,15 @@ class BusTransport:
         pending = bus.queue.qsize()
         if not pending:
             return
-        n = 0
         p = self.params
         try:
-            excess = pending - min(pending, p.rx_batch_frames) - p.rx_queue_frames
-            for _ in range(excess):
+            for _ in range(pending - min(pending, p.rx_batch_frames) - p.rx_queue_frames):
                 bus.recv(0.0)
                 self._rx_overflow += 1
-            while n < p.rx_batch_frames:
-                msg = bus.recv(0.0)
-                if msg is None:
-                    break
-                n += 1
-                self._deliver(msg)
         except (can.CanError, OSError) as exc:
             self._failed(bus, exc)
-        finally:
-            if n:
-                self.counters.inc("rx_frames", n)
+            return
+        self._on_readable(bus)
 
     def _reader(
         self, bus: can.BusABC, stop: threading.Event, loop: asyncio.AbstractEventLoop
