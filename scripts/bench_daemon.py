@@ -63,8 +63,12 @@ def _config(channel: str, rt_priority: int) -> Any:
         pass
     # the window holds the whole run (percentiles are taken once, at the end: the status
     # loop computes none with no notify socket and no debug log)
-    sets = ['bus.interface="virtual"', f'bus.channel="{channel}"', "daemon.jitter_window=100000",
-            f"daemon.rt_priority={rt_priority}"]
+    sets = [
+        'bus.interface="virtual"',
+        f'bus.channel="{channel}"',
+        "daemon.jitter_window=100000",
+        f"daemon.rt_priority={rt_priority}",
+    ]
     return load_config(preset=None, files=[], env={}, sets=sets)
 
 
@@ -175,8 +179,7 @@ class Host:
             time.sleep(RX_POLL_S)
             while (msg := recv(0.0)) is not None:
                 if msg.arbitration_id == 0x181:
-                    self.feedback.append((msg.timestamp,
-                                          struct.unpack_from("<h", msg.data, 6)[0]))
+                    self.feedback.append((msg.timestamp, struct.unpack_from("<h", msg.data, 6)[0]))
 
     def _flood(self) -> None:
         rng = random.Random(7)
@@ -187,8 +190,9 @@ class Host:
             owed += per_ms
             while owed >= 1.0:
                 data = rng.randbytes(8)
-                msg = can.Message(arbitration_id=rng.randrange(0x100, 0x180), data=data,
-                                  is_extended_id=False)
+                msg = can.Message(
+                    arbitration_id=rng.randrange(0x100, 0x180), data=data, is_extended_id=False
+                )
                 self.bus.send(msg)
                 self.flood_sent += 1
                 owed -= 1.0
@@ -220,8 +224,12 @@ def latencies(host: Host) -> tuple[list[float], int]:
     cmds = host.commands[1:]  # the first command starts from rest
     for k, (t_cmd, rpm) in enumerate(cmds):
         t_end = cmds[k + 1][0] if k + 1 < len(cmds) else t_cmd + FLIP_PERIOD_S
-        sel = (fb_t >= t_cmd) & (fb_t < t_end) & (np.sign(fb_i) == np.sign(rpm)) & (
-            np.abs(fb_i) > 1000)
+        sel = (
+            (fb_t >= t_cmd)
+            & (fb_t < t_end)
+            & (np.sign(fb_i) == np.sign(rpm))
+            & (np.abs(fb_i) > 1000)
+        )
         hits = np.nonzero(sel)[0]
         if hits.size:
             out.append(float(fb_t[hits[0]] - t_cmd))
@@ -260,18 +268,27 @@ def phase(seconds: float, flood_fps: int, rt_priority: int, tag: str) -> dict[st
     host_jit = np.abs(np.diff(host_fb) - 0.001) * 1e6
     lat_ms = np.array(lat) * 1e3 if lat else np.array([np.nan])
     return {
-        "cpu_pct": cpu * 100.0, "host_cpu_pct": host_cpu * 100.0, "bus_cpu_pct": bus_cpu * 100.0,
+        "cpu_pct": cpu * 100.0,
+        "host_cpu_pct": host_cpu * 100.0,
+        "bus_cpu_pct": bus_cpu * 100.0,
         "own_cpu_pct": (cpu - bus_cpu) * 100.0,
-        "jit_p50": counters["jitter_p50_us"], "jit_p99": counters["jitter_p99_us"],
+        "jit_p50": counters["jitter_p50_us"],
+        "jit_p99": counters["jitter_p99_us"],
         "jit_max": counters["jitter_max_us"],
         "host_p50": float(np.percentile(host_jit, 50)),
         "host_p99": float(np.percentile(host_jit, 99)),
         "host_max": float(host_jit.max()),
-        "overruns": counters.get("overruns", 0), "missed": counters.get("missed_ticks", 0),
-        "lat_p50": float(np.percentile(lat_ms, 50)), "lat_p99": float(np.percentile(lat_ms, 99)),
-        "lat_max": float(np.max(lat_ms)), "commands": len(host.commands) - 1, "lost": lost,
-        "rx_cmd": counters.get("node.rx_command", 0), "sent_cmd": 3 * len(host.commands),
-        "flood": host.flood_sent, "rx_overflow": counters.get("rx_overflow", 0),
+        "overruns": counters.get("overruns", 0),
+        "missed": counters.get("missed_ticks", 0),
+        "lat_p50": float(np.percentile(lat_ms, 50)),
+        "lat_p99": float(np.percentile(lat_ms, 99)),
+        "lat_max": float(np.max(lat_ms)),
+        "commands": len(host.commands) - 1,
+        "lost": lost,
+        "rx_cmd": counters.get("node.rx_command", 0),
+        "sent_cmd": 3 * len(host.commands),
+        "flood": host.flood_sent,
+        "rx_overflow": counters.get("rx_overflow", 0),
         "foreign": counters.get("node.foreign", 0),
     }
 
@@ -304,9 +321,13 @@ def floor(seconds: float, rt_priority: int) -> dict[str, float]:
         loop.close()
         lat = np.array(late) * 1e6
         jit = np.abs(np.diff(lat))  # |interval - 1 ms|, as the daemon's jitter
-        out.update(wake_p50=float(np.percentile(lat, 50)), wake_p99=float(np.percentile(lat, 99)),
-                   jit_p50=float(np.percentile(jit, 50)), jit_p99=float(np.percentile(jit, 99)),
-                   jit_max=float(jit.max()))
+        out.update(
+            wake_p50=float(np.percentile(lat, 50)),
+            wake_p99=float(np.percentile(lat, 99)),
+            jit_p50=float(np.percentile(jit, 50)),
+            jit_p99=float(np.percentile(jit, 99)),
+            jit_max=float(jit.max()),
+        )
 
     t = threading.Thread(target=main, name="bench-floor")
     t.start()
@@ -371,8 +392,10 @@ def main() -> None:
     for label, key, fmt in ROWS:
         cells = [_cell(r, key, fmt) for r in results]
         print(f"{label:42s}{cells[0]:>12s}{cells[1]:>14s}{cells[2]:>10s}")
-    print("\nCPU: per-thread CPU clocks of the daemon's threads only; floor: an empty 1 kHz tick "
-          "on the same event loop (this machine's wake-up cost).")
+    print(
+        "\nCPU: per-thread CPU clocks of the daemon's threads only; floor: an empty 1 kHz tick "
+        "on the same event loop (this machine's wake-up cost)."
+    )
 
 
 if __name__ == "__main__":

@@ -21,8 +21,9 @@ def _bank() -> NodeBank:
     params = RobotParams()
     robots = Robots(params)
     robots.tick()
-    bank = NodeBank(load_default_protocol(), DriveView(robots, 0), FirmwareParams(),
-                    params.controller)
+    bank = NodeBank(
+        load_default_protocol(), DriveView(robots, 0), FirmwareParams(), params.controller
+    )
     bank.boot(0.0)
     return bank
 
@@ -78,6 +79,7 @@ def main() -> None:
         def run(n: int) -> None:
             for i in range(n):
                 bank.handle(frame, 0.5 + i * 1e-6)
+
         return run
 
     for name, frame in [

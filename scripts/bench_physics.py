@@ -74,8 +74,10 @@ def bench_single(sim_s: float, repeats: int) -> float:
             r.tick(1)
 
     wall = _median_time(per_period, repeats)
-    print(f"single robot, tick(1) per period       : {sim_s / wall:9.0f} x real time "
-          f"({wall / ticks * 1e6:.1f} us per tick)")
+    print(
+        f"single robot, tick(1) per period       : {sim_s / wall:9.0f} x real time "
+        f"({wall / ticks * 1e6:.1f} us per tick)"
+    )
     return wall
 
 
@@ -107,8 +109,10 @@ def bench_reference(sim_s: float, kernel_wall: float, kernel_sim_s: float) -> No
     dx = float(np.hypot(k.x_m[0] - y[-1, 0], k.y_m[0] - y[-1, 1]))
     kernel_per_s = kernel_wall / kernel_sim_s
     print(f"solve_ivp RK45 rtol 1e-6, same RHS    : {sim_s / wall:9.1f} x real time")
-    print(f"kernel speed-up over solve_ivp        : {wall / sim_s / kernel_per_s:9.0f} x "
-          f"(after {sim_s:g} s: |dv| = {dv:.1e} m/s, |dpos| = {dx:.1e} m)")
+    print(
+        f"kernel speed-up over solve_ivp        : {wall / sim_s / kernel_per_s:9.0f} x "
+        f"(after {sim_s:g} s: |dv| = {dv:.1e} m/s, |dpos| = {dx:.1e} m)"
+    )
 
 
 def main() -> int:
@@ -117,8 +121,10 @@ def main() -> int:
     ap.add_argument("--no-compile", action="store_true", help="skip the fresh-process timings")
     args = ap.parse_args()
     repeats = 3 if args.quick else 5
-    print(f"omnid physics benchmark (numpy {np.__version__}, one core, substeps "
-          f"{RobotParams().simulation.substeps} per 1 ms period)")
+    print(
+        f"omnid physics benchmark (numpy {np.__version__}, one core, substeps "
+        f"{RobotParams().simulation.substeps} per 1 ms period)"
+    )
     if not args.no_compile:
         bench_compile()
     _robots(1).tick(1)  # compile in this process

@@ -36,8 +36,9 @@ def _time_ns(fn: Callable[[], object], count: int) -> float:
     return best
 
 
-def _bench(label: str, proto: Protocol, db: Any, payloads: list[tuple[int, str]],
-           rounds: int) -> None:
+def _bench(
+    label: str, proto: Protocol, db: Any, payloads: list[tuple[int, str]], rounds: int
+) -> None:
     frames = [CanFrame(i, bytes.fromhex(p)) for i, p in payloads] * rounds
     typed = [proto.decode(f) for f in frames]
     messages = [db.get_message_by_frame_id(f.can_id) for f in frames]
@@ -50,9 +51,11 @@ def _bench(label: str, proto: Protocol, db: Any, payloads: list[tuple[int, str]]
     ours_enc = _time_ns(lambda: [encode(t) for t in typed], n)  # type: ignore[arg-type]
     pairs = list(zip(messages, dicts, strict=True))
     theirs_enc = _time_ns(lambda: [m.encode(d) for m, d in pairs], n)
-    print(f"{label:<28} decode {ours_dec:7.0f} ns/frame (cantools {theirs_dec:7.0f}, "
-          f"x{theirs_dec / ours_dec:4.1f})   encode {ours_enc:7.0f} ns/frame "
-          f"(cantools {theirs_enc:7.0f}, x{theirs_enc / ours_enc:4.1f})")
+    print(
+        f"{label:<28} decode {ours_dec:7.0f} ns/frame (cantools {theirs_dec:7.0f}, "
+        f"x{theirs_dec / ours_dec:4.1f})   encode {ours_enc:7.0f} ns/frame "
+        f"(cantools {theirs_enc:7.0f}, x{theirs_enc / ours_enc:4.1f})"
+    )
 
 
 def main() -> None:
@@ -61,17 +64,21 @@ def main() -> None:
     args = parser.parse_args()
     default = load_default_protocol()
     default_db = cantools.database.load_file(ROOT / "omnid" / "protocol" / "omnid.dbc")
-    mix = [(0x201, "E803000001050000"), (0x182, "C01DFEFF48F4C409"),
-           (0x283, "03513930C05DFB2A"), (0x601, "230100000000003F")]
+    mix = [
+        (0x201, "E803000001050000"),
+        (0x182, "C01DFEFF48F4C409"),
+        (0x283, "03513930C05DFB2A"),
+        (0x601, "230100000000003F"),
+    ]
     _bench("omnid.dbc (struct path)", default, default_db, mix, args.frames // len(mix))
     feedback = [(0x181, "10270000E803F401")]
     _bench("omnid.dbc Feedback only", default, default_db, feedback, args.frames)
-    cfg = load_config(preset=None, files=[DATA / "acme.toml"], env={},
-                      sets=[f"protocol.dbc={DATA / 'acme.dbc'}"])
+    cfg = load_config(
+        preset=None, files=[DATA / "acme.toml"], env={}, sets=[f"protocol.dbc={DATA / 'acme.dbc'}"]
+    )
     acme = load_protocol(cfg.build(ProtocolParams))
     acme_db = cantools.database.load_file(DATA / "acme.dbc")
-    acme_mix = [(0x100, "00C8FF9B07D0A100"), (0x312, "FFFFFE03E805DC00"),
-                (0x323, "020509926E")]
+    acme_mix = [(0x100, "00C8FF9B07D0A100"), (0x312, "FFFFFE03E805DC00"), (0x323, "020509926E")]
     _bench("acme.dbc (shift/mask path)", acme, acme_db, acme_mix, args.frames // len(acme_mix))
     foreign = [CanFrame(0x400 + i % 64, bytes(8)) for i in range(args.frames)]
     decode = default.decode

@@ -58,8 +58,10 @@ def free_endpoint() -> str:
 async def one_round(seconds: float, telemetry: TelemetryService | None) -> Daemon:
     setup = DaemonSetup(
         bus=BusParams(interface="virtual", channel=f"bench-{next(_ids)}"),
-        daemon=DaemonParams(jitter_window=100_000), robot=RobotParams(),
-        firmware=FirmwareParams(), protocol=load_default_protocol(),
+        daemon=DaemonParams(jitter_window=100_000),
+        robot=RobotParams(),
+        firmware=FirmwareParams(),
+        protocol=load_default_protocol(),
         services=[telemetry] if telemetry else [],
     )
     daemon = Daemon(setup)
@@ -91,13 +93,15 @@ def after_tick_cost_us(params: TelemetryParams, calls: int = 20_000) -> tuple[fl
 
     robot = RobotParams()
     robots = Robots(robot)
-    bank = NodeBank(load_default_protocol(), DriveView(robots, 0), FirmwareParams(),
-                    robot.controller)
+    bank = NodeBank(
+        load_default_protocol(), DriveView(robots, 0), FirmwareParams(), robot.controller
+    )
     bank.boot(0.0)
     loop = asyncio.new_event_loop()
     service = TelemetryService(params, SessionSpec(), robot)  # a session with no peer
-    ctx = ServiceContext(loop, None, robots, bank, EventSink(Counters()), FaultKnobs(0),
-                         dict, False)
+    ctx = ServiceContext(
+        loop, None, robots, bank, EventSink(Counters()), FaultKnobs(0), dict, False
+    )
     loop.run_until_complete(service.start(ctx))
     times = np.empty(calls)
     for i in range(calls):
@@ -117,33 +121,52 @@ def main() -> None:
     ap.add_argument("--encoding", choices=("json", "binary"), default="json")
     args = ap.parse_args()
     endpoint = free_endpoint()
-    params = replace(TelemetryParams(), robot_name="bench", state_rate_hz=1000.0,
-                     listen="", connect=endpoint, encoding=args.encoding)
-    sub = subprocess.Popen([sys.executable, "-c", _SUBSCRIBER, endpoint], stdin=subprocess.PIPE,
-                           stdout=subprocess.PIPE, text=True)
+    params = replace(
+        TelemetryParams(),
+        robot_name="bench",
+        state_rate_hz=1000.0,
+        listen="",
+        connect=endpoint,
+        encoding=args.encoding,
+    )
+    sub = subprocess.Popen(
+        [sys.executable, "-c", _SUBSCRIBER, endpoint],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     assert sub.stdout is not None and sub.stdin is not None
     sub.stdout.readline()
     loop = new_event_loop(precise=True)
     pooled: dict[str, list[np.ndarray]] = {"off": [], "on": []}
     published = 0
-    print(f"feedback jitter, {args.seconds:g} s rounds, telemetry 1 kHz {args.encoding} "
-          "to a subscriber process")
-    print(f"{'round':>5} {'telemetry':>9} {'p50 us':>8} {'p99 us':>8} {'max us':>8} "
-          f"{'frames':>7} {'records':>8} {'dropped':>7}")
+    print(
+        f"feedback jitter, {args.seconds:g} s rounds, telemetry 1 kHz {args.encoding} "
+        "to a subscriber process"
+    )
+    print(
+        f"{'round':>5} {'telemetry':>9} {'p50 us':>8} {'p99 us':>8} {'max us':>8} "
+        f"{'frames':>7} {'records':>8} {'dropped':>7}"
+    )
     try:
         loop.run_until_complete(one_round(1.0, None))  # warm-up: JIT compilation, caches
         for r in range(args.rounds):
             for mode in ("off", "on"):
-                service = TelemetryService(params, SessionSpec(connect=(endpoint,)),
-                                           RobotParams()) if mode == "on" else None
+                service = (
+                    TelemetryService(params, SessionSpec(connect=(endpoint,)), RobotParams())
+                    if mode == "on"
+                    else None
+                )
                 daemon = loop.run_until_complete(one_round(args.seconds, service))
                 s = samples_us(daemon)
                 pooled[mode].append(s)
                 counts = service.telemetry_counters() if service else {}
                 published += counts.get("state_sent", 0)
-                print(f"{r + 1:>5} {mode:>9} {np.percentile(s, 50):8.1f} "
-                      f"{np.percentile(s, 99):8.1f} {s.max():8.1f} {len(s):7d} "
-                      f"{counts.get('state_sent', 0):8d} {counts.get('state_dropped', 0):7d}")
+                print(
+                    f"{r + 1:>5} {mode:>9} {np.percentile(s, 50):8.1f} "
+                    f"{np.percentile(s, 99):8.1f} {s.max():8.1f} {len(s):7d} "
+                    f"{counts.get('state_sent', 0):8d} {counts.get('state_dropped', 0):7d}"
+                )
                 time.sleep(0.2)
     finally:
         loop.close()
@@ -155,11 +178,15 @@ def main() -> None:
     p99_off, p99_on = np.percentile(off, 99), np.percentile(on, 99)
     print(f"pooled  off: p50 {np.percentile(off, 50):.1f} us  p99 {p99_off:.1f} us")
     print(f"pooled   on: p50 {np.percentile(on, 50):.1f} us  p99 {p99_on:.1f} us")
-    print(f"added p99: {p99_on - p99_off:+.1f} us (target < 50 us); "
-          f"records published {published}, received by the subscriber {received}")
+    print(
+        f"added p99: {p99_on - p99_off:+.1f} us (target < 50 us); "
+        f"records published {published}, received by the subscriber {received}"
+    )
     med, p99 = after_tick_cost_us(replace(params, connect=""))
-    print(f"after_tick on the loop (snapshot + hand-off to the zenoh thread, no peer): "
-          f"median {med:.1f} us, p99 {p99:.1f} us")
+    print(
+        f"after_tick on the loop (snapshot + hand-off to the zenoh thread, no peer): "
+        f"median {med:.1f} us, p99 {p99:.1f} us"
+    )
 
 
 if __name__ == "__main__":

@@ -24,24 +24,34 @@ from omnid.telemetry.session import TelemetryConfigError, open_session
 def add_parser(subparsers: Any) -> None:
     """Register ``omnid control``."""
     parser = add_command(
-        subparsers, "control", "change friction, load, pose or faults of a running omnid",
+        subparsers,
+        "control",
+        "change friction, load, pose or faults of a running omnid",
         "Send a control request (a zenoh query on omnid/<robot>/control/NAME with a JSON "
         "payload built from key=value items; values are JSON, else strings). The daemon "
         "refuses unless it runs with --allow-control. Exit 0 when applied, 1 when refused "
         "or unanswered, 2 on bad usage.",
-        ["omnid control friction mu_max=0.4 model=atan",
-         "omnid control load extra_mass_kg=0.45",
-         "omnid control load normal_forces_n=[60,50,55]",
-         "omnid control pose x_m=0 y_m=0 heading_rad=0",
-         "omnid control fault kind=encoder_stuck wheel=2",
-         "omnid control fault kind=encoder_stuck wheel=2 active=false",
-         "omnid control fault kind=frame_drop rate=0.05"],
+        [
+            "omnid control friction mu_max=0.4 model=atan",
+            "omnid control load extra_mass_kg=0.45",
+            "omnid control load normal_forces_n=[60,50,55]",
+            "omnid control pose x_m=0 y_m=0 heading_rad=0",
+            "omnid control fault kind=encoder_stuck wheel=2",
+            "omnid control fault kind=encoder_stuck wheel=2 active=false",
+            "omnid control fault kind=frame_drop rate=0.05",
+        ],
     )
-    parser.add_argument("name", choices=CONTROL_NAMES, metavar="NAME",
-                        help="one of " + ", ".join(CONTROL_NAMES))
+    parser.add_argument(
+        "name", choices=CONTROL_NAMES, metavar="NAME", help="one of " + ", ".join(CONTROL_NAMES)
+    )
     parser.add_argument("items", nargs="*", metavar="KEY=VALUE", help="request fields")
-    parser.add_argument("--timeout", type=float, default=2.0, metavar="S",
-                        help="seconds to wait for the reply (default 2)")
+    parser.add_argument(
+        "--timeout",
+        type=float,
+        default=2.0,
+        metavar="S",
+        help="seconds to wait for the reply (default 2)",
+    )
     add_zenoh_args(parser)
     add_config_args(parser)
     parser.set_defaults(handler=run)
@@ -62,8 +72,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"omnid: error: {exc}", file=sys.stderr)
         return 1
     with session:
-        replies = list(session.get(key, payload=json.dumps(payload).encode(),
-                                   timeout=args.timeout))
+        replies = list(session.get(key, payload=json.dumps(payload).encode(), timeout=args.timeout))
     for reply in replies:
         if reply.ok is not None:
             print(json.dumps(decode_value(reply.ok)))

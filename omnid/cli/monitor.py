@@ -31,25 +31,47 @@ _CLEAR = "\x1b[H\x1b[J"
 def add_parser(subparsers: Any) -> None:
     """Register ``omnid monitor``."""
     parser = add_command(
-        subparsers, "monitor", "watch a running omnid live (terminal view or PlotJuggler)",
+        subparsers,
+        "monitor",
+        "watch a running omnid live (terminal view or PlotJuggler)",
         "Subscribe to omnid/<robot>/state and events. Without options: a terminal view "
         "refreshed at 10 Hz (pose, velocities, per-wheel slip, force, current, temperature, "
         "state, flags). With --plotjuggler: forward every state record as a flat JSON datagram "
         "(the trace columns t_s, x_m, slip1_mps, ...) to PlotJuggler's UDP server (use field "
         "/t_s as the timestamp).",
-        ["omnid monitor", "omnid monitor --robot robot2",
-         "omnid monitor --plotjuggler", "omnid monitor --plotjuggler 192.168.1.20:9870",
-         "omnid monitor --once   # print one screen and exit"],
+        [
+            "omnid monitor",
+            "omnid monitor --robot robot2",
+            "omnid monitor --plotjuggler",
+            "omnid monitor --plotjuggler 192.168.1.20:9870",
+            "omnid monitor --once   # print one screen and exit",
+        ],
     )
-    parser.add_argument("--plotjuggler", nargs="?", const=PLOTJUGGLER_DEFAULT, default=None,
-                        metavar="HOST:PORT",
-                        help=f"send JSON datagrams to PlotJuggler (default {PLOTJUGGLER_DEFAULT})")
-    parser.add_argument("--once", action="store_true",
-                        help="wait for one record, print one screen and exit")
-    parser.add_argument("--duration", type=float, default=None, metavar="S",
-                        help="stop after S seconds (default: until Ctrl+C)")
-    parser.add_argument("--timeout", type=float, default=5.0, metavar="S",
-                        help="with --once: how long to wait for a record (default 5)")
+    parser.add_argument(
+        "--plotjuggler",
+        nargs="?",
+        const=PLOTJUGGLER_DEFAULT,
+        default=None,
+        metavar="HOST:PORT",
+        help=f"send JSON datagrams to PlotJuggler (default {PLOTJUGGLER_DEFAULT})",
+    )
+    parser.add_argument(
+        "--once", action="store_true", help="wait for one record, print one screen and exit"
+    )
+    parser.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="S",
+        help="stop after S seconds (default: until Ctrl+C)",
+    )
+    parser.add_argument(
+        "--timeout",
+        type=float,
+        default=5.0,
+        metavar="S",
+        help="with --once: how long to wait for a record (default 5)",
+    )
     add_zenoh_args(parser)
     add_config_args(parser)
     parser.set_defaults(handler=run)

@@ -21,18 +21,34 @@ from omnid.telemetry.session import TelemetryConfigError, open_session
 def add_parser(subparsers: Any) -> None:
     """Register ``omnid query``."""
     parser = add_command(
-        subparsers, "query", "print the latest values of a running omnid (zenoh query)",
+        subparsers,
+        "query",
+        "print the latest values of a running omnid (zenoh query)",
         "Send a zenoh query and print one JSON object per reply and line: "
         '{"key": ..., "value": ...}. A SELECTOR without the omnid/ prefix is taken relative '
         "to omnid/<robot>/. Keys: state, info, params, events, counters. Exit 1 when no "
         "reply came or a reply was an error.",
-        ["omnid query", "omnid query state", "omnid query 'omnid/robot1/**' --timeout 2",
-         "omnid query info --zenoh-connect tcp/10.0.0.5:7448"],
+        [
+            "omnid query",
+            "omnid query state",
+            "omnid query 'omnid/robot1/**' --timeout 2",
+            "omnid query info --zenoh-connect tcp/10.0.0.5:7448",
+        ],
     )
-    parser.add_argument("selector", nargs="?", default="**", metavar="SELECTOR",
-                        help="key expression (default: omnid/<robot>/**)")
-    parser.add_argument("--timeout", type=float, default=2.0, metavar="S",
-                        help="seconds to wait for replies (default 2)")
+    parser.add_argument(
+        "selector",
+        nargs="?",
+        default="**",
+        metavar="SELECTOR",
+        help="key expression (default: omnid/<robot>/**)",
+    )
+    parser.add_argument(
+        "--timeout",
+        type=float,
+        default=2.0,
+        metavar="S",
+        help="seconds to wait for replies (default 2)",
+    )
     add_zenoh_args(parser)
     add_config_args(parser)
     parser.set_defaults(handler=run)

@@ -27,17 +27,22 @@ from omnid.trace import TRACE_COLUMNS, TraceWriter
 def add_parser(subparsers: Any) -> None:
     """Register ``omnid record``."""
     parser = add_command(
-        subparsers, "record", "record live telemetry to a CSV trace (same format as simulate)",
+        subparsers,
+        "record",
+        "record live telemetry to a CSV trace (same format as simulate)",
         "Subscribe to omnid/<robot>/state and append one trace row per record until Ctrl+C, "
         "--duration or --count. `omnid plot FILE.csv` draws it like a simulate trace.",
-        ["omnid record run.csv", "omnid record run.csv --duration 10",
-         "omnid record run.csv --count 500 --robot robot2"],
+        [
+            "omnid record run.csv",
+            "omnid record run.csv --duration 10",
+            "omnid record run.csv --count 500 --robot robot2",
+        ],
     )
     parser.add_argument("file", type=Path, metavar="FILE.csv", help="trace file to write")
-    parser.add_argument("--duration", type=float, default=None, metavar="S",
-                        help="stop after S wall-clock seconds")
-    parser.add_argument("--count", type=int, default=None, metavar="N",
-                        help="stop after N records")
+    parser.add_argument(
+        "--duration", type=float, default=None, metavar="S", help="stop after S wall-clock seconds"
+    )
+    parser.add_argument("--count", type=int, default=None, metavar="N", help="stop after N records")
     add_zenoh_args(parser)
     add_config_args(parser)
     parser.set_defaults(handler=run)

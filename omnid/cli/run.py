@@ -33,7 +33,9 @@ def _providers() -> list[ServiceProvider]:
 def add_parser(subparsers: Any) -> None:
     """Register ``omnid run``."""
     parser = add_command(
-        subparsers, "run", "emulate the motor controllers on a CAN bus",
+        subparsers,
+        "run",
+        "emulate the motor controllers on a CAN bus",
         "Attach to a python-can bus and answer as the robot's three motor controllers, "
         "byte for byte, driven by the physics model. SIGINT/SIGTERM stop it gracefully "
         "(a second SIGINT forces exit); counters are printed on exit.",
@@ -43,14 +45,28 @@ def add_parser(subparsers: Any) -> None:
     bus = parser.add_argument_group("bus (override the [bus] section)")
     bus.add_argument("--interface", help="python-can interface (default socketcan)")
     bus.add_argument("--channel", help="python-can channel (default vcan0)")
-    bus.add_argument("--bus-arg", action="append", default=[], metavar="KEY=VALUE",
-                     help="extra python-can bus argument, value parsed (int, float, bool, "
-                          "none, else text); repeatable")
+    bus.add_argument(
+        "--bus-arg",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="extra python-can bus argument, value parsed (int, float, bool, "
+        "none, else text); repeatable",
+    )
     clock = parser.add_argument_group("clock (override the [daemon] section)")
-    clock.add_argument("--time-scale", type=float, metavar="X",
-                       help="simulated seconds per wall second (default 1)")
-    clock.add_argument("--lockstep", action="store_const", const=True, default=None,
-                       help="advance time only on received Sync frames")
+    clock.add_argument(
+        "--time-scale",
+        type=float,
+        metavar="X",
+        help="simulated seconds per wall second (default 1)",
+    )
+    clock.add_argument(
+        "--lockstep",
+        action="store_const",
+        const=True,
+        default=None,
+        help="advance time only on received Sync frames",
+    )
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
     for provider in _providers():
         provider.add_arguments(parser)
@@ -58,8 +74,12 @@ def add_parser(subparsers: Any) -> None:
 
 
 def _overrides(args: argparse.Namespace) -> dict[str, object]:
-    pairs = {"bus.interface": args.interface, "bus.channel": args.channel,
-             "daemon.time_scale": args.time_scale, "daemon.lockstep": args.lockstep}
+    pairs = {
+        "bus.interface": args.interface,
+        "bus.channel": args.channel,
+        "daemon.time_scale": args.time_scale,
+        "daemon.lockstep": args.lockstep,
+    }
     return {k: v for k, v in pairs.items() if v is not None}
 
 
@@ -72,10 +92,17 @@ def run(args: argparse.Namespace) -> int:
         config = config.override(overrides, "command line")
     try:
         bus_kwargs = parse_bus_args(args.bus_arg, "--bus-arg")
-        services = [svc for p in _providers()
-                    if (svc := p.create(args, config, config.robot_params())) is not None]
-        setup = setup_from_config(config, bus_kwargs=bus_kwargs, services=services,
-                                  notifier=SdNotifier.from_env(os.environ))
+        services = [
+            svc
+            for p in _providers()
+            if (svc := p.create(args, config, config.robot_params())) is not None
+        ]
+        setup = setup_from_config(
+            config,
+            bus_kwargs=bus_kwargs,
+            services=services,
+            notifier=SdNotifier.from_env(os.environ),
+        )
         code = run_daemon(setup)
     except ParameterError as exc:
         print(f"omnid: error: {exc}", file=sys.stderr)

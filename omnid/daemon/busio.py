@@ -46,9 +46,14 @@ class BusSpec:
 def to_message(frame: CanFrame) -> can.Message:
     """CanFrame -> can.Message (``is_extended_id`` always explicit)."""
     return can.Message(
-        arbitration_id=frame.can_id, data=frame.data, dlc=len(frame.data),
-        is_extended_id=frame.is_extended, is_remote_frame=frame.is_remote,
-        is_error_frame=frame.is_error, is_fd=frame.is_fd, check=False,
+        arbitration_id=frame.can_id,
+        data=frame.data,
+        dlc=len(frame.data),
+        is_extended_id=frame.is_extended,
+        is_remote_frame=frame.is_remote,
+        is_error_frame=frame.is_error,
+        is_fd=frame.is_fd,
+        check=False,
     )
 
 
@@ -56,8 +61,9 @@ def from_message(msg: can.Message) -> CanFrame:
     """can.Message -> CanFrame; an RTR frame keeps no data bytes."""
     remote, fd = bool(msg.is_remote_frame), bool(msg.is_fd)
     data = b"" if remote else bytes(msg.data if fd else msg.data[: msg.dlc])
-    return _new_frame(msg.arbitration_id, data, bool(msg.is_extended_id), remote,
-                      bool(msg.is_error_frame), fd)
+    return _new_frame(
+        msg.arbitration_id, data, bool(msg.is_extended_id), remote, bool(msg.is_error_frame), fd
+    )
 
 
 def is_transient(exc: BaseException) -> bool:

@@ -50,8 +50,9 @@ def set_realtime_priority(priority: int) -> bool:
     try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
     except (OSError, AttributeError) as exc:
-        log.warning("cannot use SCHED_FIFO priority %d (%s); running with normal scheduling",
-                    priority, exc)
+        log.warning(
+            "cannot use SCHED_FIFO priority %d (%s); running with normal scheduling", priority, exc
+        )
         return False
     log.info("control thread runs SCHED_FIFO priority %d", priority)
     return True

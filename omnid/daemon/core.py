@@ -82,24 +82,35 @@ class Daemon:
         self.faults = FaultKnobs(p.fault_seed)
         self.events = EventSink(self.counters)
         self.robots = Robots(setup.robot)
-        self.bank = NodeBank(setup.protocol, DriveView(self.robots, 0), setup.firmware,
-                             setup.robot.controller)
+        self.bank = NodeBank(
+            setup.protocol, DriveView(self.robots, 0), setup.firmware, setup.robot.controller
+        )
         self.rate_hz = float(setup.robot.controller.rate_hz)
         self.wall_tick_s = 1.0 / (self.rate_hz * p.time_scale)
         self.ticks_per_sync = ticks_per_period(setup.firmware.feedback_period_s, self.rate_hz)
         proto = setup.protocol
-        self.feedback_keys = frozenset(
-            _frame_key(proto.encode(Feedback(n, 0, 0.0, 0.0))) for n in self.bank.nodes
-        ) if proto.supports(FrameKind.FEEDBACK) else frozenset()
-        self.sync_key = _frame_key(proto.encode(Sync(None))) if proto.supports(
-            FrameKind.SYNC) else None
+        self.feedback_keys = (
+            frozenset(_frame_key(proto.encode(Feedback(n, 0, 0.0, 0.0))) for n in self.bank.nodes)
+            if proto.supports(FrameKind.FEEDBACK)
+            else frozenset()
+        )
+        self.sync_key = (
+            _frame_key(proto.encode(Sync(None))) if proto.supports(FrameKind.SYNC) else None
+        )
         if p.lockstep and self.sync_key is None:
             raise ParameterError("daemon.lockstep", True, "false: the protocol maps no Sync frame")
         self.jitter = JitterStats(setup.firmware.feedback_period_s / p.time_scale, p.jitter_window)
         # realtime: a virtual bus is read once per tick (see BusTransport.poll), not by a thread
-        self.transport = BusTransport(setup.spec, p, self.counters, self.faults, self._on_frame,
-                                      self._on_bus_state, setup.bus_factory,
-                                      poll_rx=not p.lockstep)
+        self.transport = BusTransport(
+            setup.spec,
+            p,
+            self.counters,
+            self.faults,
+            self._on_frame,
+            self._on_bus_state,
+            setup.bus_factory,
+            poll_rx=not p.lockstep,
+        )
         self.notifier: Notifier = setup.notifier or SdNotifier(None)
         self._watchdog = self.notifier.watchdog_interval_s is not None
         self.services = list(setup.services)
@@ -129,8 +140,16 @@ class Daemon:
         async with contextlib.AsyncExitStack() as stack:
             await self.transport.attach()
             stack.push_async_callback(self._bounded, "bus", self.transport.aclose)
-            ctx = ServiceContext(loop, self.setup.config, self.robots, self.bank, self.events,
-                                 self.faults, self.snapshot, self.params.lockstep)
+            ctx = ServiceContext(
+                loop,
+                self.setup.config,
+                self.robots,
+                self.bank,
+                self.events,
+                self.faults,
+                self.snapshot,
+                self.params.lockstep,
+            )
             for svc in self.services:
                 await asyncio.wait_for(svc.start(ctx), _SERVICE_START_TIMEOUT_S)
                 stack.push_async_callback(self._bounded, svc.name, svc.close)
@@ -162,8 +181,11 @@ class Daemon:
             await asyncio.wait_for(close(), self.params.shutdown_timeout_s)
         except TimeoutError:
             self.counters.inc("teardown_timeouts")
-            log.warning("closing %s took longer than %.1f s; abandoned", what,
-                        self.params.shutdown_timeout_s)
+            log.warning(
+                "closing %s took longer than %.1f s; abandoned",
+                what,
+                self.params.shutdown_timeout_s,
+            )
         except Exception:
             self.counters.inc("teardown_errors")
             log.exception("closing %s failed", what)
@@ -181,8 +203,11 @@ class Daemon:
         """The one start line: bus, nodes, protocol and rates."""
         fw, p = self.setup.firmware, self.params
         nodes = ",".join(str(n) for n in self.bank.nodes)
-        mode = (f"lockstep ({self.ticks_per_sync} tick(s) per Sync)" if p.lockstep
-                else f"realtime x{p.time_scale:g}")
+        mode = (
+            f"lockstep ({self.ticks_per_sync} tick(s) per Sync)"
+            if p.lockstep
+            else f"realtime x{p.time_scale:g}"
+        )
         return (
             f"omnid run: bus {self.transport.spec.describe()}, nodes {nodes}, protocol "
             f"{self.setup.protocol_name}, controller {self.rate_hz:g} Hz, feedback "
@@ -277,7 +302,9 @@ class Daemon:
             log.warning(
                 "control loop %d tick(s) late (%.2f ms); skipped to the next deadline "
                 "(%d overruns so far, %d warnings suppressed)",
-                behind, behind * self.wall_tick_s * 1e3, c.get("overruns"),
+                behind,
+                behind * self.wall_tick_s * 1e3,
+                c.get("overruns"),
                 self._overrun_log.suppressed,
             )
             self.events.emit(DaemonEvent(self.robots.t_s, "overrun", {"missed_ticks": behind}))
@@ -331,8 +358,11 @@ class Daemon:
     def _on_frame(self, frame: CanFrame) -> None:
         for out in self.bank.handle(frame, self.robots.t_s):
             self.transport.send(out)
-        if self.params.lockstep and _frame_key(frame) == self.sync_key and isinstance(
-                self.setup.protocol.decode(frame), Sync):
+        if (
+            self.params.lockstep
+            and _frame_key(frame) == self.sync_key
+            and isinstance(self.setup.protocol.decode(frame), Sync)
+        ):
             self.counters.inc("syncs")
             self._advance_lockstep()
 
@@ -366,7 +396,8 @@ class Daemon:
             with contextlib.suppress(TimeoutError):
                 await asyncio.wait_for(stop.wait(), interval)
             if getattr(self.notifier, "enabled", True) is False and not log.isEnabledFor(
-                    logging.DEBUG):
+                logging.DEBUG
+            ):
                 continue
             await self._tick_done()
             now = self.snapshot()
@@ -386,6 +417,7 @@ class Daemon:
 
     def status_text(self, last: dict[str, float], now: dict[str, float], dt_s: float) -> str:
         """``t 12.0 s, tick 1000/s, rx 10/s, tx 3300/s, jitter p99 40 us, ...``."""
+
         def rate(key: str) -> float:
             return (now.get(key, 0) - last.get(key, 0)) / dt_s
 

@@ -50,7 +50,8 @@ class BusParams:
     )
     channel: str = param("vcan0", unit="-", doc="python-can channel, e.g. vcan0")
     args: str = param(
-        "", unit="-",
+        "",
+        unit="-",
         doc="extra python-can bus arguments, key=value items separated by spaces or commas",
     )
 
@@ -72,33 +73,43 @@ class DaemonParams:
     """Clock mode, queue bounds, retry and re-attach policy of ``omnid run``."""
 
     time_scale: float = param(
-        1.0, unit="-", gt=0.0, le=100.0,
+        1.0,
+        unit="-",
+        gt=0.0,
+        le=100.0,
         doc="simulated seconds per wall-clock second (0.1 = slow motion for loaded CI)",
     )
     lockstep: bool = param(
         False, unit="-", doc="advance time only on received Sync frames, one feedback period each"
     )
     rx_queue_frames: int = param(
-        4096, unit="frames", ge=16, le=1_000_000,
+        4096,
+        unit="frames",
+        ge=16,
+        le=1_000_000,
         doc="bound of the receive buffer; frames beyond it are dropped and counted",
     )
     rx_batch_frames: int = param(
         256, unit="frames", ge=1, le=100_000, doc="frames handled per loop wake-up at most"
     )
     tx_queue_frames: int = param(
-        1024, unit="frames", ge=16, le=1_000_000,
+        1024,
+        unit="frames",
+        ge=16,
+        le=1_000_000,
         doc="bound of the transmit backlog while sends are retried; overflow is dropped",
     )
     tx_retries: int = param(
-        8, unit="-", ge=0, le=1000,
+        8,
+        unit="-",
+        ge=0,
+        le=1000,
         doc="retries of a frame on ENOBUFS / transmit buffer full before it is dropped",
     )
     tx_backoff_initial_s: float = param(
         1e-4, unit="s", gt=0.0, le=1.0, doc="first retry delay; doubles per retry"
     )
-    tx_backoff_max_s: float = param(
-        0.005, unit="s", gt=0.0, le=10.0, doc="largest retry delay"
-    )
+    tx_backoff_max_s: float = param(0.005, unit="s", gt=0.0, le=10.0, doc="largest retry delay")
     reattach_initial_s: float = param(
         0.1, unit="s", gt=0.0, le=60.0, doc="first re-attach attempt after the bus went away"
     )
@@ -106,7 +117,10 @@ class DaemonParams:
         2.0, unit="s", gt=0.0, le=600.0, doc="largest delay between re-attach attempts"
     )
     max_catchup_ticks: int = param(
-        5, unit="ticks", ge=0, le=1000,
+        5,
+        unit="ticks",
+        ge=0,
+        le=1000,
         doc="after an overrun, physics ticks run at once to keep up; beyond, time slips",
     )
     status_interval_s: float = param(
@@ -116,18 +130,25 @@ class DaemonParams:
         5.0, unit="s", gt=0.0, le=3600.0, doc="at most one overrun warning per this interval"
     )
     jitter_window: int = param(
-        4096, unit="samples", ge=16, le=1_000_000,
+        4096,
+        unit="samples",
+        ge=16,
+        le=1_000_000,
         doc="recent feedback periods kept for the jitter percentiles",
     )
     shutdown_timeout_s: float = param(
         0.8, unit="s", gt=0.0, le=60.0, doc="bound of the graceful teardown"
     )
     precise_timer: bool = param(
-        True, unit="-",
+        True,
+        unit="-",
         doc="use a select() event loop with microsecond timeouts and 1 us timer slack",
     )
     rt_priority: int = param(
-        0, unit="-", ge=0, le=99,
+        0,
+        unit="-",
+        ge=0,
+        le=99,
         doc="SCHED_FIFO priority of the control thread (needs CAP_SYS_NICE); 0 = normal",
     )
     fault_seed: int = param(0, unit="-", ge=0, doc="seed of the frame-drop fault injection RNG")
@@ -137,11 +158,13 @@ class DaemonParams:
         check_fields(self, "daemon")
         if self.tx_backoff_max_s < self.tx_backoff_initial_s:
             raise ParameterError(
-                "daemon.tx_backoff_max_s", self.tx_backoff_max_s,
+                "daemon.tx_backoff_max_s",
+                self.tx_backoff_max_s,
                 f">= daemon.tx_backoff_initial_s ({self.tx_backoff_initial_s:g})",
             )
         if self.reattach_max_s < self.reattach_initial_s:
             raise ParameterError(
-                "daemon.reattach_max_s", self.reattach_max_s,
+                "daemon.reattach_max_s",
+                self.reattach_max_s,
                 f">= daemon.reattach_initial_s ({self.reattach_initial_s:g})",
             )

@@ -44,8 +44,9 @@ def _install_signals(loop: asyncio.AbstractEventLoop, stop: asyncio.Event) -> li
     return installed
 
 
-def run_daemon(setup: DaemonSetup, stop: asyncio.Event | None = None,
-               install_signals: bool = True) -> int:
+def run_daemon(
+    setup: DaemonSetup, stop: asyncio.Event | None = None, install_signals: bool = True
+) -> int:
     """Run the daemon on a new (precise) event loop until a signal or ``stop``; the exit code."""
     loop = new_event_loop(setup.daemon.precise_timer)
     installed: list[int] = []
@@ -78,7 +79,12 @@ def setup_from_config(config: Any, **extra: Any) -> DaemonSetup:
     protocol = load_protocol(params)
     name = params.dbc or "omnid.dbc"
     return DaemonSetup(
-        bus=config.build(BusParams), daemon=config.build(DaemonParams),
-        robot=config.robot_params(), firmware=config.build(FirmwareParams),
-        protocol=protocol, protocol_name=name, config=config, **extra,
+        bus=config.build(BusParams),
+        daemon=config.build(DaemonParams),
+        robot=config.robot_params(),
+        firmware=config.build(FirmwareParams),
+        protocol=protocol,
+        protocol_name=name,
+        config=config,
+        **extra,
     )

@@ -36,8 +36,15 @@ from omnid.daemon.services import FaultKnobs
 from omnid.daemon.stats import Counters, RateLimiter
 from omnid.protocol import CanFrame
 
-__all__ = ["BusAttachError", "BusSpec", "BusTransport", "attach_hint", "from_message",
-           "is_transient", "to_message"]
+__all__ = [
+    "BusAttachError",
+    "BusSpec",
+    "BusTransport",
+    "attach_hint",
+    "from_message",
+    "is_transient",
+    "to_message",
+]
 
 log = logging.getLogger(__name__)
 
@@ -116,8 +123,10 @@ class BusTransport:
             return
         self._thread_stop = threading.Event()
         self._thread = threading.Thread(
-            target=self._reader, args=(bus, self._thread_stop, self._loop),
-            name="omnid-can-rx", daemon=True,
+            target=self._reader,
+            args=(bus, self._thread_stop, self._loop),
+            name="omnid-can-rx",
+            daemon=True,
         )
         self._thread.start()
 
@@ -252,7 +261,7 @@ class BusTransport:
             if not self._send_failed(bus, frames[sent], exc):
                 self._backlog.append(frames[sent])
                 self._schedule_retry()
-            for frame in frames[sent + 1:]:
+            for frame in frames[sent + 1 :]:
                 self.send(frame)
             return
         if sent:
@@ -312,7 +321,7 @@ class BusTransport:
         if self._loop is None or self._retry_handle is not None:
             return
         p = self.params
-        delay = min(p.tx_backoff_initial_s * (2 ** self._retries), p.tx_backoff_max_s)
+        delay = min(p.tx_backoff_initial_s * (2**self._retries), p.tx_backoff_max_s)
         self._retry_handle = self._loop.call_later(delay, self._flush)
 
     def _flush(self) -> None:
@@ -343,7 +352,8 @@ class BusTransport:
             self._down_logged = True
             log.warning(
                 "CAN bus %s went away (%s); running on, re-attaching in the background",
-                self.spec.describe(), exc,
+                self.spec.describe(),
+                exc,
             )
             self._on_state("bus_down", str(exc))
         else:

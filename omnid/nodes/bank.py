@@ -45,8 +45,15 @@ class NodeBank:
     in :attr:`counters` and latches the bad-frame flag of the addressed node.
     """
 
-    def __init__(self, protocol: Any, view: DriveView, firmware_params: FirmwareParams,
-                 controller_params: object, *, max_events: int = 1024) -> None:
+    def __init__(
+        self,
+        protocol: Any,
+        view: DriveView,
+        firmware_params: FirmwareParams,
+        controller_params: object,
+        *,
+        max_events: int = 1024,
+    ) -> None:
         _check_rates(firmware_params, controller_params)
         self.protocol = protocol
         self.view = view
@@ -139,25 +146,32 @@ class NodeBank:
             due = [n for n in nodes if t_due >= n.feedback_due.next_s and n.feedback_due.due(t_s)]
             if due:
                 counts, speeds, currents = view.feedback_rows()
-                self._encode([n.feedback(counts[n.wheel], speeds[n.wheel], currents[n.wheel])
-                              for n in due], out, "tx_feedback")
+                self._encode(
+                    [n.feedback(counts[n.wheel], speeds[n.wheel], currents[n.wheel]) for n in due],
+                    out,
+                    "tx_feedback",
+                )
         if self._tx_status:
             due = [n for n in nodes if t_due >= n.status_due.next_s and n.status_due.due(t_s)]
             if due:
                 self._encode([self._status(n) for n in due], out, "tx_status")
         if self._tx_heartbeat:
-            due = [n for n in nodes
-                   if t_due >= n.heartbeat_due.next_s and n.heartbeat_due.due(t_s)]
+            due = [n for n in nodes if t_due >= n.heartbeat_due.next_s and n.heartbeat_due.due(t_s)]
             if due:
-                self._encode([Heartbeat(n.number, int(n.state)) for n in due], out,
-                             "tx_heartbeat")
+                self._encode([Heartbeat(n.number, int(n.state)) for n in due], out, "tx_heartbeat")
         return out
 
     def _status(self, node: Node) -> Status:
         w, view = node.wheel, self.view
-        return Status(node.number, int(node.state), node.errors(), view.voltage_v(w),
-                      view.supply_voltage_v(), view.temperature_c(w),
-                      node.last_counter if node.last_counter is not None else 0)
+        return Status(
+            node.number,
+            int(node.state),
+            node.errors(),
+            view.voltage_v(w),
+            view.supply_voltage_v(),
+            view.temperature_c(w),
+            node.last_counter if node.last_counter is not None else 0,
+        )
 
     # input --------------------------------------------------------------------------------
     def handle(self, frame: CanFrame, t_s: float) -> list[CanFrame]:
@@ -174,14 +188,21 @@ class NodeBank:
             return []
         kind = type(decoded)
         if kind is Command:
-            self._command(decoded.node, t_s, decoded.target_motor_rpm, decoded.mode,
-                          decoded.counter, self._modulus[FrameKind.COMMAND])
+            self._command(
+                decoded.node,
+                t_s,
+                decoded.target_motor_rpm,
+                decoded.mode,
+                decoded.counter,
+                self._modulus[FrameKind.COMMAND],
+            )
         elif kind is CommandAll:
             self._counts["rx_command_all"] += 1
             modulus = self._modulus[FrameKind.COMMAND_ALL]
             for n, rpm in zip(NODE_NUMBERS, decoded.target_motor_rpm, strict=True):
-                self._command(n, t_s, rpm, decoded.mode, decoded.counter, modulus,
-                              "rx_command_all_node")
+                self._command(
+                    n, t_s, rpm, decoded.mode, decoded.counter, modulus, "rx_command_all_node"
+                )
         elif kind is Request:
             return self._request(decoded, t_s)
         elif kind is Rejected:
@@ -192,8 +213,16 @@ class NodeBank:
             self._counts["rx_node_to_host"] += 1
         return []
 
-    def _command(self, n: int, t_s: float, rpm: float, mode: int, counter: int | None,
-                 modulus: int, counter_name: str = "rx_command") -> None:
+    def _command(
+        self,
+        n: int,
+        t_s: float,
+        rpm: float,
+        mode: int,
+        counter: int | None,
+        modulus: int,
+        counter_name: str = "rx_command",
+    ) -> None:
         node = self.nodes.get(n)
         if node is None:
             self._counts["no_such_node"] += 1
@@ -239,12 +268,13 @@ class NodeBank:
         for node in targets:
             node.flag_bad(t_s, f"{label}: {reason.value}")
         if rej.kind is FrameKind.REQUEST and targets:
-            code = {RejectReason.WRONG_DLC: ErrorCode.BAD_LENGTH,
-                    RejectReason.OUT_OF_RANGE: ErrorCode.OUT_OF_RANGE}.get(reason)
+            code = {
+                RejectReason.WRONG_DLC: ErrorCode.BAD_LENGTH,
+                RejectReason.OUT_OF_RANGE: ErrorCode.OUT_OF_RANGE,
+            }.get(reason)
             if code is not None:  # index unknown: the frame did not decode
                 self._counts[f"request_{code.name.lower()}"] += 1
-                return self._response(Response(targets[0].number, int(Op.ERROR), 0, int(code),
-                                               0.0))
+                return self._response(Response(targets[0].number, int(Op.ERROR), 0, int(code), 0.0))
         return []
 
     # fault injection (telemetry) ----------------------------------------------------------
@@ -282,14 +312,19 @@ def _check_rates(firmware: FirmwareParams, controller: object) -> None:
     """The firmware runs once per controller period: no frame can be faster than that."""
     rate_hz = getattr(controller, "rate_hz", None)
     if rate_hz and firmware.feedback_period_s * rate_hz < 1.0 - 1e-9:
-        raise ParameterError("controller.feedback_period_s", firmware.feedback_period_s,
-                             f">= the controller period 1 / controller.rate_hz = {1 / rate_hz:g} s")
+        raise ParameterError(
+            "controller.feedback_period_s",
+            firmware.feedback_period_s,
+            f">= the controller period 1 / controller.rate_hz = {1 / rate_hz:g} s",
+        )
 
 
 def _counter_moduli(protocol: Any) -> dict[FrameKind, int]:
     """Rolling-counter modulus of Command and CommandAll (256 for a uint8 counter)."""
-    moduli = {FrameKind.COMMAND: DEFAULT_COUNTER_MODULUS,
-              FrameKind.COMMAND_ALL: DEFAULT_COUNTER_MODULUS}
+    moduli = {
+        FrameKind.COMMAND: DEFAULT_COUNTER_MODULUS,
+        FrameKind.COMMAND_ALL: DEFAULT_COUNTER_MODULUS,
+    }
     for entry in getattr(protocol, "entries", ()):
         if entry.kind in moduli:
             for f in entry.fields:

@@ -63,8 +63,14 @@ class Deadline:
 class Node:
     """Firmware of node ``number`` (1..3), driving wheel ``number - 1`` through ``view``."""
 
-    def __init__(self, number: int, view: DriveView, firmware: FirmwareParams,
-                 controller: Any, emit: EventSink) -> None:
+    def __init__(
+        self,
+        number: int,
+        view: DriveView,
+        firmware: FirmwareParams,
+        controller: Any,
+        emit: EventSink,
+    ) -> None:
         self.number = number
         self.wheel = number - 1
         self.view = view
@@ -123,8 +129,14 @@ class Node:
             view.set_target_motor_radps(w, 0.0)
 
     # commands -----------------------------------------------------------------------------
-    def command(self, t_s: float, target_rpm: float, mode: int, counter: int | None,
-                counter_modulus: int = DEFAULT_COUNTER_MODULUS) -> str | None:
+    def command(
+        self,
+        t_s: float,
+        target_rpm: float,
+        mode: int,
+        counter: int | None,
+        counter_modulus: int = DEFAULT_COUNTER_MODULUS,
+    ) -> str | None:
         """Apply a set point; returns None, ``"counter_gap"`` or the reason it was refused."""
         self.now_s = t_s
         if mode not in _VALID_MODES:
@@ -179,8 +191,10 @@ class Node:
         """
         self.now_s = t_s
         state = self._state
-        if (state is NodeState.ENABLED
-                and t_s - self.last_command_s > self.firmware.command_timeout_s + EPS_S):
+        if (
+            state is NodeState.ENABLED
+            and t_s - self.last_command_s > self.firmware.command_timeout_s + EPS_S
+        ):
             self.timed_out = True
             self._event(t_s, NodeEvent.TIMEOUT, "command timeout")
             return "timeouts"
@@ -226,8 +240,12 @@ class Node:
 
     def feedback(self, counts: int, measured_radps: float, current_a: float) -> Feedback:
         """The Feedback frame from the wheel's physics encoder count, measured speed, current."""
-        return _new_feedback(self.number, wrap_int32(counts - self._encoder_offset),
-                             measured_radps * RADPS_TO_RPM, current_a)
+        return _new_feedback(
+            self.number,
+            wrap_int32(counts - self._encoder_offset),
+            measured_radps * RADPS_TO_RPM,
+            current_a,
+        )
 
     # parameters ---------------------------------------------------------------------------
     def controller_value(self, name: str) -> float:
@@ -254,8 +272,9 @@ class Node:
         new = replaced(self.firmware, name, value)
         rate_hz = getattr(self.controller, "rate_hz", None)
         if name == "feedback_period_s" and rate_hz and value * rate_hz < 1.0 - 1e-9:
-            raise ParameterWriteError(ErrorCode.OUT_OF_RANGE,
-                                      f"feedback period below the controller period 1/{rate_hz}")
+            raise ParameterWriteError(
+                ErrorCode.OUT_OF_RANGE, f"feedback period below the controller period 1/{rate_hz}"
+            )
         self.firmware = new  # type: ignore[assignment]
         if name == "feedback_period_s":
             self.feedback_due = Deadline(value, self.now_s)

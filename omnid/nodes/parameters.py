@@ -83,8 +83,9 @@ def _table() -> dict[int, ParamEntry]:
         ParamEntry(0x12, "voltage_v", lambda n: n.view.voltage_v(n.wheel)),
         ParamEntry(0x13, "encoder_count", lambda n: float(n.encoder_count())),
         ParamEntry(0x14, "temperature_c", lambda n: n.view.temperature_c(n.wheel)),
-        ParamEntry(ERROR_FLAGS_INDEX, "error_flags", lambda n: float(n.errors()),
-                   _write_error_flags),
+        ParamEntry(
+            ERROR_FLAGS_INDEX, "error_flags", lambda n: float(n.errors()), _write_error_flags
+        ),
     ]
     return {e.index: e for e in entries}
 

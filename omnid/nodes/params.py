@@ -19,20 +19,38 @@ class FirmwareParams:
     """
 
     command_timeout_s: float = param(
-        0.1, unit="s", gt=0.0, le=60.0,
+        0.1,
+        unit="s",
+        gt=0.0,
+        le=60.0,
         doc="An enabled node with no valid command for this long disables itself",
     )
     feedback_period_s: float = param(
-        0.001, unit="s", ge=1e-4, le=1.0, doc="Period of the Feedback frames",
+        0.001,
+        unit="s",
+        ge=1e-4,
+        le=1.0,
+        doc="Period of the Feedback frames",
     )
     status_period_s: float = param(
-        0.01, unit="s", ge=1e-4, le=10.0, doc="Period of the Status frames",
+        0.01,
+        unit="s",
+        ge=1e-4,
+        le=10.0,
+        doc="Period of the Status frames",
     )
     heartbeat_period_s: float = param(
-        0.1, unit="s", ge=1e-3, le=60.0, doc="Period of the Heartbeat frames (after boot)",
+        0.1,
+        unit="s",
+        ge=1e-3,
+        le=60.0,
+        doc="Period of the Heartbeat frames (after boot)",
     )
     max_target_motor_radps: float = param(
-        1256.6, unit="rad/s", gt=0.0, le=1e4,
+        1256.6,
+        unit="rad/s",
+        gt=0.0,
+        le=1e4,
         doc="Largest accepted set speed at the motor shaft; larger commands are rejected "
         "(Maxon RE40 max permissible speed 12,000 rpm)",
     )

@@ -15,8 +15,15 @@ import enum
 from omnid.protocol.frames import ErrorFlag
 from omnid.protocol.frames import State as NodeState
 
-__all__ = ["LATCHED_FLAGS", "TRANSITIONS", "ErrorFlag", "FaultKind", "NodeEvent", "NodeState",
-           "next_state"]
+__all__ = [
+    "LATCHED_FLAGS",
+    "TRANSITIONS",
+    "ErrorFlag",
+    "FaultKind",
+    "NodeEvent",
+    "NodeState",
+    "next_state",
+]
 
 
 class NodeEvent(enum.Enum):

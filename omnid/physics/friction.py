@@ -48,7 +48,9 @@ def friction_coefficient(
     code = FRICTION_MODELS.index(model)
     v = np.asarray(v_mps, dtype=np.float64)
     flat = np.array(
-        [friction_secant(code, mu_max, slip_velocity_mps, slide_ratio * mu_max, float(x))[0]
-         for x in v.ravel()]
+        [
+            friction_secant(code, mu_max, slip_velocity_mps, slide_ratio * mu_max, float(x))[0]
+            for x in v.ravel()
+        ]
     )
     return flat.reshape(v.shape)

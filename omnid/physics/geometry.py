@@ -31,11 +31,14 @@ def body_to_motor_radps(
 
     motor_i = G / R * (e_theta,i . v + r omega), G the total gear ratio, R the wheel radius.
     """
-    body = np.stack(np.broadcast_arrays(
-        np.asarray(vx_mps, dtype=np.float64),
-        np.asarray(vy_mps, dtype=np.float64),
-        np.asarray(omega_radps, dtype=np.float64),
-    ), axis=-1)
+    body = np.stack(
+        np.broadcast_arrays(
+            np.asarray(vx_mps, dtype=np.float64),
+            np.asarray(vy_mps, dtype=np.float64),
+            np.asarray(omega_radps, dtype=np.float64),
+        ),
+        axis=-1,
+    )
     scale = params.drivetrain.total_ratio / params.wheels.radius_m
     return np.asarray(scale * body @ kinematic_matrix(params).T, dtype=np.float64)
 

@@ -79,8 +79,9 @@ from omnid.physics.layout import (
 
 FREE, SPEED, BRAKE = 0, 1, 2
 #: rows of the (NWK, 3) per-wheel scratch array
-(K_F, K_SEC, K_TNET, K_DAMP, K_EFF, K_CUR, K_VOLT, K_LIM, K_ROLL, K_RES, K_ALPHA,
- K_BETA) = range(12)
+(K_F, K_SEC, K_TNET, K_DAMP, K_EFF, K_CUR, K_VOLT, K_LIM, K_ROLL, K_RES, K_ALPHA, K_BETA) = range(
+    12
+)
 NWK = 12
 #: layout of the ODE state vector used by :func:`derivative`
 NY = 15
@@ -93,7 +94,7 @@ _S11, _S27, _S30, _S31 = np.uint64(11), np.uint64(27), np.uint64(30), np.uint64(
 _U53 = 1.0 / 9007199254740992.0
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True, inline="always")
 def _mix(z: np.uint64) -> np.uint64:
     """splitmix64 finaliser."""
     z = (z ^ (z >> _S30)) * _C1
@@ -101,7 +102,7 @@ def _mix(z: np.uint64) -> np.uint64:
     return z ^ (z >> _S31)
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True, inline="always")
 def gauss(seed: float, tick: int, wheel: int) -> float:
     """Standard normal sample keyed by (seed, tick, wheel): the same for a robot in any batch."""
     z = np.uint64(int(seed)) * _GOLD + np.uint64(tick) * _C3 + np.uint64(wheel + 1) * _C1
@@ -110,9 +111,17 @@ def gauss(seed: float, tick: int, wheel: int) -> float:
     return math.sqrt(-2.0 * math.log(u1)) * math.cos(TWO_PI * u2)
 
 
-@njit(cache=True, inline='always')
-def bridge(mode: int, opened: bool, ucmd: float, w: float, res: float, ku: float,
-           ilim: float, supply: float) -> tuple:  # type: ignore[type-arg]
+@njit(cache=True, inline="always")
+def bridge(
+    mode: int,
+    opened: bool,
+    ucmd: float,
+    w: float,
+    res: float,
+    ku: float,
+    ilim: float,
+    supply: float,
+) -> tuple:  # type: ignore[type-arg]
     """H-bridge and winding: (current, terminal voltage, dI/dw, current-limited).
 
     Free-wheel or an open circuit carries no current; brake shorts the terminals; speed mode
@@ -134,7 +143,7 @@ def bridge(mode: int, opened: bool, ucmd: float, w: float, res: float, ku: float
     return (ilim if i > 0.0 else -ilim), u, 0.0, True
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True, inline="always")
 def terms(p, s, mode, opened, wk):  # type: ignore[no-untyped-def]
     """Right-hand side pieces of one robot; per-wheel values into ``wk``; returns (Fx, Fy, Mz).
 
@@ -164,8 +173,9 @@ def terms(p, s, mode, opened, wk):  # type: ignore[no-untyped-def]
         sig = min(max(w / p[P_SMOOTH], -1.0), 1.0) * (1.0 if force > 0.0 else -1.0)
         c = 1.0 + sig * (1.0 / p[P_EFF] - 1.0) if sig >= 0.0 else 1.0 + sig * (1.0 - p[P_EFF])
         res = p[P_RES] * max(1.0 + p[P_TEMPCO] * (s[W_TEMP + j] - 25.0), 0.05)
-        i, u, di, lim = bridge(mode[j], opened[j], s[W_UCMD + j], w, res, p[P_KU],
-                               s[W_ILIM + j], p[P_SUPPLY])
+        i, u, di, lim = bridge(
+            mode[j], opened[j], s[W_UCMD + j], w, res, p[P_KU], s[W_ILIM + j], p[P_SUPPLY]
+        )
         coul = p[P_COUL] / max(abs(w), p[P_SMOOTH])
         tnet = p[P_KT] * i - (coul + p[P_VISC]) * w - c * rho * force
         wk[K_F, j] = force
@@ -184,7 +194,7 @@ def terms(p, s, mode, opened, wk):  # type: ignore[no-untyped-def]
     return fx, fy, mz
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True, inline="always")
 def _solve3(a00, a01, a02, a11, a12, a22, b0, b1, b2):  # type: ignore[no-untyped-def]
     """Solve the symmetric positive definite 3x3 system by cofactors."""
     c00 = a11 * a22 - a12 * a12
@@ -201,7 +211,7 @@ def _solve3(a00, a01, a02, a11, a12, a22, b0, b1, b2):  # type: ignore[no-untype
     )
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True, inline="always")
 def _update_loads(p, s):  # type: ignore[no-untyped-def]
     """Wheel loads: static loads plus load transfer from the last net ground force, >= 0."""
     for j in range(3):
@@ -209,7 +219,7 @@ def _update_loads(p, s):  # type: ignore[no-untyped-def]
         s[W_NORMAL + j] = max(n, 0.0)
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True, inline="always")
 def _implicit(p, wk, h, fx, fy, mz):  # type: ignore[no-untyped-def]
     """Backward-Euler velocity increments (d_vx, d_vy, d_omega) with frozen secants.
 
@@ -244,7 +254,7 @@ def _implicit(p, wk, h, fx, fy, mz):  # type: ignore[no-untyped-def]
     return _solve3(a00, a01, a02, a11, a12, a22, h * b0, h * b1, h * b2)
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True, inline="always")
 def _cap_traction(p, s, wk, d0, d1, d2):  # type: ignore[no-untyped-def]
     """Freeze at +-mu_max N the traction of wheels whose linearised force would exceed it.
 
@@ -275,7 +285,7 @@ def _cap_traction(p, s, wk, d0, d1, d2):  # type: ignore[no-untyped-def]
     return dfx, dfy, dmz, capped
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True, inline="always")
 def substep(p, s, mode, opened, wk, h, limited):  # type: ignore[no-untyped-def]
     """Advance one robot by ``h`` seconds, linearly implicit in the slip and motor damping.
 
@@ -299,7 +309,7 @@ def substep(p, s, mode, opened, wk, h, limited):  # type: ignore[no-untyped-def]
     s[FX], s[FY] = fx, fy
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True, inline="always")
 def _commit(p, s, wk, h, d0, d1, d2, limited):  # type: ignore[no-untyped-def]
     """Apply the velocity increments; integrate pose, motor angles and winding temperature."""
     r = p[P_DIST]
@@ -332,7 +342,7 @@ def _commit(p, s, wk, h, d0, d1, d2, limited):  # type: ignore[no-untyped-def]
             limited[j] = True
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True, inline="always")
 def control(p, s, j, mode, count, limited_before, tick):  # type: ignore[no-untyped-def]
     """One PID period of wheel ``j``'s firmware; returns (output saturated, input rejected).
 
@@ -375,7 +385,7 @@ def control(p, s, j, mode, count, limited_before, tick):  # type: ignore[no-unty
     return saturated, False
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True, inline="always")
 def finish_tick(p, s, stuck, enc):  # type: ignore[no-untyped-def]
     """End of a controller period: encoder counts, wheel speeds, exact slip and force outputs."""
     rho = p[P_RADIUS] / p[P_RATIO]
@@ -391,7 +401,7 @@ def finish_tick(p, s, stuck, enc):  # type: ignore[no-untyped-def]
         s[W_FORCE + j] = s[W_NORMAL + j] * f
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True, inline="always")
 def control_all(p, s, mode, enc, limited, vsat, tick):  # type: ignore[no-untyped-def]
     """Run the three wheels' firmware for one period; returns the number of rejected inputs."""
     rejected = 0

@@ -26,22 +26,33 @@ class ChassisParams:
         0.227, unit="kg m^2", gt=0.0, le=1e4, doc="yaw moment of inertia (paper, section 4)"
     )
     normal_forces_n: tuple[float, float, float] = param(
-        (60.43, 50.63, 55.53), unit="N", ge=0.0, length=3,
+        (60.43, 50.63, 55.53),
+        unit="N",
+        ge=0.0,
+        length=3,
         doc="vertical wheel loads N1, N2, N3 (paper eq. 20); ignored when compute_normal_forces",
     )
     compute_normal_forces: bool = param(
         False, unit="-", doc="derive the wheel loads from mass, gravity and cog_offset_m instead"
     )
     gravity_mps2: float = param(
-        9.80, unit="m/s^2", gt=0.0, le=100.0,
+        9.80,
+        unit="m/s^2",
+        gt=0.0,
+        le=100.0,
         doc="gravity; 9.80 makes the paper's loads sum to m g (166.59 N)",
     )
     cog_offset_m: tuple[float, float] = param(
-        (0.0, 0.0), unit="m", length=2,
+        (0.0, 0.0),
+        unit="m",
+        length=2,
         doc="centre of gravity (x, y) in the robot frame, for computed loads and load transfer",
     )
     cog_height_m: float = param(
-        0.15, unit="m", ge=0.0, le=10.0,
+        0.15,
+        unit="m",
+        ge=0.0,
+        le=10.0,
         doc="height of the centre of gravity above the floor (assumed), for load transfer",
     )
     load_transfer: bool = param(
@@ -65,16 +76,26 @@ class WheelParams:
         0.04, unit="m", gt=0.0, le=1.0, doc="wheel radius (Tribots 2005 MSL robot, facts.md)"
     )
     distance_m: float = param(
-        0.185, unit="m", gt=0.0, le=10.0,
+        0.185,
+        unit="m",
+        gt=0.0,
+        le=10.0,
         doc="distance of each wheel contact from the robot centre (Tribots, facts.md)",
     )
     angles_deg: tuple[float, float, float] = param(
-        (60.0, -60.0, 180.0), unit="deg", ge=-360.0, le=360.0, length=3,
+        (60.0, -60.0, 180.0),
+        unit="deg",
+        ge=-360.0,
+        le=360.0,
+        length=3,
         doc="polar angle of wheels 1, 2, 3 from the x axis; +-60 deg front pair loads wheels 1 "
         "and 2 when driving along +x, as in the paper's experiment (inferred, facts.md)",
     )
     roller_friction: float = param(
-        0.0, unit="-", ge=0.0, le=1.0,
+        0.0,
+        unit="-",
+        ge=0.0,
+        le=1.0,
         doc="friction coefficient of the rollers across the wheel plane (0 = ideal rollers)",
     )
 
@@ -98,7 +119,8 @@ class WheelParams:
         )
         if abs(det) < 0.05:
             raise ParameterError(
-                "wheels.angles_deg", self.angles_deg,
+                "wheels.angles_deg",
+                self.angles_deg,
                 "three distinct angles whose drive directions span the plane (e.g. 60, -60, 180)",
             )
 
@@ -108,18 +130,26 @@ class FrictionParams:
     """Section ``friction``: traction coefficient mu as an odd function of slip velocity."""
 
     model: str = param(
-        "linear", unit="-", choices=FRICTION_MODELS,
+        "linear",
+        unit="-",
+        choices=FRICTION_MODELS,
         doc="linear: saturated linear (paper Fig. 3); atan: mu_max 2/pi atan(v/v_c); "
         "peak: rises to mu_max at v_c then slides down towards slide_ratio mu_max",
     )
     mu_max: float = param(0.25, unit="-", gt=0.0, le=5.0, doc="peak friction (paper, section 4)")
     slip_velocity_mps: float = param(
-        0.1, unit="m/s", gt=0.0, le=10.0,
+        0.1,
+        unit="m/s",
+        gt=0.0,
+        le=10.0,
         doc="characteristic slip velocity v_c: end of the linear part / atan scale / peak "
         "location (assumed; Fig. 3 gives no scale in the text)",
     )
     slide_ratio: float = param(
-        0.7, unit="-", gt=0.0, le=1.0,
+        0.7,
+        unit="-",
+        gt=0.0,
+        le=1.0,
         doc="peak model only: sliding friction at large slip as a fraction of mu_max (assumed)",
     )
 
@@ -144,7 +174,10 @@ class MotorParams:
         0.0301, unit="V s/rad", gt=0.0, le=10.0, doc="K_u of eq. 13 (317 rpm/V, facts.md)"
     )
     torque_constant_nm_per_a: float = param(
-        0.0302, unit="N m/A", gt=0.0, le=10.0,
+        0.0302,
+        unit="N m/A",
+        gt=0.0,
+        le=10.0,
         doc="torque per ampere, 1/K_i of eq. 17 (30.2 mN m/A, facts.md)",
     )
     rotor_inertia_kg_m2: float = param(
@@ -152,7 +185,10 @@ class MotorParams:
     )
     supply_voltage_v: float = param(24.0, unit="V", gt=0.0, le=1000.0, doc="bridge supply voltage")
     resistance_tempco_per_k: float = param(
-        0.0039, unit="1/K", ge=0.0, le=0.01,
+        0.0039,
+        unit="1/K",
+        ge=0.0,
+        le=0.01,
         doc="winding resistance rise per kelvin above 25 C (copper)",
     )
 
@@ -166,27 +202,45 @@ class DrivetrainParams:
     """Section ``drivetrain``: planetary gearbox and tooth belt between motor and wheel."""
 
     gearbox_ratio: float = param(
-        4.8, unit="-", gt=0.0, le=1000.0,
+        4.8,
+        unit="-",
+        gt=0.0,
+        le=1000.0,
         doc="planetary gearbox ratio motor:output (Tribots' 4.8:1, facts.md)",
     )
     belt_ratio: float = param(
-        1.0, unit="-", gt=0.0, le=100.0,
+        1.0,
+        unit="-",
+        gt=0.0,
+        le=100.0,
         doc="tooth belt ratio gearbox output:wheel (assumed 1: 4.8:1 taken as the total ratio)",
     )
     efficiency: float = param(
-        0.9, unit="-", gt=0.0, le=1.0,
+        0.9,
+        unit="-",
+        gt=0.0,
+        le=1.0,
         doc="gearbox and belt efficiency, applied in the direction the power flows (assumed)",
     )
     gear_inertia_kg_m2: float = param(
-        1.5e-6, unit="kg m^2", ge=0.0, le=1.0,
+        1.5e-6,
+        unit="kg m^2",
+        ge=0.0,
+        le=1.0,
         doc="gearbox inertia seen at the motor shaft (assumed, planetary ~15 g cm^2)",
     )
     wheel_inertia_kg_m2: float = param(
-        2.4e-4, unit="kg m^2", ge=0.0, le=10.0,
+        2.4e-4,
+        unit="kg m^2",
+        ge=0.0,
+        le=10.0,
         doc="omni wheel inertia about its axle (assumed: 0.3 kg disc of radius 0.04 m)",
     )
     bearing_friction_nm: float = param(
-        0.02, unit="N m", ge=0.0, le=100.0,
+        0.02,
+        unit="N m",
+        ge=0.0,
+        le=100.0,
         doc="Coulomb friction at the wheel axle, motor brushes and bearings lumped "
         "(assumed: ~4 mN m no-load torque at the motor times 4.8)",
     )
@@ -194,7 +248,10 @@ class DrivetrainParams:
         1e-4, unit="N m s/rad", ge=0.0, le=100.0, doc="viscous friction at the wheel axle"
     )
     friction_smoothing_radps: float = param(
-        0.5, unit="rad/s", gt=0.0, le=100.0,
+        0.5,
+        unit="rad/s",
+        gt=0.0,
+        le=100.0,
         doc="wheel speed below which the Coulomb friction ramps linearly through zero",
     )
 
@@ -241,7 +298,9 @@ class ControllerParams:
         10.0, unit="A", gt=0.0, le=1000.0, doc="bridge current limit (Tribots 10 A, facts.md)"
     )
     anti_windup: str = param(
-        "conditional", unit="-", choices=ANTI_WINDUP_MODES,
+        "conditional",
+        unit="-",
+        choices=ANTI_WINDUP_MODES,
         doc="conditional: hold the integrator while the output saturates in the error's "
         "direction and bound it to +-supply; none: plain integrator",
     )
@@ -261,11 +320,17 @@ class ThermalParams:
     """Section ``thermal``: first-order winding temperature (I^2 R heating)."""
 
     thermal_resistance_k_per_w: float = param(
-        6.4, unit="K/W", gt=0.0, le=1e3,
+        6.4,
+        unit="K/W",
+        gt=0.0,
+        le=1e3,
         doc="winding-to-ambient thermal resistance (assumed, order of the RE40 catalogue)",
     )
     time_constant_s: float = param(
-        40.0, unit="s", gt=0.0, le=1e5,
+        40.0,
+        unit="s",
+        gt=0.0,
+        le=1e5,
         doc="thermal time constant of the winding (assumed, order of the RE40 catalogue)",
     )
     ambient_c: float = param(25.0, unit="C", ge=-60.0, le=200.0, doc="ambient temperature")
@@ -292,7 +357,10 @@ class SimulationParams:
     """Section ``simulation``: integrator substeps and the noise seed."""
 
     substeps: int = param(
-        2, unit="-", ge=1, le=1000,
+        2,
+        unit="-",
+        ge=1,
+        le=1000,
         doc="integrator substeps per controller period (2 = 0.5 ms at 1 kHz; the slip "
         "coupling is semi-implicit, so the step need not resolve the slip time constant)",
     )

@@ -56,8 +56,13 @@ def run_reference(
     for k in range(ticks):
         t0 = robots.t_s
         robots.rejected_inputs[0] += control_all(
-            p, s, mode, robots.encoder_count[0], robots.current_limited[0],
-            robots.voltage_saturated[0], robots.ticks,
+            p,
+            s,
+            mode,
+            robots.encoder_count[0],
+            robots.current_limited[0],
+            robots.voltage_saturated[0],
+            robots.ticks,
         )
         derivative(p, s, mode, opened, wk, y, dy)
         limited = wk[K_LIM] > 0.0  # current limit at the start or the end of the period

@@ -72,9 +72,7 @@ class RobotParams:
             if section not in dict(PHYSICS_SECTIONS) or not name:
                 raise KeyError(f"not a physics key: {key!r}")
             sections.setdefault(section, {})[name] = value
-        parts = {
-            s: dataclasses.replace(getattr(self, s), **kv) for s, kv in sections.items()
-        }
+        parts = {s: dataclasses.replace(getattr(self, s), **kv) for s, kv in sections.items()}
         return dataclasses.replace(self, **parts)  # type: ignore[arg-type]
 
     def validate(self) -> None:
@@ -95,6 +93,7 @@ class RobotParams:
         loads = static_normal_forces_n(self)
         if not np.all(np.isfinite(loads)) or np.any(loads < 0.0):
             raise ParameterError(
-                "robot.cog_offset_m", self.robot.cog_offset_m,
+                "robot.cog_offset_m",
+                self.robot.cog_offset_m,
                 "a point inside the triangle of the wheel contacts (all computed loads >= 0)",
             )

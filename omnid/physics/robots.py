@@ -151,9 +151,18 @@ class Robots:
         if count == 0:
             return
         advance(
-            self._P, self._S, self.mode, self.open_circuit, self.encoder_stuck,
-            self.current_limited, self.voltage_saturated, self.encoder_count,
-            self.rejected_inputs, int(count), self._tick, self._wk,
+            self._P,
+            self._S,
+            self.mode,
+            self.open_circuit,
+            self.encoder_stuck,
+            self.current_limited,
+            self.voltage_saturated,
+            self.encoder_count,
+            self.rejected_inputs,
+            int(count),
+            self._tick,
+            self._wk,
         )
         self._tick += int(count)
 

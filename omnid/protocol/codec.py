@@ -48,7 +48,8 @@ BO_ {fb} MC{n}_Feedback: 8 MC{n}
 """
 #: A minimal DBC (commands and feedback of three nodes) for examples and doctests.
 DBC_EXAMPLE = 'VERSION ""\nBU_: Host MC1 MC2 MC3\n' + "".join(
-    _EXAMPLE_NODE.format(n=n, cmd=0x200 + n, fb=0x180 + n) for n in (1, 2, 3))
+    _EXAMPLE_NODE.format(n=n, cmd=0x200 + n, fb=0x180 + n) for n in (1, 2, 3)
+)
 
 _ERROR = Rejected(RejectReason.ERROR_FRAME)
 _UNKNOWN = Rejected(RejectReason.UNKNOWN_ID)
@@ -101,15 +102,21 @@ class Protocol:
         for e in entries:
             table = self._ext if e.is_extended else self._std
             if e.frame_id in table:
-                raise ProtocolError(f"{e.message} and {table[e.frame_id].message} share "
-                                    f"ID 0x{e.frame_id:X}")
+                raise ProtocolError(
+                    f"{e.message} and {table[e.frame_id].message} share ID 0x{e.frame_id:X}"
+                )
             table[e.frame_id] = e
             self._enc[(frame_types[e.kind], e.node)] = e
         self.kinds = frozenset(e.kind for e in entries)
 
     @classmethod
-    def from_dbc_text(cls, text: str, mapping: Mapping[str, str] | ProtocolParams | None = None,
-                      id_offset: int = 0, name: str = "custom DBC") -> Protocol:
+    def from_dbc_text(
+        cls,
+        text: str,
+        mapping: Mapping[str, str] | ProtocolParams | None = None,
+        id_offset: int = 0,
+        name: str = "custom DBC",
+    ) -> Protocol:
         """Compile ``text`` (a DBC) with a role mapping (None = the omnid.dbc roles)."""
         roles = _mapping_of(mapping)
         db = parse_dbc(text, name)
@@ -183,4 +190,3 @@ class Protocol:
         if entry.allow_empty and frame.counter is None:  # type: ignore[union-attr]
             return CanFrame(entry.frame_id, b"", entry.is_extended)
         return entry.encode_frame(frame)
-

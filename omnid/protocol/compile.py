@@ -33,17 +33,28 @@ from omnid.protocol.roles import REQUIRED_IF_KIND, ROLE_BY_NAME, UNIT_FACTORS, R
 
 NODES = (1, 2, 3)
 _CLASS: dict[FrameKind, Any] = {
-    FrameKind.COMMAND: Command, FrameKind.COMMAND_ALL: CommandAll, FrameKind.FEEDBACK: Feedback,
-    FrameKind.STATUS: Status, FrameKind.REQUEST: Request, FrameKind.RESPONSE: Response,
-    FrameKind.HEARTBEAT: Heartbeat, FrameKind.SYNC: Sync,
+    FrameKind.COMMAND: Command,
+    FrameKind.COMMAND_ALL: CommandAll,
+    FrameKind.FEEDBACK: Feedback,
+    FrameKind.STATUS: Status,
+    FrameKind.REQUEST: Request,
+    FrameKind.RESPONSE: Response,
+    FrameKind.HEARTBEAT: Heartbeat,
+    FrameKind.SYNC: Sync,
 }
 #: Typed-frame fields after ``node``, with the value used when a role is not mapped.
 DEFAULTS: dict[FrameKind, dict[str, object]] = {
     FrameKind.COMMAND: {"target_motor_rpm": 0.0, "mode": 1, "counter": None},
     FrameKind.COMMAND_ALL: {"t1": 0.0, "t2": 0.0, "t3": 0.0, "mode": 1, "counter": None},
     FrameKind.FEEDBACK: {"encoder_count": 0, "actual_speed_rpm": 0.0, "current_a": 0.0},
-    FrameKind.STATUS: {"state": 0, "errors": 0, "voltage_v": 0.0, "supply_voltage_v": 0.0,
-                       "temperature_c": 0.0, "last_counter": 0},
+    FrameKind.STATUS: {
+        "state": 0,
+        "errors": 0,
+        "voltage_v": 0.0,
+        "supply_voltage_v": 0.0,
+        "temperature_c": 0.0,
+        "last_counter": 0,
+    },
     FrameKind.REQUEST: {"op": 0, "index": 0, "value": 0.0},
     FrameKind.RESPONSE: {"op": 0, "index": 0, "error_code": 0, "value": 0.0},
     FrameKind.HEARTBEAT: {"state": 0},
@@ -90,8 +101,9 @@ def _getter_expr(f: Field) -> str:
     return f"frame.{f.attr}[{f.slot}]" if f.slot >= 0 else f"frame.{f.attr}"
 
 
-def _slow_encoder(fields: Sequence[Field], frame_id: int, is_extended: bool,
-                  layout: Layout) -> Callable[[Any], CanFrame]:
+def _slow_encoder(
+    fields: Sequence[Field], frame_id: int, is_extended: bool, layout: Layout
+) -> Callable[[Any], CanFrame]:
     """Encoder tolerant of any value (None, strings, NaN for ints): each field's to_raw."""
     getters = [_getter(f) for f in fields]
 
@@ -111,16 +123,27 @@ def _getter(f: Field) -> Callable[[Any], object]:
 
 def _spec(sig: Any) -> SignalSpec:
     initial = sig.raw_initial if sig.raw_initial is not None else 0
-    return SignalSpec(sig.name, sig.start, sig.length, sig.byte_order == "big_endian",
-                      bool(sig.is_signed), bool(sig.is_float), initial)
+    return SignalSpec(
+        sig.name,
+        sig.start,
+        sig.length,
+        sig.byte_order == "big_endian",
+        bool(sig.is_signed),
+        bool(sig.is_float),
+        initial,
+    )
 
 
 def _field(role: Role, sig: Any, slot: int, key: str, text: str) -> Field:
     """Check that ``sig`` can carry ``role`` and precompute its conversion."""
     scale, offset = float(sig.scale), float(sig.offset)
     if role.is_int and (sig.is_float or scale != 1 or offset != 0):
-        raise RoleError(key, text, f"an integer signal with scale 1 and offset 0 "
-                                   f"(signal {sig.name} has ({scale:g},{offset:g}))")
+        raise RoleError(
+            key,
+            text,
+            f"an integer signal with scale 1 and offset 0 "
+            f"(signal {sig.name} has ({scale:g},{offset:g}))",
+        )
     if scale == 0:
         raise RoleError(key, text, f"a signal with non-zero scale (signal {sig.name})")
     factor = 1.0
@@ -128,8 +151,12 @@ def _field(role: Role, sig: Any, slot: int, key: str, text: str) -> Field:
     if role.unit and unit:
         known = UNIT_FACTORS[role.unit]
         if unit not in known:
-            raise RoleError(key, text, f"a signal in {role.unit} or one of {', '.join(known)} "
-                                       f"(signal {sig.name} is in {unit!r})")
+            raise RoleError(
+                key,
+                text,
+                f"a signal in {role.unit} or one of {', '.join(known)} "
+                f"(signal {sig.name} is in {unit!r})",
+            )
         factor = known[unit]
     n = sig.length
     if sig.is_float:
@@ -138,20 +165,30 @@ def _field(role: Role, sig: Any, slot: int, key: str, text: str) -> Field:
         bit_lo, bit_hi = -(1 << (n - 1)), (1 << (n - 1)) - 1
     else:
         bit_lo, bit_hi = 0, (1 << n) - 1
-    lo, hi = raw_bounds(sig.minimum, sig.maximum, scale, offset, bit_lo, bit_hi,
-                        integer=not sig.is_float)
+    lo, hi = raw_bounds(
+        sig.minimum, sig.maximum, scale, offset, bit_lo, bit_hi, integer=not sig.is_float
+    )
     if lo > hi:
         raise RoleError(key, text, f"a signal whose [min|max] fits its bits (signal {sig.name})")
     identity = scale * factor == 1 and offset == 0
-    return Field(role.attr, slot, role.is_int, role.wraps, bool(sig.is_float),
-                 *split_scale(scale * factor), offset * factor, lo, hi,
-                 1.7976931348623157e308 if n == 64 else 3.4028234663852886e38,
-                 exact=role.is_int or (bool(sig.is_float) and identity),
-                 bit_lo=bit_lo, bit_hi=bit_hi)
+    return Field(
+        role.attr,
+        slot,
+        role.is_int,
+        role.wraps,
+        bool(sig.is_float),
+        *split_scale(scale * factor),
+        offset * factor,
+        lo,
+        hi,
+        1.7976931348623157e308 if n == 64 else 3.4028234663852886e38,
+        exact=role.is_int or (bool(sig.is_float) and identity),
+        bit_lo=bit_lo,
+        bit_hi=bit_hi,
+    )
 
 
-def _message(db: Any, kind: FrameKind, node: int | None,
-             items: Sequence[tuple[Role, str]]) -> Any:
+def _message(db: Any, kind: FrameKind, node: int | None, items: Sequence[tuple[Role, str]]) -> Any:
     """The one DBC message that all roles of ``kind`` name for ``node``."""
     names = {}
     for role, text in items:
@@ -160,8 +197,9 @@ def _message(db: Any, kind: FrameKind, node: int | None,
             names[name] = db.get_message_by_name(name)
         except KeyError:
             known = ", ".join(sorted(m.name for m in db.messages)[:30])
-            raise RoleError(f"protocol.{role.name}", text,
-                            f"a message of the DBC; {name} is not one ({known})") from None
+            raise RoleError(
+                f"protocol.{role.name}", text, f"a message of the DBC; {name} is not one ({known})"
+            ) from None
     role, text = items[0]
     key = f"protocol.{role.name}"
     if len(names) != 1:
@@ -179,14 +217,18 @@ def _frame_id(message: Any, id_offset: int) -> int:
     frame_id = int(message.frame_id) + id_offset
     limit = 0x1FFFFFFF if message.is_extended_frame else 0x7FF
     if not 0 <= frame_id <= limit:
-        raise RoleError("protocol.id_offset", id_offset,
-                        f"an offset keeping every ID within 0..0x{limit:X} "
-                        f"({message.name} 0x{message.frame_id:X} would be 0x{frame_id:X})")
+        raise RoleError(
+            "protocol.id_offset",
+            id_offset,
+            f"an offset keeping every ID within 0..0x{limit:X} "
+            f"({message.name} 0x{message.frame_id:X} would be 0x{frame_id:X})",
+        )
     return frame_id
 
 
-def compile_entry(db: Any, kind: FrameKind, node: int | None,
-                  items: Sequence[tuple[Role, str]], id_offset: int) -> Entry:
+def compile_entry(
+    db: Any, kind: FrameKind, node: int | None, items: Sequence[tuple[Role, str]], id_offset: int
+) -> Entry:
     """Compile the message of ``kind`` for ``node`` (None for messages shared by all nodes)."""
     message = _message(db, kind, node, items)
     fields: list[Field] = []
@@ -214,20 +256,45 @@ def compile_entry(db: Any, kind: FrameKind, node: int | None,
     try:
         layout = Layout(specs, fixed, message.length)
     except ValueError as exc:
-        raise RoleError(f"protocol.{items[0][0].name}", items[0][1],
-                        f"a message whose signals fit ({exc})") from None
+        raise RoleError(
+            f"protocol.{items[0][0].name}", items[0][1], f"a message whose signals fit ({exc})"
+        ) from None
     fid = _frame_id(message, id_offset)
     ext = bool(message.is_extended_frame)
     rej = {r: Rejected(r, node, kind) for r in RejectReason}
-    decode_data = build_decoder(layout.read, fields, _slot_args(kind, node, fields),
-                                _CLASS[kind], rej[RejectReason.OUT_OF_RANGE])
-    encode_frame = build_encoder(layout.write, fields, [_getter_expr(f) for f in fields], fid,
-                                 ext, _slow_encoder(fields, fid, ext, layout))
+    decode_data = build_decoder(
+        layout.read,
+        fields,
+        _slot_args(kind, node, fields),
+        _CLASS[kind],
+        rej[RejectReason.OUT_OF_RANGE],
+    )
+    encode_frame = build_encoder(
+        layout.write,
+        fields,
+        [_getter_expr(f) for f in fields],
+        fid,
+        ext,
+        _slow_encoder(fields, fid, ext, layout),
+    )
     return Entry(
-        kind, node, message.name, fid, ext, message.length, kind is FrameKind.SYNC, layout,
-        tuple(fields), tuple(s.name for s in specs), decode_data, encode_frame,
-        rej[RejectReason.FD_FRAME], rej[RejectReason.REMOTE_FRAME], rej[RejectReason.WRONG_DLC],
-        rej[RejectReason.OUT_OF_RANGE], rej[RejectReason.EXTENDED_ID],
+        kind,
+        node,
+        message.name,
+        fid,
+        ext,
+        message.length,
+        kind is FrameKind.SYNC,
+        layout,
+        tuple(fields),
+        tuple(s.name for s in specs),
+        decode_data,
+        encode_frame,
+        rej[RejectReason.FD_FRAME],
+        rej[RejectReason.REMOTE_FRAME],
+        rej[RejectReason.WRONG_DLC],
+        rej[RejectReason.OUT_OF_RANGE],
+        rej[RejectReason.EXTENDED_ID],
     )
 
 
@@ -242,15 +309,27 @@ def group_roles(roles: Mapping[str, str]) -> dict[FrameKind, list[tuple[Role, st
             mapped = {r.name for r, _t in by_kind[kind]}
             for name in required:
                 if name not in mapped:
-                    raise RoleError(f"protocol.{name}", "", f"mapped, since other "
-                                    f"{kind.value} roles are ({', '.join(sorted(mapped))})")
+                    raise RoleError(
+                        f"protocol.{name}",
+                        "",
+                        f"mapped, since other {kind.value} roles are ({', '.join(sorted(mapped))})",
+                    )
     if FrameKind.COMMAND not in by_kind and FrameKind.COMMAND_ALL not in by_kind:
-        raise RoleError("protocol.command_target_speed", "",
-                        "mapped, or command_all_target_speed: a protocol needs a speed command")
+        raise RoleError(
+            "protocol.command_target_speed",
+            "",
+            "mapped, or command_all_target_speed: a protocol needs a speed command",
+        )
     if FrameKind.FEEDBACK not in by_kind:
-        raise RoleError("protocol.feedback_encoder_count", "",
-                        "mapped (or feedback_actual_speed): a protocol needs feedback")
+        raise RoleError(
+            "protocol.feedback_encoder_count",
+            "",
+            "mapped (or feedback_actual_speed): a protocol needs feedback",
+        )
     if (FrameKind.REQUEST in by_kind) != (FrameKind.RESPONSE in by_kind):
-        raise RoleError("protocol.request_op", roles.get("request_op", ""),
-                        "request and response roles mapped together, or neither")
+        raise RoleError(
+            "protocol.request_op",
+            roles.get("request_op", ""),
+            "request and response roles mapped together, or neither",
+        )
     return by_kind

@@ -71,8 +71,15 @@ class Field:
         return min(max(x, lo), hi)
 
 
-def raw_bounds(minimum: float | None, maximum: float | None, scale: float, offset: float,
-               bit_lo: float, bit_hi: float, integer: bool) -> tuple[float, float]:
+def raw_bounds(
+    minimum: float | None,
+    maximum: float | None,
+    scale: float,
+    offset: float,
+    bit_lo: float,
+    bit_hi: float,
+    integer: bool,
+) -> tuple[float, float]:
     """Raw range allowed by the DBC's physical [minimum, maximum], within the bit range."""
     lo, hi = bit_lo, bit_hi
     if minimum is not None and maximum is not None and minimum == maximum == 0:

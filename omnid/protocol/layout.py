@@ -103,8 +103,9 @@ class Layout:
     initial raw value. Bits covered by no signal are written as 0.
     """
 
-    def __init__(self, specs: Sequence[SignalSpec], fixed: Sequence[SignalSpec],
-                 length_bytes: int) -> None:
+    def __init__(
+        self, specs: Sequence[SignalSpec], fixed: Sequence[SignalSpec], length_bytes: int
+    ) -> None:
         problem = check_placement([*specs, *fixed], length_bytes)
         if problem:
             raise ValueError(problem)
@@ -119,8 +120,9 @@ class Layout:
         else:
             self._compile_bits(specs, fixed)
 
-    def _compile_struct(self, n_read: int, fixed_raw: list[Raw], fmt: str,
-                        order: list[int]) -> None:
+    def _compile_struct(
+        self, n_read: int, fixed_raw: list[Raw], fmt: str, order: list[int]
+    ) -> None:
         st = struct.Struct(fmt)
         self.uses_struct = True
         # struct position of each read spec; template of packed values with fixed ones filled.
@@ -179,10 +181,15 @@ class Layout:
                 read.append(f"    r{i} -= (r{i} >> {s.length - 1}) << {s.length}")
             write.append(f"    {src} |= (int(r{i}) & {mask}) << {shift}")
         read.append(f"    return ({''.join(x + ', ' for x in names)})")
-        write.append(f"    return (le | from_bytes(be.to_bytes({n}, 'big'), 'little'))"
-                     f".to_bytes({n}, 'little')")
-        scope: dict[str, object] = {"from_bytes": int.from_bytes, "bits_to_float": _bits_to_float,
-                                    "float_to_bits": _float_to_bits}
+        write.append(
+            f"    return (le | from_bytes(be.to_bytes({n}, 'big'), 'little'))"
+            f".to_bytes({n}, 'little')"
+        )
+        scope: dict[str, object] = {
+            "from_bytes": int.from_bytes,
+            "bits_to_float": _bits_to_float,
+            "float_to_bits": _float_to_bits,
+        }
         exec("\n".join(read) + "\n\n" + "\n".join(write) + "\n", scope)  # noqa: S102
         self.read = scope["read"]  # type: ignore[assignment]
         self.write = scope["write"]  # type: ignore[assignment]

@@ -41,12 +41,17 @@ ROLES: tuple[Role, ...] = (
     Role("command_target_speed", FrameKind.COMMAND, "target_motor_rpm", "rpm", False),
     Role("command_mode", FrameKind.COMMAND, "mode", "", True),
     Role("command_counter", FrameKind.COMMAND, "counter", "", True, wraps=True),
-    Role("command_all_target_speed", FrameKind.COMMAND_ALL, "target_motor_rpm", "rpm", False,
-         per_signal_node=True),
+    Role(
+        "command_all_target_speed",
+        FrameKind.COMMAND_ALL,
+        "target_motor_rpm",
+        "rpm",
+        False,
+        per_signal_node=True,
+    ),
     Role("command_all_mode", FrameKind.COMMAND_ALL, "mode", "", True),
     Role("command_all_counter", FrameKind.COMMAND_ALL, "counter", "", True, wraps=True),
-    Role("feedback_encoder_count", FrameKind.FEEDBACK, "encoder_count", "counts", True,
-         wraps=True),
+    Role("feedback_encoder_count", FrameKind.FEEDBACK, "encoder_count", "counts", True, wraps=True),
     Role("feedback_actual_speed", FrameKind.FEEDBACK, "actual_speed_rpm", "rpm", False),
     Role("feedback_current", FrameKind.FEEDBACK, "current_a", "A", False),
     Role("status_state", FrameKind.STATUS, "state", "", True),
@@ -99,7 +104,10 @@ class ProtocolParams:
 
     dbc: str = param("", unit="-", doc="path of the DBC file; empty = the shipped omnid.dbc")
     id_offset: int = param(
-        0, unit="-", ge=-0x1FFFFFFF, le=0x1FFFFFFF,
+        0,
+        unit="-",
+        ge=-0x1FFFFFFF,
+        le=0x1FFFFFFF,
         doc="added to every frame ID of the DBC (e.g. 0x10 for a second robot on one bus)",
     )
     command_target_speed: str = _role("MC{n}_Command.TargetSpeed", "per-node set speed, rpm")

@@ -21,17 +21,34 @@ from omnid.telemetry.session import SessionSpec, client_spec, daemon_spec
 def add_zenoh_args(parser: argparse.ArgumentParser, *, daemon: bool = False) -> None:
     """``--robot``, ``--zenoh-config``, ``--zenoh-listen``, ``--zenoh-connect``."""
     group = parser.add_argument_group(
-        "zenoh", "default: peer mode, multicast scouting off, "
-        + ("listen on tcp/127.0.0.1:7448" if daemon else "connect to tcp/127.0.0.1:7448")
+        "zenoh",
+        "default: peer mode, multicast scouting off, "
+        + ("listen on tcp/127.0.0.1:7448" if daemon else "connect to tcp/127.0.0.1:7448"),
     )
-    group.add_argument("--robot", metavar="NAME", default=None,
-                       help="robot name, key prefix omnid/NAME/ (default: telemetry.robot_name)")
-    group.add_argument("--zenoh-config", metavar="FILE", default=None,
-                       help="zenoh JSON5 config file used as the base of the session config")
-    group.add_argument("--zenoh-listen", metavar="ENDPOINTS", default=None,
-                       help="comma-separated endpoints to listen on (e.g. tcp/0.0.0.0:7448)")
-    group.add_argument("--zenoh-connect", metavar="ENDPOINTS", default=None,
-                       help="comma-separated endpoints to connect to")
+    group.add_argument(
+        "--robot",
+        metavar="NAME",
+        default=None,
+        help="robot name, key prefix omnid/NAME/ (default: telemetry.robot_name)",
+    )
+    group.add_argument(
+        "--zenoh-config",
+        metavar="FILE",
+        default=None,
+        help="zenoh JSON5 config file used as the base of the session config",
+    )
+    group.add_argument(
+        "--zenoh-listen",
+        metavar="ENDPOINTS",
+        default=None,
+        help="comma-separated endpoints to listen on (e.g. tcp/0.0.0.0:7448)",
+    )
+    group.add_argument(
+        "--zenoh-connect",
+        metavar="ENDPOINTS",
+        default=None,
+        help="comma-separated endpoints to connect to",
+    )
 
 
 def robot_name(args: argparse.Namespace, params: TelemetryParams) -> str:

@@ -96,8 +96,12 @@ class ControlTarget:
         robot = dataclasses.replace(self.params.robot, **changes)
         self._set_params(dataclasses.replace(self.params, robot=robot))
         self.extra_mass_kg = extra
-        return {"control": "load", "extra_mass_kg": extra, "mass_kg": mass_kg,
-                "normal_forces_n": list(robot.normal_forces_n)}
+        return {
+            "control": "load",
+            "extra_mass_kg": extra,
+            "mass_kg": mass_kg,
+            "normal_forces_n": list(robot.normal_forces_n),
+        }
 
     def _fault(self, spec: FaultRequest) -> None:
         if spec.kind == "frame_drop":

@@ -30,9 +30,7 @@ class TelemetryParams:
     state_rate_hz: float = param(
         100.0, unit="Hz", gt=0.0, doc="state records per second, at most controller.rate_hz"
     )
-    encoding: str = param(
-        "json", unit="-", choices=("json", "binary"), doc="state record encoding"
-    )
+    encoding: str = param("json", unit="-", choices=("json", "binary"), doc="state record encoding")
     listen: str = param(
         "tcp/127.0.0.1:7448", unit="-", doc="comma-separated zenoh endpoints to listen on"
     )

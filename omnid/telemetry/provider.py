@@ -25,12 +25,25 @@ class TelemetryProvider:
         """Add the telemetry options to the ``omnid run`` parser."""
         add_zenoh_args(parser, daemon=True)
         group = parser.add_argument_group("control and scenarios")
-        group.add_argument("--allow-control", action="store_const", const=True, default=None,
-                           help="accept control requests over zenoh (default: refused)")
-        group.add_argument("--scenario", type=Path, metavar="FILE", default=None,
-                           help="TOML timeline of control events at simulation times")
-        group.add_argument("--no-telemetry", action="store_true",
-                           help="open no zenoh session (a --scenario still runs)")
+        group.add_argument(
+            "--allow-control",
+            action="store_const",
+            const=True,
+            default=None,
+            help="accept control requests over zenoh (default: refused)",
+        )
+        group.add_argument(
+            "--scenario",
+            type=Path,
+            metavar="FILE",
+            default=None,
+            help="TOML timeline of control events at simulation times",
+        )
+        group.add_argument(
+            "--no-telemetry",
+            action="store_true",
+            help="open no zenoh session (a --scenario still runs)",
+        )
 
     def create(self, args: Any, config: Any, robot_params: Any) -> TelemetryService | None:
         """The service, or None when telemetry is off and there is no scenario."""

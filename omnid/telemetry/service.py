@@ -43,7 +43,8 @@ def check_state_rate(params: TelemetryParams, controller_rate_hz: float) -> None
     """The state rate may not exceed the controller rate (one record per tick at most)."""
     if params.state_rate_hz > controller_rate_hz * (1 + 1e-9):
         raise ParameterError(
-            "telemetry.state_rate_hz", params.state_rate_hz,
+            "telemetry.state_rate_hz",
+            params.state_rate_hz,
             f"<= controller.rate_hz ({controller_rate_hz:g})",
         )
 
@@ -72,8 +73,16 @@ class TelemetryService:
         self.index = index
         self.prefix = f"omnid/{params.robot_name}"
         self.counters: dict[str, int] = dict.fromkeys(
-            ("queries", "control_applied", "control_refused", "scenario_applied",
-             "scenario_failed", "events"), 0)
+            (
+                "queries",
+                "control_applied",
+                "control_refused",
+                "scenario_applied",
+                "scenario_failed",
+                "events",
+            ),
+            0,
+        )
         self.events: deque[dict[str, Any]] = deque(maxlen=max(params.event_history, 1))
         self.latest: StateSnapshot | None = None
         self._cursor = ScenarioCursor(scenario) if scenario is not None else None
@@ -117,7 +126,8 @@ class TelemetryService:
             congestion_control=zenoh.CongestionControl.DROP,
         )
         events = session.declare_publisher(
-            f"{self.prefix}/events", encoding=zenoh.Encoding("application/json"),
+            f"{self.prefix}/events",
+            encoding=zenoh.Encoding("application/json"),
             congestion_control=zenoh.CongestionControl.DROP,
         )
         encode = encode_binary if binary else encode_json
@@ -125,16 +135,20 @@ class TelemetryService:
             lambda snap: state.put(encode(snap)), self.params.queue_length, "omnid-zenoh-state"
         )
         self._event_pub = QueuedPublisher(
-            lambda rec: events.put(json.dumps(rec).encode()), EVENT_QUEUE_LENGTH,
+            lambda rec: events.put(json.dumps(rec).encode()),
+            EVENT_QUEUE_LENGTH,
             "omnid-zenoh-events",
         )
         self._threads = [self._state_pub, self._event_pub]
         token = session.liveliness().declare_token(f"{self.prefix}/alive")
         queryable = session.declare_queryable(f"{self.prefix}/**", self._on_query)
         self._entities = [queryable, token, events, state]
-        log.info("telemetry: %s/** on %s (control %s)", self.prefix,
-                 ", ".join(spec.listen + spec.connect) or "zenoh config",
-                 "allowed" if self.params.allow_control else "off")
+        log.info(
+            "telemetry: %s/** on %s (control %s)",
+            self.prefix,
+            ", ".join(spec.listen + spec.connect) or "zenoh config",
+            "allowed" if self.params.allow_control else "off",
+        )
 
     async def close(self) -> None:
         """Undeclare, drain the publisher threads (bounded) and close the session."""
@@ -196,8 +210,13 @@ class TelemetryService:
         now = self._sim_time()
         self.counters["scenario_applied" if source == "scenario" else "control_applied"] += 1
         log.warning("%s %s at t = %.6f s: %s", source, request.name, now, change)
-        record = {"t_s": now, "kind": "control", "source": source,
-                  "control": request.name, "change": change}
+        record = {
+            "t_s": now,
+            "kind": "control",
+            "source": source,
+            "control": request.name,
+            "change": change,
+        }
         if t_s is not None:
             record["scheduled_t_s"] = t_s
         self.publish_event(record)
@@ -211,8 +230,15 @@ class TelemetryService:
     def _refused(self, name: str, source: str, exc: Exception, counter: str) -> None:
         self.counters[counter] += 1
         log.error("%s %s refused: %s", source, name, exc)
-        self.publish_event({"t_s": self._sim_time(), "kind": "control_refused", "source": source,
-                            "control": name, "error": str(exc)})
+        self.publish_event(
+            {
+                "t_s": self._sim_time(),
+                "kind": "control_refused",
+                "source": source,
+                "control": name,
+                "error": str(exc),
+            }
+        )
 
     def control(self, name: str, payload: Any, source: str = "zenoh") -> dict[str, Any]:
         """Check and apply one request (loop thread); raises :class:`ControlError` if refused."""
@@ -253,13 +279,20 @@ class TelemetryService:
     def info(self) -> dict[str, Any]:
         """The ``omnid/<robot>/info`` answer."""
         return {
-            "robot": self.params.robot_name, "version": __version__, "t_s": self._sim_time(),
-            "state_rate_hz": self.params.state_rate_hz, "encoding": self.params.encoding,
+            "robot": self.params.robot_name,
+            "version": __version__,
+            "t_s": self._sim_time(),
+            "state_rate_hz": self.params.state_rate_hz,
+            "encoding": self.params.encoding,
             "allow_control": self.params.allow_control,
             "lockstep": bool(getattr(self._ctx, "lockstep", False)),
-            "scenario": None if self.scenario is None else {
-                "name": self.scenario.name, "events": len(self.scenario.events),
-                "remaining": self._cursor.remaining if self._cursor else 0},
+            "scenario": None
+            if self.scenario is None
+            else {
+                "name": self.scenario.name,
+                "events": len(self.scenario.events),
+                "remaining": self._cursor.remaining if self._cursor else 0,
+            },
         }
 
     def telemetry_counters(self) -> dict[str, int]:

@@ -28,14 +28,16 @@ class SessionSpec:
     multicast_scouting: bool = False
 
 
-def _file_spec(params: TelemetryParams, listen: str | None, connect: str | None,
-               config_file: str | None) -> SessionSpec | None:
+def _file_spec(
+    params: TelemetryParams, listen: str | None, connect: str | None, config_file: str | None
+) -> SessionSpec | None:
     """With a zenoh config file: its endpoints, unless the flags name others; else None."""
     file = params.zenoh_config_file if config_file is None else config_file
     if not file:
         return None
-    return SessionSpec(tuple(split_endpoints(listen or "")),
-                       tuple(split_endpoints(connect or "")), file)
+    return SessionSpec(
+        tuple(split_endpoints(listen or "")), tuple(split_endpoints(connect or "")), file
+    )
 
 
 def daemon_spec(

@@ -29,8 +29,10 @@ def render(
 ) -> str:
     """The monitor screen: header, pose and twist, per-wheel table, last events."""
     status = {True: "alive", False: "not seen", None: "?"}[alive]
-    lines = [f"omnid monitor  robot {robot}  daemon {status}"
-             + (f"  last record {age_s:.1f} s ago" if age_s is not None and age_s > 1.0 else "")]
+    lines = [
+        f"omnid monitor  robot {robot}  daemon {status}"
+        + (f"  last record {age_s:.1f} s ago" if age_s is not None and age_s > 1.0 else "")
+    ]
     if record is None:
         lines.append(f"waiting for omnid/{robot}/state ...")
     else:

@@ -112,8 +112,9 @@ def collect(host: can.BusABC, duration_s: float) -> list[can.Message]:
     return out
 
 
-def collect_until_quiet(host: can.BusABC, quiet_s: float = 0.3, limit_s: float = 30.0
-                        ) -> list[can.Message]:
+def collect_until_quiet(
+    host: can.BusABC, quiet_s: float = 0.3, limit_s: float = 30.0
+) -> list[can.Message]:
     """Everything the host receives until nothing came for ``quiet_s``."""
     out = []
     end = time.monotonic() + limit_s

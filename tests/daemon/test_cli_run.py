@@ -28,7 +28,10 @@ def start(args: list[str]) -> subprocess.Popen[str]:
     env.pop("NOTIFY_SOCKET", None)
     return subprocess.Popen(
         [sys.executable, "-m", "omnid", "run", "--preset", "none", "--no-telemetry", *args],
-        stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, env=env,
+        stderr=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        text=True,
+        env=env,
     )
 
 
@@ -75,7 +78,8 @@ def test_missing_vcan0_names_the_fix(capsys: pytest.CaptureFixture[str]) -> None
 
 
 def test_bad_bus_arg_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -> None:
-    code = main(["run", "--preset", "none", "--interface", "virtual",
-                 "--bus-arg", "no-equals-sign"])
+    code = main(
+        ["run", "--preset", "none", "--interface", "virtual", "--bus-arg", "no-equals-sign"]
+    )
     assert code == 2
     assert "--bus-arg" in capsys.readouterr().err

@@ -83,7 +83,10 @@ def test_status_flags_timeout_and_bad_frame(channel: str, host: can.BusABC) -> N
     with RunningDaemon(make_setup(channel, ["daemon.lockstep=true"])):
         boot = collect_until_quiet(host, 0.2)
         assert sorted((m.arbitration_id, bytes(m.data)) for m in boot) == [
-            (0x701, b"\x00"), (0x702, b"\x00"), (0x703, b"\x00")]
+            (0x701, b"\x00"),
+            (0x702, b"\x00"),
+            (0x703, b"\x00"),
+        ]
         msgs = step(host, [command(1, 500.0, 1, 1)], 50)
         assert status_of(msgs, 1) == (2, 0) and status_of(msgs, 2) == (1, 0)
         msgs = step(host, [], 100)  # no command for 100 ms more: timeout
@@ -144,11 +147,13 @@ def random_frame(rng: random.Random) -> can.Message:
     if kind < 0.05:
         return can.Message(arbitration_id=rng.randrange(1 << 29), data=data, is_extended_id=True)
     if kind < 0.10:
-        return can.Message(arbitration_id=can_id, is_remote_frame=True, dlc=dlc,
-                           is_extended_id=False)
+        return can.Message(
+            arbitration_id=can_id, is_remote_frame=True, dlc=dlc, is_extended_id=False
+        )
     if kind < 0.15:
-        return can.Message(arbitration_id=can_id, is_error_frame=True, data=data,
-                           is_extended_id=False)
+        return can.Message(
+            arbitration_id=can_id, is_error_frame=True, data=data, is_extended_id=False
+        )
     if kind < 0.20:
         return can.Message(arbitration_id=can_id, is_fd=True, data=bytes(12), is_extended_id=False)
     return can.Message(arbitration_id=can_id, data=data, is_extended_id=False)
@@ -248,5 +253,6 @@ def test_sd_notify_ready_status_watchdog_stopping(
     assert sum(m == "WATCHDOG=1" for m in got) >= 5  # every 0.1 s from the control loop
     statuses = [m for m in got if m.startswith("STATUS=")]
     assert len(statuses) >= 3
-    assert re.match(r"STATUS=t [\d.]+ s, tick \d+/s, rx 0/s, tx \d+/s, jitter p99 \d+ us",
-                    statuses[-1]), statuses[-1]
+    assert re.match(
+        r"STATUS=t [\d.]+ s, tick \d+/s, rx 0/s, tx \d+/s, jitter p99 \d+ us", statuses[-1]
+    ), statuses[-1]

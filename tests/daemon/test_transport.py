@@ -44,8 +44,13 @@ class FlakyBus(VirtualBus):
 
 def make(channel: str, params: DaemonParams, factory, received: list, states: list):
     return BusTransport(
-        BusSpec("virtual", channel), params, Counters(), FaultKnobs(0),
-        on_frame=received.append, on_state=lambda k, r: states.append(k), bus_factory=factory,
+        BusSpec("virtual", channel),
+        params,
+        Counters(),
+        FaultKnobs(0),
+        on_frame=received.append,
+        on_state=lambda k, r: states.append(k),
+        bus_factory=factory,
     )
 
 
@@ -59,7 +64,11 @@ def drain_host(host: can.BusABC, timeout_s: float = 0.2) -> list[can.Message]:
 def test_conversion_keeps_id_kind_and_bytes() -> None:
     msg = to_message(CanFrame(0x181, b"\x01\x02\x03"))
     assert (msg.arbitration_id, msg.is_extended_id, msg.dlc, bytes(msg.data)) == (
-        0x181, False, 3, b"\x01\x02\x03")
+        0x181,
+        False,
+        3,
+        b"\x01\x02\x03",
+    )
     ext = can.Message(arbitration_id=0x181, data=b"\xff", is_extended_id=True)
     assert from_message(ext) == CanFrame(0x181, b"\xff", is_extended=True)
     rtr = can.Message(arbitration_id=0x601, is_remote_frame=True, dlc=8, is_extended_id=False)
@@ -90,7 +99,10 @@ async def test_receive_in_order_and_send(channel: str, host: can.BusABC) -> None
         tr.send(CanFrame(0x181, b"\xaa\xbb"))
         (echo,) = drain_host(host)
         assert (echo.arbitration_id, bytes(echo.data), echo.is_extended_id) == (
-            0x181, b"\xaa\xbb", False)
+            0x181,
+            b"\xaa\xbb",
+            False,
+        )
     finally:
         await tr.aclose()
 
@@ -150,8 +162,13 @@ async def test_frame_dropped_after_retry_bound(channel: str, host: can.BusABC) -
 
 async def test_backlog_is_bounded(channel: str, host: can.BusABC) -> None:
     bus = FlakyBus(channel, busy_sends=-1)
-    tr = make(channel, DaemonParams(tx_queue_frames=16, tx_backoff_initial_s=0.5,
-                                    tx_backoff_max_s=0.5), lambda: bus, [], [])
+    tr = make(
+        channel,
+        DaemonParams(tx_queue_frames=16, tx_backoff_initial_s=0.5, tx_backoff_max_s=0.5),
+        lambda: bus,
+        [],
+        [],
+    )
     await tr.attach()
     try:
         for i in range(100):
@@ -202,8 +219,9 @@ async def test_bus_down_logs_once_and_reattaches(
 
 async def test_missing_socketcan_interface_names_the_fix() -> None:
     spec = BusSpec("socketcan", "vcan-missing0")
-    tr = BusTransport(spec, DaemonParams(), Counters(), FaultKnobs(), lambda f: None,
-                      lambda k, r: None)
+    tr = BusTransport(
+        spec, DaemonParams(), Counters(), FaultKnobs(), lambda f: None, lambda k, r: None
+    )
     with pytest.raises(BusAttachError) as info:
         await tr.attach()
     assert "scripts/setup-vcan" in str(info.value) and "--interface virtual" in str(info.value)

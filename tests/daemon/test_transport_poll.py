@@ -19,8 +19,9 @@ from omnid.protocol import CanFrame
 
 def _frames(host: can.BusABC, n: int) -> None:
     for i in range(n):
-        host.send(can.Message(arbitration_id=0x7FF, data=struct.pack("<H", i),
-                              is_extended_id=False))
+        host.send(
+            can.Message(arbitration_id=0x7FF, data=struct.pack("<H", i), is_extended_id=False)
+        )
 
 
 def _index(frame: CanFrame) -> int:
@@ -28,7 +29,8 @@ def _index(frame: CanFrame) -> int:
 
 
 async def test_polled_bus_has_no_thread_and_delivers_in_order_on_poll(
-        channel: str, host: can.BusABC) -> None:
+    channel: str, host: can.BusABC
+) -> None:
     got: list[CanFrame] = []
     tr = make(channel, DaemonParams(), None, got, [])
     tr.poll_rx = True
@@ -69,7 +71,8 @@ async def test_poll_is_bounded_per_call_and_overall(channel: str, host: can.BusA
 
 
 async def test_without_poll_rx_a_virtual_bus_keeps_its_reader_thread(
-        channel: str, host: can.BusABC) -> None:
+    channel: str, host: can.BusABC
+) -> None:
     got: list[CanFrame] = []
     tr = make(channel, DaemonParams(), None, got, [])
     await tr.attach()
@@ -86,7 +89,8 @@ async def test_without_poll_rx_a_virtual_bus_keeps_its_reader_thread(
 
 
 async def test_send_many_in_order_and_busy_frames_go_to_the_backlog(
-        channel: str, host: can.BusABC) -> None:
+    channel: str, host: can.BusABC
+) -> None:
     bus = FlakyBus(channel, busy_sends=0)
     tr = make(channel, DaemonParams(), lambda: bus, [], [])
     await tr.attach()
@@ -105,7 +109,8 @@ async def test_send_many_in_order_and_busy_frames_go_to_the_backlog(
 
 
 async def test_send_many_on_a_downed_bus_detaches_and_counts(
-        channel: str, host: can.BusABC) -> None:
+    channel: str, host: can.BusABC
+) -> None:
     bus = FlakyBus(channel)
     states: list[str] = []
     tr = make(channel, DaemonParams(reattach_initial_s=10.0), lambda: bus, [], states)
@@ -121,17 +126,24 @@ async def test_send_many_on_a_downed_bus_detaches_and_counts(
 
 
 def test_realtime_daemon_reads_virtual_without_a_thread_and_commands_work(
-        channel: str, host: can.BusABC) -> None:
+    channel: str, host: can.BusABC
+) -> None:
     with RunningDaemon(make_setup(channel)) as d:
         assert d.daemon is not None and d.daemon.transport.polling
         assert not [t for t in threading.enumerate() if t.name == "omnid-can-rx"]
-        host.send(can.Message(arbitration_id=0x201, data=struct.pack("<iBBxx", 10000, 1, 0),
-                              is_extended_id=False))  # 1000 rpm, speed control
+        host.send(
+            can.Message(
+                arbitration_id=0x201, data=struct.pack("<iBBxx", 10000, 1, 0), is_extended_id=False
+            )
+        )  # 1000 rpm, speed control
         time.sleep(0.3)
         counters = d.stop()
     assert counters["node.rx_command"] == 1
-    speeds = [struct.unpack_from("<h", m.data, 4)[0] for m in drain_host(host, 0.05)
-              if m.arbitration_id == FEEDBACK_IDS[0]]
+    speeds = [
+        struct.unpack_from("<h", m.data, 4)[0]
+        for m in drain_host(host, 0.05)
+        if m.arbitration_id == FEEDBACK_IDS[0]
+    ]
     assert speeds and max(speeds) > 500  # node 1 ran towards 1000 rpm (until its timeout)
 
 
@@ -166,5 +178,8 @@ def test_a_failing_tick_ends_the_run_with_its_error(channel: str) -> None:
             loop.run_until_complete(main())
     finally:
         loop.close()
-    assert info.group_contains(Boom) if hasattr(info, "group_contains") else any(
-        isinstance(e, Boom) for e in info.value.exceptions)
+    assert (
+        info.group_contains(Boom)
+        if hasattr(info, "group_contains")
+        else any(isinstance(e, Boom) for e in info.value.exceptions)
+    )

@@ -20,30 +20,37 @@ def _status_at_005(rig: Rig, can_id: int) -> bytes:
     return rig.frames(can_id)[-1][1]
 
 
-@pytest.mark.parametrize(("frame", "counter", "flagged"), [
-    (CanFrame(0x201, H("00 00 00 00 01 00 00")), "rejected_wrong_dlc", (1,)),
-    (CanFrame(0x201, H("00 00 00 00 03 00 00 00")), "rejected_out_of_range", (1,)),  # mode 3
-    (CanFrame(0x201, CMD_ENABLE, is_remote=True), "rejected_remote_frame", (1,)),
-    (CanFrame(0x202, H("40 0d 03 00 01 00 00 00")), "command_speed_out_of_range", (2,)),
-    (CanFrame(0x210, H("00 00 00 00 00 00 01")), "rejected_wrong_dlc", (1, 2, 3)),
-    (CanFrame(0x603, H("40 01")), "rejected_wrong_dlc", (3,)),
-    (CanFrame(0x000, b"", is_error=True), "rejected_error_frame", ()),
-    (CanFrame(0x201, CMD_ENABLE, is_fd=True), "fd_ignored", ()),
-    (CanFrame(0x123, CMD_ENABLE), "foreign", ()),
-    (CanFrame(0x204, CMD_ENABLE), "foreign", ()),  # no node 4: not in the protocol
-    (CanFrame(0x181, H("00") * 8), "rx_node_to_host", ()),  # a Feedback from someone else
-    (CanFrame(0x12345, CMD_ENABLE, is_extended=True), "rejected_extended_id", ()),
-])
-def test_refused_frames_are_counted_and_flagged(rig: Rig, frame: CanFrame, counter: str,
-                                                 flagged: tuple[int, ...]) -> None:
+@pytest.mark.parametrize(
+    ("frame", "counter", "flagged"),
+    [
+        (CanFrame(0x201, H("00 00 00 00 01 00 00")), "rejected_wrong_dlc", (1,)),
+        (CanFrame(0x201, H("00 00 00 00 03 00 00 00")), "rejected_out_of_range", (1,)),  # mode 3
+        (CanFrame(0x201, CMD_ENABLE, is_remote=True), "rejected_remote_frame", (1,)),
+        (CanFrame(0x202, H("40 0d 03 00 01 00 00 00")), "command_speed_out_of_range", (2,)),
+        (CanFrame(0x210, H("00 00 00 00 00 00 01")), "rejected_wrong_dlc", (1, 2, 3)),
+        (CanFrame(0x603, H("40 01")), "rejected_wrong_dlc", (3,)),
+        (CanFrame(0x000, b"", is_error=True), "rejected_error_frame", ()),
+        (CanFrame(0x201, CMD_ENABLE, is_fd=True), "fd_ignored", ()),
+        (CanFrame(0x123, CMD_ENABLE), "foreign", ()),
+        (CanFrame(0x204, CMD_ENABLE), "foreign", ()),  # no node 4: not in the protocol
+        (CanFrame(0x181, H("00") * 8), "rx_node_to_host", ()),  # a Feedback from someone else
+        (CanFrame(0x12345, CMD_ENABLE, is_extended=True), "rejected_extended_id", ()),
+    ],
+)
+def test_refused_frames_are_counted_and_flagged(
+    rig: Rig, frame: CanFrame, counter: str, flagged: tuple[int, ...]
+) -> None:
     rig.run_until(0.01)
     rig.bank.handle(frame, 0.01)
     assert rig.bank.counters[counter] == 1
     for n in (1, 2, 3):
         expected = FLAGGED if n in flagged else STATUS_REST
         assert _status_at_005(rig, 0x280 + n) == expected, f"node {n}"
-    assert rig.bank.states() == {1: NodeState.DISABLED, 2: NodeState.DISABLED,
-                                 3: NodeState.DISABLED}
+    assert rig.bank.states() == {
+        1: NodeState.DISABLED,
+        2: NodeState.DISABLED,
+        3: NodeState.DISABLED,
+    }
 
 
 def test_extended_id_equal_to_a_node_id_flags_that_node(rig: Rig) -> None:
@@ -80,8 +87,11 @@ def test_ten_thousand_random_frames_never_raise_and_nodes_still_answer(rig: Rig)
         frame = CanFrame(
             rng.choice([rng.randrange(0x800), 0x201, 0x210, 0x601, 0x602, 0x080, 0x181]),
             bytes(rng.randrange(256) for _ in range(n)),
-            is_extended=rng.random() < 0.05, is_remote=rng.random() < 0.05,
-            is_error=rng.random() < 0.02, is_fd=rng.random() < 0.02)
+            is_extended=rng.random() < 0.05,
+            is_remote=rng.random() < 0.05,
+            is_error=rng.random() < 0.02,
+            is_fd=rng.random() < 0.02,
+        )
         rig.bank.handle(frame, 0.01 + k * 1e-6)
     c = rig.bank.counters
     assert c["rx"] == 10_000

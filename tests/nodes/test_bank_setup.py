@@ -23,16 +23,21 @@ def test_feedback_faster_than_the_controller_is_refused() -> None:
     params = RobotParams()
     view = DriveView(Robots(params), 0)
     with pytest.raises(ParameterError) as err:
-        NodeBank(load_default_protocol(), view, FirmwareParams(feedback_period_s=0.0005),
-                 params.controller)
+        NodeBank(
+            load_default_protocol(),
+            view,
+            FirmwareParams(feedback_period_s=0.0005),
+            params.controller,
+        )
     assert err.value.key == "controller.feedback_period_s"
 
 
 def test_view_of_robot_1_drives_only_robot_1() -> None:
     params = RobotParams()
     robots = Robots([params] * 3)
-    bank = NodeBank(load_default_protocol(), DriveView(robots, 1), FirmwareParams(),
-                    params.controller)
+    bank = NodeBank(
+        load_default_protocol(), DriveView(robots, 1), FirmwareParams(), params.controller
+    )
     bank.boot(0.0)
     bank.handle(CanFrame(0x201, bytes.fromhex("10 27 00 00 01 00 00 00")), 0.0)
     assert robots.mode.tolist() == [[0, 0, 0], [1, 0, 0], [0, 0, 0]]

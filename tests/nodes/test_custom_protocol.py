@@ -18,8 +18,9 @@ H = bytes.fromhex
 
 @pytest.fixture(scope="module")
 def acme() -> Protocol:
-    cfg = load_config(preset=None, files=[DATA / "acme.toml"], env={},
-                      sets=[f"protocol.dbc={DATA / 'acme.dbc'}"])
+    cfg = load_config(
+        preset=None, files=[DATA / "acme.toml"], env={}, sets=[f"protocol.dbc={DATA / 'acme.dbc'}"]
+    )
     return load_protocol(cfg.build(ProtocolParams))
 
 
@@ -59,5 +60,4 @@ def test_acme_speeds_reach_each_wheel_with_their_sign(acme: Protocol) -> None:
     assert fb[1].encoder_count > 10_000 and fb[2].encoder_count < -10_000
     assert abs(fb[3].encoder_count) < 200
     assert fb[1].actual_speed_rpm > 900 and fb[2].actual_speed_rpm < -900
-    assert rig.bank.states() == {1: NodeState.ENABLED, 2: NodeState.ENABLED,
-                                 3: NodeState.ENABLED}
+    assert rig.bank.states() == {1: NodeState.ENABLED, 2: NodeState.ENABLED, 3: NodeState.ENABLED}

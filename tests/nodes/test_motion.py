@@ -82,7 +82,7 @@ def test_encoder_register_wraps_at_int32() -> None:
     _drive(rig, 0x201, H("10 27 00 00 01 00 00 00"), 0.1)
     counts = [feedback_fields(d)[0] for _, d in rig.frames(0x181)]
     assert max(counts) > 2**31 - 200
-    assert counts[-1] < -2**31 + 5000  # wrapped, then counted on upwards
+    assert counts[-1] < -(2**31) + 5000  # wrapped, then counted on upwards
     assert all(b >= a for a, b in zip(counts[2:], counts[3:], strict=False) if a < 0)
 
 

@@ -26,7 +26,11 @@ S, E = NodeState, NodeEvent
 
 def test_state_values_are_the_wire_values() -> None:
     assert [(s.name, int(s)) for s in NodeState] == [
-        ("BOOT", 0), ("DISABLED", 1), ("ENABLED", 2), ("FAULT", 3)]
+        ("BOOT", 0),
+        ("DISABLED", 1),
+        ("ENABLED", 2),
+        ("FAULT", 3),
+    ]
 
 
 def test_error_flag_bits() -> None:
@@ -40,23 +44,26 @@ def test_error_flag_bits() -> None:
     assert LATCHED_FLAGS == 0x48
 
 
-@pytest.mark.parametrize(("state", "event", "after"), [
-    (S.BOOT, E.BOOTED, S.DISABLED),
-    (S.DISABLED, E.ENABLE, S.ENABLED),
-    (S.ENABLED, E.DISABLE, S.DISABLED),
-    (S.ENABLED, E.TIMEOUT, S.DISABLED),
-    (S.ENABLED, E.FAULT, S.FAULT),
-    (S.DISABLED, E.FAULT, S.FAULT),
-    (S.FAULT, E.CLEAR, S.DISABLED),
-    # no entry: the state stays
-    (S.FAULT, E.ENABLE, S.FAULT),
-    (S.FAULT, E.TIMEOUT, S.FAULT),
-    (S.FAULT, E.DISABLE, S.FAULT),
-    (S.BOOT, E.ENABLE, S.BOOT),
-    (S.DISABLED, E.TIMEOUT, S.DISABLED),
-    (S.DISABLED, E.CLEAR, S.DISABLED),
-    (S.ENABLED, E.BOOTED, S.ENABLED),
-])
+@pytest.mark.parametrize(
+    ("state", "event", "after"),
+    [
+        (S.BOOT, E.BOOTED, S.DISABLED),
+        (S.DISABLED, E.ENABLE, S.ENABLED),
+        (S.ENABLED, E.DISABLE, S.DISABLED),
+        (S.ENABLED, E.TIMEOUT, S.DISABLED),
+        (S.ENABLED, E.FAULT, S.FAULT),
+        (S.DISABLED, E.FAULT, S.FAULT),
+        (S.FAULT, E.CLEAR, S.DISABLED),
+        # no entry: the state stays
+        (S.FAULT, E.ENABLE, S.FAULT),
+        (S.FAULT, E.TIMEOUT, S.FAULT),
+        (S.FAULT, E.DISABLE, S.FAULT),
+        (S.BOOT, E.ENABLE, S.BOOT),
+        (S.DISABLED, E.TIMEOUT, S.DISABLED),
+        (S.DISABLED, E.CLEAR, S.DISABLED),
+        (S.ENABLED, E.BOOTED, S.ENABLED),
+    ],
+)
 def test_transitions(state: NodeState, event: NodeEvent, after: NodeState) -> None:
     assert next_state(state, event) is after
 
@@ -72,10 +79,17 @@ def test_fault_is_left_only_by_clear_and_nothing_returns_to_boot() -> None:
     assert set(TRANSITIONS.values()) <= set(NodeState)
 
 
-@pytest.mark.parametrize(("raw", "wrapped"), [
-    (0, 0), (2_147_483_647, 2_147_483_647), (2_147_483_648, -2_147_483_648),
-    (-2_147_483_649, 2_147_483_647), (4_294_967_296 + 5, 5), (-1, -1),
-])
+@pytest.mark.parametrize(
+    ("raw", "wrapped"),
+    [
+        (0, 0),
+        (2_147_483_647, 2_147_483_647),
+        (2_147_483_648, -2_147_483_648),
+        (-2_147_483_649, 2_147_483_647),
+        (4_294_967_296 + 5, 5),
+        (-1, -1),
+    ],
+)
 def test_wrap_int32(raw: int, wrapped: int) -> None:
     assert wrap_int32(raw) == wrapped
 
@@ -95,17 +109,27 @@ def test_deadline_fixed_schedule_no_drift_no_burst() -> None:
 
 def test_firmware_params_defaults_and_registration() -> None:
     p = FirmwareParams()
-    assert (p.command_timeout_s, p.feedback_period_s, p.status_period_s,
-            p.heartbeat_period_s) == (0.1, 0.001, 0.01, 0.1)
+    assert (p.command_timeout_s, p.feedback_period_s, p.status_period_s, p.heartbeat_period_s) == (
+        0.1,
+        0.001,
+        0.01,
+        0.1,
+    )
     p.validate()
     assert ("controller", FirmwareParams) in SECTIONS
 
 
-@pytest.mark.parametrize(("field", "value"), [
-    ("command_timeout_s", 0.0), ("command_timeout_s", math.nan), ("feedback_period_s", -1.0),
-    ("status_period_s", math.inf), ("heartbeat_period_s", 0.0),
-    ("max_target_motor_radps", -5.0),
-])
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("command_timeout_s", 0.0),
+        ("command_timeout_s", math.nan),
+        ("feedback_period_s", -1.0),
+        ("status_period_s", math.inf),
+        ("heartbeat_period_s", 0.0),
+        ("max_target_motor_radps", -5.0),
+    ],
+)
 def test_firmware_params_validation_names_the_key(field: str, value: float) -> None:
     with pytest.raises(ParameterError) as err:
         FirmwareParams(**{field: value}).validate()

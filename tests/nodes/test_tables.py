@@ -28,9 +28,15 @@ def test_boot_heartbeats_then_disabled_on_schedule() -> None:
         (0.1, TX, 0x701, H("01")),  # DISABLED
     ]
     assert [r for r in rig.log if r[0] == 0.0] == [
-        (0.0, TX, 0x701, H("00")), (0.0, TX, 0x702, H("00")), (0.0, TX, 0x703, H("00"))]
-    assert rig.bank.states() == {1: NodeState.DISABLED, 2: NodeState.DISABLED,
-                                 3: NodeState.DISABLED}
+        (0.0, TX, 0x701, H("00")),
+        (0.0, TX, 0x702, H("00")),
+        (0.0, TX, 0x703, H("00")),
+    ]
+    assert rig.bank.states() == {
+        1: NodeState.DISABLED,
+        2: NodeState.DISABLED,
+        3: NodeState.DISABLED,
+    }
 
 
 def test_nothing_before_boot() -> None:
@@ -173,8 +179,13 @@ def test_parameter_errors(rig: Rig) -> None:
     assert rig.transcript([0x281, 0x581, 0x601]) == table
     assert rig.robots.kp[0, 0] == 0.05
     c = rig.bank.counters
-    assert (c["request_unknown_index"], c["request_read_only"], c["request_out_of_range"],
-            c["request_unknown_op"], c["request_bad_length"]) == (1, 1, 4, 1, 1)
+    assert (
+        c["request_unknown_index"],
+        c["request_read_only"],
+        c["request_out_of_range"],
+        c["request_unknown_op"],
+        c["request_bad_length"],
+    ) == (1, 1, 4, 1, 1)
     assert c["rejected_wrong_dlc"] == 1
 
 
@@ -274,4 +285,7 @@ def test_command_all_and_command_share_the_node_counter(rig: Rig) -> None:
     rig.send(0.03, 0x201, H("00 00 00 00 01 05 00 00"))  # node 1 jumps back to 5: gap
     rig.run_until(0.05)
     assert [rig.frames(0x280 + n)[-1][1] for n in (1, 2, 3)] == [
-        H("02 40 00 00 c0 5d 19 05"), H("02 00 00 00 c0 5d 19 08"), H("02 00 00 00 c0 5d 19 07")]
+        H("02 40 00 00 c0 5d 19 05"),
+        H("02 00 00 00 c0 5d 19 08"),
+        H("02 00 00 00 c0 5d 19 07"),
+    ]

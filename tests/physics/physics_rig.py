@@ -10,9 +10,23 @@ from numpy.typing import NDArray
 from omnid.physics import MODE_SPEED, RobotParams, Robots, body_to_motor_radps
 
 FIELDS = (
-    "x_m", "y_m", "heading_rad", "vx_mps", "vy_mps", "omega_radps", "slip_mps", "force_n",
-    "motor_radps", "wheel_radps", "current_a", "voltage_v", "temperature_c", "normal_force_n",
-    "measured_motor_radps", "motor_angle_rad", "encoder_count",
+    "x_m",
+    "y_m",
+    "heading_rad",
+    "vx_mps",
+    "vy_mps",
+    "omega_radps",
+    "slip_mps",
+    "force_n",
+    "motor_radps",
+    "wheel_radps",
+    "current_a",
+    "voltage_v",
+    "temperature_c",
+    "normal_force_n",
+    "measured_motor_radps",
+    "motor_angle_rad",
+    "encoder_count",
 )
 
 

@@ -10,20 +10,33 @@ import pytest
 from omnid.physics import MODE_SPEED, RobotParams, Robots, body_to_motor_radps
 from omnid.schema import ParameterError
 
-OUTPUTS = ("x_m", "y_m", "heading_rad", "vx_mps", "omega_radps", "motor_radps", "current_a",
-           "slip_mps", "temperature_c", "encoder_count", "integrator_v")
+OUTPUTS = (
+    "x_m",
+    "y_m",
+    "heading_rad",
+    "vx_mps",
+    "omega_radps",
+    "motor_radps",
+    "current_a",
+    "slip_mps",
+    "temperature_c",
+    "encoder_count",
+    "integrator_v",
+)
 
 
 def _variant(k: int) -> RobotParams:
     models = ("linear", "atan", "peak")
-    return RobotParams().replace(**{
-        "friction.mu_max": 0.15 + 0.001 * k,
-        "friction.model": models[k % 3],
-        "robot.mass_kg": 12.0 + 0.01 * k,
-        "controller.kp": 0.02 + 0.0001 * k,
-        "robot.load_transfer": k % 2 == 1,
-        "simulation.substeps": 1 + k % 3,
-    })
+    return RobotParams().replace(
+        **{
+            "friction.mu_max": 0.15 + 0.001 * k,
+            "friction.model": models[k % 3],
+            "robot.mass_kg": 12.0 + 0.01 * k,
+            "controller.kp": 0.02 + 0.0001 * k,
+            "robot.load_transfer": k % 2 == 1,
+            "simulation.substeps": 1 + k % 3,
+        }
+    )
 
 
 def _start(r: Robots, index: int, p: RobotParams, noisy: bool = False) -> None:
@@ -45,7 +58,10 @@ def test_row_k_of_a_batch_equals_the_single_robot_run() -> None:
             single.tick()
         for name in OUTPUTS:
             np.testing.assert_allclose(
-                getattr(batch, name)[k], getattr(single, name)[0], rtol=0, atol=1e-12,
+                getattr(batch, name)[k],
+                getattr(single, name)[0],
+                rtol=0,
+                atol=1e-12,
                 err_msg=f"robot {k}: {name}",
             )
     # the rows really differ from each other
@@ -94,8 +110,10 @@ def test_set_pose_moves_the_robot_in_the_field() -> None:
         ({"friction.model": "coulomb"}, "friction.model"),
         ({"encoder.lines_per_rev": 2.5}, "encoder.lines_per_rev"),
         ({"controller.anti_windup": "clamp"}, "controller.anti_windup"),
-        ({"robot.compute_normal_forces": True, "robot.cog_offset_m": (1.0, 0.0)},
-         "robot.cog_offset_m"),
+        (
+            {"robot.compute_normal_forces": True, "robot.cog_offset_m": (1.0, 0.0)},
+            "robot.cog_offset_m",
+        ),
         ({"thermal.limit_c": 20.0}, "thermal.limit_c"),
     ],
 )

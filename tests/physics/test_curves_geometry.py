@@ -48,8 +48,9 @@ def test_inverse_kinematics_of_the_paper_geometry() -> None:
     g_over_r = 4.8 / 0.04
     m = body_to_motor_radps(p, 2.0, 0.0, 0.0)
     # wheel 1 at +60 deg drives along (-sin 60, cos 60): -1.732 m/s for +x; wheel 3 idle
-    np.testing.assert_allclose(m, g_over_r * np.array([-math.sqrt(3), math.sqrt(3), 0.0]),
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        m, g_over_r * np.array([-math.sqrt(3), math.sqrt(3), 0.0]), atol=1e-9
+    )
     spin = body_to_motor_radps(p, 0.0, 0.0, 1.0)
     np.testing.assert_allclose(spin, np.full(3, g_over_r * 0.185))
     body = np.array([[0.3, -1.2, 2.5], [1.0, 0.0, -0.4]])
@@ -70,8 +71,7 @@ def test_computed_loads_balance_weight_and_moment() -> None:
 
 
 def test_load_transfer_unloads_the_front_when_accelerating() -> None:
-    p = RobotParams().replace(**{"robot.compute_normal_forces": True,
-                                 "robot.load_transfer": True})
+    p = RobotParams().replace(**{"robot.compute_normal_forces": True, "robot.load_transfer": True})
     tr = drive(p, (2.0, 0.0, 0.0), 0.5)
     n = tr.normal_force_n[100:400]
     assert np.allclose(n.sum(axis=1), 17 * 9.8)  # vertical balance holds

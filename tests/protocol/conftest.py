@@ -19,8 +19,9 @@ def proto() -> Protocol:
 
 def acme_params() -> ProtocolParams:
     """The acme role mapping, loaded through the real config loader from data/acme.toml."""
-    cfg = load_config(preset=None, files=[DATA / "acme.toml"], env={},
-                      sets=[f"protocol.dbc={DATA / 'acme.dbc'}"])
+    cfg = load_config(
+        preset=None, files=[DATA / "acme.toml"], env={}, sets=[f"protocol.dbc={DATA / 'acme.dbc'}"]
+    )
     return cfg.build(ProtocolParams)
 
 

@@ -26,13 +26,17 @@ DBS: dict[int, Any] = {
 FACTORS = {"Speed": 30 / math.pi, "Current": 1e-3}
 CASES = [(p, e) for p in (DEFAULT, ACME) for e in p.entries]
 IDS = [f"{'acme' if p is ACME else 'omnid'}-{e.message}" for p, e in CASES]
-SETTINGS = settings(max_examples=25, deadline=None,
-                    suppress_health_check=[HealthCheck.function_scoped_fixture])
+SETTINGS = settings(
+    max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 
 
 def _raw_range(sig: Any) -> tuple[int, int]:
-    lo, hi = (-(1 << sig.length - 1), (1 << sig.length - 1) - 1) if sig.is_signed \
+    lo, hi = (
+        (-(1 << sig.length - 1), (1 << sig.length - 1) - 1)
+        if sig.is_signed
         else (0, (1 << sig.length) - 1)
+    )
     if sig.minimum is not None and not sig.minimum == sig.maximum == 0:
         lo = max(lo, math.ceil(round((sig.minimum - sig.offset) / sig.scale, 6)))
         hi = min(hi, math.floor(round((sig.maximum - sig.offset) / sig.scale, 6)))
@@ -71,7 +75,8 @@ def _assert_agree(proto: Protocol, entry: Entry, mine: Any, theirs: dict[str, An
 @SETTINGS
 @given(data=st.data())
 def test_in_range_payloads_decode_like_cantools_and_round_trip(
-        proto: Protocol, entry: Entry, data: st.DataObject) -> None:
+    proto: Protocol, entry: Entry, data: st.DataObject
+) -> None:
     message = DBS[id(proto)].get_message_by_name(entry.message)
     raws = {s.name: data.draw(_raw_strategy(s), label=s.name) for s in message.signals}
     payload = message.encode(raws, scaling=False, strict=False, padding=False)
@@ -91,8 +96,9 @@ def _in_range(sig: Any, phys: float) -> bool:
 @pytest.mark.parametrize(("proto", "entry"), CASES, ids=IDS)
 @SETTINGS
 @given(data=st.data())
-def test_random_payloads_agree_with_cantools(proto: Protocol, entry: Entry,
-                                             data: st.DataObject) -> None:
+def test_random_payloads_agree_with_cantools(
+    proto: Protocol, entry: Entry, data: st.DataObject
+) -> None:
     message = DBS[id(proto)].get_message_by_name(entry.message)
     payload = data.draw(st.binary(min_size=message.length, max_size=message.length))
     theirs = message.decode(payload, decode_choices=False)

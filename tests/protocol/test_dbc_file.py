@@ -26,8 +26,9 @@ def _signal_mask(message: Any, signal: Any) -> int:
     """Bits of ``signal`` found by letting cantools encode all-ones into it (others 0)."""
     raw = {s.name: 0 for s in message.signals}
     if signal.is_float:  # the NaN whose bit pattern is all ones
-        raw[signal.name] = struct.unpack("<f" if signal.length == 32 else "<d",
-                                         b"\xff" * (signal.length // 8))[0]
+        raw[signal.name] = struct.unpack(
+            "<f" if signal.length == 32 else "<d", b"\xff" * (signal.length // 8)
+        )[0]
     else:
         raw[signal.name] = -1 if signal.is_signed else (1 << signal.length) - 1
     data = message.encode(raw, scaling=False, strict=False, padding=False)
@@ -50,9 +51,14 @@ def test_signals_in_bounds_and_disjoint(path: Path) -> None:
 def test_message_table_of_the_issue(db: Any) -> None:
     expected = {"MC_CommandAll": (0x210, 8), "Sync": (0x080, 1)}
     for n in (1, 2, 3):
-        expected |= {f"MC{n}_Command": (0x200 + n, 8), f"MC{n}_Feedback": (0x180 + n, 8),
-                     f"MC{n}_Status": (0x280 + n, 8), f"MC{n}_Request": (0x600 + n, 8),
-                     f"MC{n}_Response": (0x580 + n, 8), f"MC{n}_Heartbeat": (0x700 + n, 1)}
+        expected |= {
+            f"MC{n}_Command": (0x200 + n, 8),
+            f"MC{n}_Feedback": (0x180 + n, 8),
+            f"MC{n}_Status": (0x280 + n, 8),
+            f"MC{n}_Request": (0x600 + n, 8),
+            f"MC{n}_Response": (0x580 + n, 8),
+            f"MC{n}_Heartbeat": (0x700 + n, 1),
+        }
     got = {m.name: (m.frame_id, m.length) for m in db.messages}
     assert got == expected
     assert all(not m.is_extended_frame for m in db.messages)
@@ -66,7 +72,11 @@ def test_units_scales_value_tables_comments(db: Any) -> None:
     assert cmd.get_signal_by_name("Mode").choices == {0: "Disable", 1: "Speed", 2: "Brake"}
     status = db.get_message_by_name("MC2_Status")
     assert status.get_signal_by_name("State").choices == {
-        0: "Boot", 1: "Disabled", 2: "Enabled", 3: "Fault"}
+        0: "Boot",
+        1: "Disabled",
+        2: "Enabled",
+        3: "Fault",
+    }
     assert status.get_signal_by_name("Voltage").unit == "V"
     assert "bit6 command-counter gap" in status.get_signal_by_name("Errors").comment
     req = db.get_message_by_name("MC3_Request")
@@ -104,8 +114,14 @@ CANDUMP_DEFAULT = """\
 
 
 def _cantools_decode(text: str, *args: str) -> str:
-    done = subprocess.run([sys.executable, "-m", "cantools", "decode", *args, str(DBC_PATH)],
-                          input=text, capture_output=True, text=True, timeout=60, check=True)
+    done = subprocess.run(
+        [sys.executable, "-m", "cantools", "decode", *args, str(DBC_PATH)],
+        input=text,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=True,
+    )
     return done.stdout
 
 
@@ -114,8 +130,10 @@ def test_cantools_decode_reads_candump_log_format() -> None:
     lines = out.splitlines()
     assert lines[0].endswith(":: MC1_Command(TargetSpeed: 100.0 rpm, Mode: Speed, Counter: 5)")
     assert "MC_CommandAll(TargetSpeed1: 1000 rpm, TargetSpeed2: -1000 rpm," in lines[1]
-    assert "MC2_Feedback(EncoderCount: -123456 counts, ActualSpeed: -3000 rpm, " \
-           "Current: 2.5 A)" in lines[2]
+    assert (
+        "MC2_Feedback(EncoderCount: -123456 counts, ActualSpeed: -3000 rpm, "
+        "Current: 2.5 A)" in lines[2]
+    )
     assert "MC3_Status(State: Fault, Errors: 81, Voltage: 12.345 V" in lines[3]
     assert "MC1_Request(Op: Write, Index: Kp, Value: 0.5)" in lines[4]
     assert "MC1_Response(Op: WriteOk, Index: Kp, ErrorCode: Ok, Value: 0.5)" in lines[5]

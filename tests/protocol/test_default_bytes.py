@@ -38,8 +38,11 @@ TABLE: list[tuple[int, str, TypedFrame]] = [
     (0x182, "C0 1D FE FF 48 F4 C4 09", Feedback(2, -123456, -3000.0, 2.5)),
     (0x183, "FF FF FF 7F 00 80 00 80", Feedback(3, 2**31 - 1, -32768.0, -32.768)),
     (0x281, "01 00 00 00 00 00 19 00", Status(1, State.DISABLED, 0, 0.0, 0.0, 25.0, 0)),
-    (0x282, "02 01 E8 FD E0 5D 28 07", Status(2, State.ENABLED, ErrorFlag.CURRENT_LIMIT,
-                                              -0.536, 24.032, 40.0, 7)),
+    (
+        0x282,
+        "02 01 E8 FD E0 5D 28 07",
+        Status(2, State.ENABLED, ErrorFlag.CURRENT_LIMIT, -0.536, 24.032, 40.0, 7),
+    ),
     (0x283, "03 51 39 30 C0 5D FB 2A", Status(3, State.FAULT, 0x51, 12.345, 24.0, -5.0, 42)),
     (0x601, "23 01 00 00 00 00 00 3F", Request(1, Op.WRITE, 0x01, 0.5)),
     (0x602, "40 10 00 00 00 00 00 00", Request(2, Op.READ, 0x10, 0.0)),
@@ -68,14 +71,16 @@ def _close(a: object, b: object) -> bool:
 
 
 @pytest.mark.parametrize(("can_id", "payload", "typed"), TABLE)
-def test_encode_gives_the_literal_bytes(proto: Protocol, can_id: int, payload: str,
-                                        typed: TypedFrame) -> None:
+def test_encode_gives_the_literal_bytes(
+    proto: Protocol, can_id: int, payload: str, typed: TypedFrame
+) -> None:
     assert proto.encode(typed) == CanFrame(can_id, _bytes(payload))
 
 
 @pytest.mark.parametrize(("can_id", "payload", "typed"), TABLE)
-def test_decode_of_the_literal_bytes(proto: Protocol, can_id: int, payload: str,
-                                     typed: TypedFrame) -> None:
+def test_decode_of_the_literal_bytes(
+    proto: Protocol, can_id: int, payload: str, typed: TypedFrame
+) -> None:
     got = proto.decode(CanFrame(can_id, _bytes(payload)))
     assert type(got) is type(typed)
     for name in type(typed).__slots__:  # type: ignore[union-attr]

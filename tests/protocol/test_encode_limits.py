@@ -107,6 +107,7 @@ def test_numpy_values_encode_like_python_numbers(proto: Protocol) -> None:
     for cast in (np.float64, np.float32):
         got = proto.encode(Feedback(1, np.int64(2**31 + 1), cast(1234.4), cast(0.5)))  # type: ignore[arg-type]
         assert got == plain, cast
-    assert proto.encode(Feedback(1, np.uint32(7), np.int16(-3), np.int64(2))).data == \
-        bytes.fromhex("07000000FDFFD007")  # type: ignore[arg-type]
+    assert proto.encode(Feedback(1, np.uint32(7), np.int16(-3), np.int64(2))).data == bytes.fromhex(
+        "07000000FDFFD007"
+    )  # type: ignore[arg-type]
     assert proto.encode(Feedback(1, np.float64(5.0), 0.0, 0.0)).data[:4] == b"\x05\x00\x00\x00"  # type: ignore[arg-type]

@@ -29,8 +29,15 @@ BO_ 18 LittleAligned: 6 A
 
 
 def _spec(sig: Any, initial: int = 0) -> SignalSpec:
-    return SignalSpec(sig.name, sig.start, sig.length, sig.byte_order == "big_endian",
-                      sig.is_signed, sig.is_float, initial)
+    return SignalSpec(
+        sig.name,
+        sig.start,
+        sig.length,
+        sig.byte_order == "big_endian",
+        sig.is_signed,
+        sig.is_float,
+        initial,
+    )
 
 
 def _random_raw(rng: random.Random, sig: Any) -> int:
@@ -39,8 +46,9 @@ def _random_raw(rng: random.Random, sig: Any) -> int:
     return rng.randint(0, (1 << sig.length) - 1)
 
 
-@pytest.mark.parametrize(("name", "uses_struct"),
-                         [("Mixed", False), ("BigAligned", True), ("LittleAligned", True)])
+@pytest.mark.parametrize(
+    ("name", "uses_struct"), [("Mixed", False), ("BigAligned", True), ("LittleAligned", True)]
+)
 def test_layout_matches_cantools(name: str, uses_struct: bool) -> None:
     message = cantools.database.load_string(ODD_DBC).get_message_by_name(name)  # type: ignore[union-attr]
     layout = Layout([_spec(s) for s in message.signals], [], message.length)
@@ -59,8 +67,11 @@ def test_unread_signals_are_written_with_their_initial_value() -> None:
     read = [_spec(sigs["LeSigned12"])]
     fixed = [_spec(sigs["BeSigned5"], initial=-3), _spec(sigs["LeBit"], initial=1)]
     layout = Layout(read, fixed, 8)
-    expected = message.encode({"LeSigned12": -100, "BeUnsigned12": 0, "BeSigned5": -3,
-                               "LeBit": 1, "Le20": 0}, scaling=False, padding=False)
+    expected = message.encode(
+        {"LeSigned12": -100, "BeUnsigned12": 0, "BeSigned5": -3, "LeBit": 1, "Le20": 0},
+        scaling=False,
+        padding=False,
+    )
     assert layout.write([-100]) == expected
     assert list(layout.read(expected)) == [-100]
 
@@ -77,9 +88,12 @@ def test_struct_path_with_gaps_and_unread_signals() -> None:
 
 def test_placement_errors() -> None:
     a = SignalSpec("a", 0, 16, False, False, False)
-    assert check_placement([a, SignalSpec("b", 8, 8, False, False, False)], 8) == \
-        "signals a and b overlap at bit 8"
-    assert "outside the 2-byte payload" in str(check_placement([SignalSpec(
-        "c", 15, 16, True, False, False)], 2))
+    assert (
+        check_placement([a, SignalSpec("b", 8, 8, False, False, False)], 8)
+        == "signals a and b overlap at bit 8"
+    )
+    assert "outside the 2-byte payload" in str(
+        check_placement([SignalSpec("c", 15, 16, True, False, False)], 2)
+    )
     with pytest.raises(ValueError, match="overlap"):
         Layout([a, a], [], 8)

@@ -25,27 +25,54 @@ CASES: list[tuple[str, CanFrame, Rejected]] = [
     ("heartbeat with DLC 8", CanFrame(0x701, bytes(8)), Rejected(R.WRONG_DLC, 1, K.HEARTBEAT)),
     ("sync with DLC 2", CanFrame(0x080, bytes(2)), Rejected(R.WRONG_DLC, None, K.SYNC)),
     ("command with 12 bytes", CanFrame(0x201, bytes(12)), Rejected(R.WRONG_DLC, 1, K.COMMAND)),
-    ("command on extended 0x201", CanFrame(0x201, bytes(8), is_extended=True),
-     Rejected(R.EXTENDED_ID, 1, K.COMMAND)),
-    ("unknown extended id", CanFrame(0x1ABCDEF, bytes(8), is_extended=True),
-     Rejected(R.EXTENDED_ID)),
-    ("RTR for feedback", CanFrame(0x181, b"", is_remote=True),
-     Rejected(R.REMOTE_FRAME, 1, K.FEEDBACK)),
+    (
+        "command on extended 0x201",
+        CanFrame(0x201, bytes(8), is_extended=True),
+        Rejected(R.EXTENDED_ID, 1, K.COMMAND),
+    ),
+    (
+        "unknown extended id",
+        CanFrame(0x1ABCDEF, bytes(8), is_extended=True),
+        Rejected(R.EXTENDED_ID),
+    ),
+    (
+        "RTR for feedback",
+        CanFrame(0x181, b"", is_remote=True),
+        Rejected(R.REMOTE_FRAME, 1, K.FEEDBACK),
+    ),
     ("error frame", CanFrame(0x20000004, bytes(8), is_error=True), Rejected(R.ERROR_FRAME)),
     ("FD command", CanFrame(0x202, bytes(8), is_fd=True), Rejected(R.FD_FRAME, 2, K.COMMAND)),
     ("FD unknown id", CanFrame(0x333, bytes(64), is_fd=True), Rejected(R.FD_FRAME)),
-    ("mode 3", CanFrame(0x201, bytes.fromhex("0000000003000000")),
-     Rejected(R.OUT_OF_RANGE, 1, K.COMMAND)),
-    ("target speed 40000 rpm", CanFrame(0x203, (400000).to_bytes(4, "little") + bytes(4)),
-     Rejected(R.OUT_OF_RANGE, 3, K.COMMAND)),
-    ("all-command mode 255", CanFrame(0x210, bytes.fromhex("000000000000FF00")),
-     Rejected(R.OUT_OF_RANGE, None, K.COMMAND_ALL)),
-    ("status state 4", CanFrame(0x282, bytes.fromhex("0400000000000000")),
-     Rejected(R.OUT_OF_RANGE, 2, K.STATUS)),
-    ("status error bit 7", CanFrame(0x281, bytes.fromhex("0180000000000000")),
-     Rejected(R.OUT_OF_RANGE, 1, K.STATUS)),
-    ("response error code 6", CanFrame(0x581, bytes.fromhex("8001060000000000")),
-     Rejected(R.OUT_OF_RANGE, 1, K.RESPONSE)),
+    (
+        "mode 3",
+        CanFrame(0x201, bytes.fromhex("0000000003000000")),
+        Rejected(R.OUT_OF_RANGE, 1, K.COMMAND),
+    ),
+    (
+        "target speed 40000 rpm",
+        CanFrame(0x203, (400000).to_bytes(4, "little") + bytes(4)),
+        Rejected(R.OUT_OF_RANGE, 3, K.COMMAND),
+    ),
+    (
+        "all-command mode 255",
+        CanFrame(0x210, bytes.fromhex("000000000000FF00")),
+        Rejected(R.OUT_OF_RANGE, None, K.COMMAND_ALL),
+    ),
+    (
+        "status state 4",
+        CanFrame(0x282, bytes.fromhex("0400000000000000")),
+        Rejected(R.OUT_OF_RANGE, 2, K.STATUS),
+    ),
+    (
+        "status error bit 7",
+        CanFrame(0x281, bytes.fromhex("0180000000000000")),
+        Rejected(R.OUT_OF_RANGE, 1, K.STATUS),
+    ),
+    (
+        "response error code 6",
+        CanFrame(0x581, bytes.fromhex("8001060000000000")),
+        Rejected(R.OUT_OF_RANGE, 1, K.RESPONSE),
+    ),
     ("heartbeat state 9", CanFrame(0x703, b"\x09"), Rejected(R.OUT_OF_RANGE, 3, K.HEARTBEAT)),
     ("data is None", CanFrame(0x201, None), Rejected(R.MALFORMED)),  # type: ignore[arg-type]
     ("can_id is a string", CanFrame("0x201", bytes(8)), Rejected(R.UNKNOWN_ID)),  # type: ignore[arg-type]
@@ -68,7 +95,7 @@ def test_not_a_frame_at_all(proto: Protocol) -> None:
 
 def test_request_values_are_passed_to_the_node_even_if_not_finite(proto: Protocol) -> None:
     # the firmware answers error code 3 (out of range) for NaN; the codec must not hide the index
-    got = proto.decode(CanFrame(0x601, bytes.fromhex("23010000" "0000C07F")))
+    got = proto.decode(CanFrame(0x601, bytes.fromhex("230100000000C07F")))
     assert got.__class__.__name__ == "Request"
     assert got.index == 1 and got.value != got.value  # type: ignore[union-attr]
 
@@ -85,8 +112,10 @@ def test_random_garbage_never_raises(proto: Protocol, acme: Protocol) -> None:
         frame = CanFrame(
             rng.choice(ids) if rng.random() < 0.8 else rng.getrandbits(29),
             rng.randbytes(rng.choice([0, 1, 2, 5, 7, 8, 8, 8, 12, 64])),
-            is_extended=rng.random() < 0.1, is_remote=rng.random() < 0.05,
-            is_error=rng.random() < 0.02, is_fd=rng.random() < 0.05,
+            is_extended=rng.random() < 0.1,
+            is_remote=rng.random() < 0.05,
+            is_error=rng.random() < 0.02,
+            is_fd=rng.random() < 0.05,
         )
         for p in (proto, acme):
             got = p.decode(frame)

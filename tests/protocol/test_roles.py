@@ -39,7 +39,9 @@ def _error(**changes: str | int) -> RoleError:
 
 def test_default_mapping_covers_every_role() -> None:
     assert set(default_roles()) == {f.name for f in dataclasses.fields(ProtocolParams)} - {
-        "dbc", "id_offset"}
+        "dbc",
+        "id_offset",
+    }
 
 
 def test_unknown_message_names_the_key() -> None:
@@ -75,14 +77,17 @@ def test_one_signal_for_two_roles_is_an_error() -> None:
     assert "already used by feedback_encoder_count" in err.allowed
 
 
-@pytest.mark.parametrize(("key", "value", "match"), [
-    ("feedback_current", "MC1_Feedback.Current", "put {n}"),
-    ("command_all_mode", "MC{n}_CommandAll.Mode", "no {n}"),
-    ("command_all_target_speed", "MC_CommandAll.TargetSpeed", "put {n}"),
-    ("command_all_mode", "MC_CommandAll.Mode{n}", "no {n}"),
-    ("feedback_current", "Current", "Message.Signal"),
-    ("feedback_current", "MC{n}.Feedback.Current", "Message.Signal"),
-])
+@pytest.mark.parametrize(
+    ("key", "value", "match"),
+    [
+        ("feedback_current", "MC1_Feedback.Current", "put {n}"),
+        ("command_all_mode", "MC{n}_CommandAll.Mode", "no {n}"),
+        ("command_all_target_speed", "MC_CommandAll.TargetSpeed", "put {n}"),
+        ("command_all_mode", "MC_CommandAll.Mode{n}", "no {n}"),
+        ("feedback_current", "Current", "Message.Signal"),
+        ("feedback_current", "MC{n}.Feedback.Current", "Message.Signal"),
+    ],
+)
 def test_role_syntax(key: str, value: str, match: str) -> None:
     with pytest.raises(RoleError, match=match):
         dataclasses.replace(ProtocolParams(), **{key: value}).validate()  # type: ignore[arg-type]
@@ -91,20 +96,40 @@ def test_role_syntax(key: str, value: str, match: str) -> None:
 def test_required_roles() -> None:
     assert _error(command_target_speed="").key == "protocol.command_target_speed"
     assert _error(request_value="").key == "protocol.request_value"
-    assert _error(heartbeat_state="", request_op="", request_index="", request_value="",
-                  ).key == "protocol.request_op"  # request without response
-    no_feedback = {"feedback_encoder_count": "", "feedback_actual_speed": "",
-                   "feedback_current": ""}
+    assert (
+        _error(
+            heartbeat_state="",
+            request_op="",
+            request_index="",
+            request_value="",
+        ).key
+        == "protocol.request_op"
+    )  # request without response
+    no_feedback = {
+        "feedback_encoder_count": "",
+        "feedback_actual_speed": "",
+        "feedback_current": "",
+    }
     assert _error(**no_feedback).key == "protocol.feedback_encoder_count"
-    no_command = {"command_target_speed": "", "command_mode": "", "command_counter": "",
-                  "command_all_target_speed": "", "command_all_mode": "",
-                  "command_all_counter": ""}
+    no_command = {
+        "command_target_speed": "",
+        "command_mode": "",
+        "command_counter": "",
+        "command_all_target_speed": "",
+        "command_all_mode": "",
+        "command_all_counter": "",
+    }
     assert _error(**no_command).key == "protocol.command_target_speed"
 
 
 def test_optional_roles_can_be_left_out() -> None:
-    proto = _compile(command_mode="", command_counter="", feedback_current="",
-                     heartbeat_state="", sync_counter="Sync")
+    proto = _compile(
+        command_mode="",
+        command_counter="",
+        feedback_current="",
+        heartbeat_state="",
+        sync_counter="Sync",
+    )
     got = proto.decode(CanFrame(0x201, bytes.fromhex("E8030000FF FF0000".replace(" ", ""))))
     # mode and counter are not mapped: speed control implied, no counter, bytes 4-5 ignored
     assert got == proto.decode(CanFrame(0x201, bytes.fromhex("E803000000000000")))
@@ -147,8 +172,9 @@ def test_bad_dbc_text() -> None:
 
 
 def test_overlapping_signals_are_refused() -> None:
-    text = TEXT.replace(" SG_ Mode : 32|8@1+ (1,0) [0|2] \"\" MC1",
-                        " SG_ Mode : 28|8@1+ (1,0) [0|2] \"\" MC1", 1)
+    text = TEXT.replace(
+        ' SG_ Mode : 32|8@1+ (1,0) [0|2] "" MC1', ' SG_ Mode : 28|8@1+ (1,0) [0|2] "" MC1', 1
+    )
     with pytest.raises(ProtocolError):
         Protocol.from_dbc_text(text, default_roles())
 
@@ -159,10 +185,15 @@ def test_missing_dbc_file_is_a_clear_error(tmp_path: object) -> None:
 
 
 def test_config_section_through_the_loader() -> None:
-    cfg = load_config(preset=None, files=[], env={"OMNID_PROTOCOL__ID_OFFSET": "32"},
-                      sets=["protocol.heartbeat_state="])
+    cfg = load_config(
+        preset=None,
+        files=[],
+        env={"OMNID_PROTOCOL__ID_OFFSET": "32"},
+        sets=["protocol.heartbeat_state="],
+    )
     params = cfg.build(ProtocolParams)
     assert (params.id_offset, params.heartbeat_state) == (32, "")
     with pytest.raises(ConfigError, match="protocol.status_state"):
-        load_config(preset=None, files=[], env={}, sets=["protocol.status_state=State"]
-                    ).build(ProtocolParams)
+        load_config(preset=None, files=[], env={}, sets=["protocol.status_state=State"]).build(
+            ProtocolParams
+        )

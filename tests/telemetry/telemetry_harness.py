@@ -54,8 +54,9 @@ class Harness:
 
     def send(self, frame: Any) -> None:
         raw = self.proto.encode(frame)
-        self.host.send(can.Message(arbitration_id=raw.can_id, data=raw.data,
-                                   is_extended_id=raw.is_extended))
+        self.host.send(
+            can.Message(arbitration_id=raw.can_id, data=raw.data, is_extended_id=raw.is_extended)
+        )
 
     def command(self, motor_radps: tuple[float, float, float]) -> None:
         """One CommandAll frame: speed mode, set speeds at the motor shafts."""
@@ -97,15 +98,18 @@ def telemetry_service(
 
 
 @contextlib.asynccontextmanager
-async def running(service: TelemetryService | None, lockstep: bool = True,
-                  robot: RobotParams | None = None) -> AsyncIterator[Harness]:
+async def running(
+    service: TelemetryService | None, lockstep: bool = True, robot: RobotParams | None = None
+) -> AsyncIterator[Harness]:
     """Run a daemon with ``service`` on a fresh virtual channel until the block ends."""
     channel = f"omnid-telemetry-{next(_ids)}"
     setup = DaemonSetup(
         bus=BusParams(interface="virtual", channel=channel),
         daemon=DaemonParams(lockstep=lockstep),
-        robot=robot or RobotParams(), firmware=FirmwareParams(feedback_period_s=SYNC_PERIOD_S),
-        protocol=load_default_protocol(), services=[service] if service else [],
+        robot=robot or RobotParams(),
+        firmware=FirmwareParams(feedback_period_s=SYNC_PERIOD_S),
+        protocol=load_default_protocol(),
+        services=[service] if service else [],
     )
     daemon = Daemon(setup)
     stop = asyncio.Event()
@@ -122,8 +126,9 @@ async def running(service: TelemetryService | None, lockstep: bool = True,
         host.shutdown()
 
 
-async def ask(session: zenoh.Session, selector: str, payload: Any = None,
-              timeout_s: float = 3.0) -> list[tuple[str, Any, bool]]:
+async def ask(
+    session: zenoh.Session, selector: str, payload: Any = None, timeout_s: float = 3.0
+) -> list[tuple[str, Any, bool]]:
     """Query from a worker thread (the daemon answers on this loop): (key, value, ok) list."""
     from omnid.telemetry.client import decode_value
 

@@ -94,8 +94,9 @@ async def test_monitor_plotjuggler_sends_flat_json_datagrams(endpoint: str) -> N
         udp.settimeout(0.01)
         port = udp.getsockname()[1]
         async with running(telemetry_service(endpoint)) as h:
-            argv = _cli(endpoint, "monitor", "--plotjuggler", f"127.0.0.1:{port}",
-                        "--duration", "2")
+            argv = _cli(
+                endpoint, "monitor", "--plotjuggler", f"127.0.0.1:{port}", "--duration", "2"
+            )
             assert await _run_while_driving(h, argv) == 0
         datagrams = []
         while True:
@@ -118,8 +119,15 @@ def test_run_with_taken_telemetry_port_exits_1_naming_the_fix(endpoint: str, cap
     with socket.socket() as holder:
         holder.bind(("127.0.0.1", port))
         holder.listen()
-        argv = ["run", "--interface", "virtual", "--channel", "taken-port",
-                "--zenoh-listen", endpoint]
+        argv = [
+            "run",
+            "--interface",
+            "virtual",
+            "--channel",
+            "taken-port",
+            "--zenoh-listen",
+            endpoint,
+        ]
         assert main(argv) == 1
     err = capsys.readouterr().err
     assert f"cannot open zenoh session (listen {endpoint})" in err

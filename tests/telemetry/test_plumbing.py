@@ -23,8 +23,13 @@ from omnid.telemetry.session import (
 
 def test_event_records() -> None:
     rec = event_record(FirmwareEvent(0.25, 2, "state", "DISABLED -> ENABLED"), 9.0)
-    assert rec == {"t_s": 0.25, "kind": "state", "node": 2, "detail": "DISABLED -> ENABLED",
-                   "source": "node"}
+    assert rec == {
+        "t_s": 0.25,
+        "kind": "state",
+        "node": 2,
+        "detail": "DISABLED -> ENABLED",
+        "source": "node",
+    }
     rec = event_record(DaemonEvent(1.0, "bus_down", {"reason": "ENETDOWN"}), 9.0)
     assert rec == {"t_s": 1.0, "kind": "bus_down", "reason": "ENETDOWN", "source": "daemon"}
     assert event_record(object(), 3.0)["t_s"] == 3.0

@@ -43,8 +43,17 @@ def test_json_record_fields() -> None:
     assert len(record["wheels"]) == 3
     w2 = record["wheels"][1]
     assert list(w2) == [
-        "slip_mps", "force_n", "normal_force_n", "wheel_radps", "motor_radps", "current_a",
-        "voltage_v", "temperature_c", "encoder_count", "state", "errors",
+        "slip_mps",
+        "force_n",
+        "normal_force_n",
+        "wheel_radps",
+        "motor_radps",
+        "current_a",
+        "voltage_v",
+        "temperature_c",
+        "encoder_count",
+        "state",
+        "errors",
     ]
     assert w2["slip_mps"] == 10.0 and w2["temperature_c"] == 17.0
     assert w2["encoder_count"] == -2000 and w2["state"] == "fault" and w2["errors"] == 0x20
@@ -82,9 +91,19 @@ def test_flatten_matches_trace_columns() -> None:
     for col in ("t_s", "x_m", "y_m", "heading_rad", "vx_mps", "vy_mps", "omega_radps"):
         assert col in flat
     for i in (1, 2, 3):
-        for stem in ("slip{}_mps", "force{}_n", "wheel{}_radps", "motor{}_radps",
-                     "current{}_a", "voltage{}_v", "normal_force{}_n", "temperature{}_c",
-                     "encoder_count{}", "state{}", "errors{}"):
+        for stem in (
+            "slip{}_mps",
+            "force{}_n",
+            "wheel{}_radps",
+            "motor{}_radps",
+            "current{}_a",
+            "voltage{}_v",
+            "normal_force{}_n",
+            "temperature{}_c",
+            "encoder_count{}",
+            "state{}",
+            "errors{}",
+        ):
             assert stem.format(i) in flat
     assert flat["force3_n"] == 21.0
 

@@ -44,7 +44,11 @@ def test_fault_request() -> None:
     req = parse_request("fault", {"kind": "encoder_noise", "wheel": 2, "noise_counts": 5})
     assert isinstance(req.spec, FaultRequest)
     assert req.describe() == {
-        "control": "fault", "kind": "encoder_noise", "wheel": 2, "active": True, "noise_counts": 5
+        "control": "fault",
+        "kind": "encoder_noise",
+        "wheel": 2,
+        "active": True,
+        "noise_counts": 5,
     }
 
 
@@ -71,7 +75,9 @@ def test_scenario_is_sorted_and_due_once() -> None:
     scenario = parse_scenario(SCENARIO, "s.toml", FrictionParams)
     assert scenario.name == "carpet"
     assert [(e.t_s, e.request.name, e.number) for e in scenario.events] == [
-        (0.5, "friction", 2), (2.0, "fault", 1), (2.0, "pose", 3)
+        (0.5, "friction", 2),
+        (2.0, "fault", 1),
+        (2.0, "pose", 3),
     ]
     cursor = ScenarioCursor(scenario)
     assert cursor.due(0.499) == []

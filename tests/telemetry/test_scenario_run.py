@@ -50,7 +50,9 @@ async def test_scenario_applies_at_exact_tick_times_without_zenoh() -> None:
         assert sum(robots.params(0).robot.normal_forces_n) == pytest.approx(18.7 * 9.80, rel=1e-3)
     applied = [e for e in service.events if e["kind"] == "control"]
     assert [(e["control"], e["scheduled_t_s"]) for e in applied] == [
-        ("fault", 0.0453), ("friction", 0.05), ("load", 0.08)
+        ("fault", 0.0453),
+        ("friction", 0.05),
+        ("load", 0.08),
     ]
     assert [e["t_s"] for e in applied] == pytest.approx([0.046, 0.05, 0.08], abs=1e-9)
     assert service.counters["scenario_applied"] == 3

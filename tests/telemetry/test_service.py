@@ -12,8 +12,9 @@ from telemetry_harness import ask, running, telemetry_service, wait_alive, wait_
 from omnid.physics import RobotParams, body_to_motor_radps
 
 
-async def test_state_published_and_queried_after_motion(endpoint: str,
-                                                          client: zenoh.Session) -> None:
+async def test_state_published_and_queried_after_motion(
+    endpoint: str, client: zenoh.Session
+) -> None:
     received: list[dict] = []
     sub = client.declare_subscriber(
         "omnid/robot1/state", lambda s: received.append(json.loads(s.payload.to_bytes()))
@@ -49,14 +50,14 @@ async def test_wildcard_query_answers_every_key(endpoint: str, client: zenoh.Ses
         await wait_alive(client)
         replies = await ask(client, "omnid/robot1/**")
     keys = sorted(k for k, _, ok in replies if ok)
-    assert keys == [f"omnid/robot1/{k}" for k in ("counters", "events", "info", "params",
-                                                   "state")]
+    assert keys == [f"omnid/robot1/{k}" for k in ("counters", "events", "info", "params", "state")]
     info = next(v for k, v, _ in replies if k.endswith("/info"))
     assert info["robot"] == "robot1" and info["allow_control"] is False
 
 
-async def test_control_off_is_refused_and_changes_nothing(endpoint: str,
-                                                          client: zenoh.Session) -> None:
+async def test_control_off_is_refused_and_changes_nothing(
+    endpoint: str, client: zenoh.Session
+) -> None:
     async with running(telemetry_service(endpoint)) as h:
         await wait_alive(client)
         replies = await ask(client, "omnid/robot1/control/pose", {"x_m": 3.0})
@@ -69,34 +70,39 @@ async def test_control_off_is_refused_and_changes_nothing(endpoint: str,
         assert h.daemon.robots.params(0).friction.mu_max == 0.25
 
 
-async def test_control_on_applies_and_publishes_an_event(endpoint: str,
-                                                         client: zenoh.Session) -> None:
+async def test_control_on_applies_and_publishes_an_event(
+    endpoint: str, client: zenoh.Session
+) -> None:
     events: list[dict] = []
     sub = client.declare_subscriber(
         "omnid/robot1/events", lambda s: events.append(json.loads(s.payload.to_bytes()))
     )
     async with running(telemetry_service(endpoint, allow_control=True)) as h:
         await wait_alive(client)
-        _, value, ok = (await ask(client, "omnid/robot1/control/pose",
-                                  {"x_m": 1.5, "heading_rad": 0.5}))[0]
+        _, value, ok = (
+            await ask(client, "omnid/robot1/control/pose", {"x_m": 1.5, "heading_rad": 0.5})
+        )[0]
         assert ok and value["ok"] is True
         assert float(h.daemon.robots.x_m[0]) == 1.5
         assert float(h.daemon.robots.heading_rad[0]) == 0.5
         _, value, ok = (await ask(client, "omnid/robot1/control/friction", {"mu_max": 0.6}))[0]
         assert ok and h.daemon.robots.params(0).friction.mu_max == 0.6
-        _, value, ok = (await ask(client, "omnid/robot1/control/fault",
-                                  {"kind": "frame_drop", "rate": 0.25}))[0]
+        _, value, ok = (
+            await ask(client, "omnid/robot1/control/fault", {"kind": "frame_drop", "rate": 0.25})
+        )[0]
         assert ok and h.daemon.faults.drop_rate == 0.25
-        _, value, ok = (await ask(client, "omnid/robot1/control/fault",
-                                  {"kind": "open_circuit", "wheel": 2}))[0]
+        _, value, ok = (
+            await ask(client, "omnid/robot1/control/fault", {"kind": "open_circuit", "wheel": 2})
+        )[0]
         assert ok and bool(h.daemon.robots.open_circuit[0, 1])
         _, value, ok = (await ask(client, "omnid/robot1/control/friction", {"mu_max": -1}))[0]
         assert not ok and "friction.mu_max = -1" in value["error"]
         assert h.daemon.robots.params(0).friction.mu_max == 0.6
         params = (await ask(client, "omnid/robot1/params"))[0][1]
         assert params["faults"] == {"frame_drop": 0.25, "open_circuit/2": True}
-        await asyncio.to_thread(wait_for, lambda: len([e for e in events
-                                                        if e["kind"] == "control"]) >= 4)
+        await asyncio.to_thread(
+            wait_for, lambda: len([e for e in events if e["kind"] == "control"]) >= 4
+        )
     sub.undeclare()
     controls = [e for e in events if e["kind"] == "control"]
     assert [e["control"] for e in controls] == ["pose", "friction", "fault", "fault"]
@@ -105,11 +111,9 @@ async def test_control_on_applies_and_publishes_an_event(endpoint: str,
     assert any(e["kind"] == "control_refused" for e in events)
 
 
-async def test_wildcard_query_never_triggers_control(endpoint: str,
-                                                     client: zenoh.Session) -> None:
+async def test_wildcard_query_never_triggers_control(endpoint: str, client: zenoh.Session) -> None:
     async with running(telemetry_service(endpoint, allow_control=True)) as h:
         await wait_alive(client)
         await ask(client, "omnid/robot1/control/*", {"x_m": 9.0})
         await ask(client, "omnid/robot1/**", {"x_m": 9.0})
         assert float(h.daemon.robots.x_m[0]) == 0.0
-

@@ -30,8 +30,12 @@ TOOLS = ("candump", "cansend", "cangen", "ip")
 TIME_SCALE = float(os.environ.get("OMNID_VCAN_TIME_SCALE", "0.1"))
 #: the daemon's options in every test: no zenoh session (telemetry is not what these test),
 #: then any from $OMNID_VCAN_DAEMON_ARGS
-BASE_ARGS = ("--no-telemetry", "--time-scale", f"{TIME_SCALE:g}",
-             *shlex.split(os.environ.get("OMNID_VCAN_DAEMON_ARGS", "")))
+BASE_ARGS = (
+    "--no-telemetry",
+    "--time-scale",
+    f"{TIME_SCALE:g}",
+    *shlex.split(os.environ.get("OMNID_VCAN_DAEMON_ARGS", "")),
+)
 #: seconds a daemon may take from exec to its first feedback frame (imports, JIT in a slow VM)
 START_TIMEOUT_S = float(os.environ.get("OMNID_VCAN_START_TIMEOUT_S", "300"))
 REQUIRED = os.environ.get("OMNID_VCAN_REQUIRED", "") == "1"

@@ -71,8 +71,11 @@ def test_boot_heartbeats_and_frame_rates(vcan0: str, robot: Callable[..., Robot]
     t0 = named(decoded, "MC1_Feedback")[0].timestamp_s + wall_s(0.2)
     steady = after(decoded, t0)
     span_s = steady[-1].timestamp_s - t0
-    for name, period_s in (("Feedback", FW.feedback_period_s), ("Status", FW.status_period_s),
-                           ("Heartbeat", FW.heartbeat_period_s)):
+    for name, period_s in (
+        ("Feedback", FW.feedback_period_s),
+        ("Status", FW.status_period_s),
+        ("Heartbeat", FW.heartbeat_period_s),
+    ):
         for node in (1, 2, 3):
             rate = len(named(steady, f"MC{node}_{name}")) / span_s
             assert rate == pytest.approx(TIME_SCALE / period_s, rel=0.15), (name, node, rate)
@@ -96,8 +99,17 @@ def test_encoder_progress_matches_commanded_speed(vcan0: str, robot: Callable[..
     rpm = 1000.0
     counts_per_rev = load_config(preset=None, env={}).robot_params().encoder.counts_per_rev
     r = robot(vcan0)
-    client = Client(vcan0, "--send", command(1, rpm, 1, 0), "--counter-byte", "5",
-                    "--period", f"{wall_s(0.02):.4f}", "--duration", f"{wall_s(1.2):.3f}")
+    client = Client(
+        vcan0,
+        "--send",
+        command(1, rpm, 1, 0),
+        "--counter-byte",
+        "5",
+        "--period",
+        f"{wall_s(0.02):.4f}",
+        "--duration",
+        f"{wall_s(1.2):.3f}",
+    )
     summary = client.result(timeout_s=wall_s(1.2) + 60)
     decoded = decode_frames(r.dump.stop())
 
@@ -106,12 +118,18 @@ def test_encoder_progress_matches_commanded_speed(vcan0: str, robot: Callable[..
     assert len(settled) > 100
     first, last = settled[0], settled[-1]
     counts_per_sim_s = (last.signals["EncoderCount"] - first.signals["EncoderCount"]) / (
-        (last.timestamp_s - first.timestamp_s) * TIME_SCALE)
+        (last.timestamp_s - first.timestamp_s) * TIME_SCALE
+    )
     assert counts_per_sim_s == pytest.approx(rpm / 60.0 * counts_per_rev, rel=0.10)
     assert all(abs(d.signals["ActualSpeed"] - rpm) <= speed_tolerance_rpm(rpm) for d in settled)
     # the second process saw the same feedback, through python-can and its own socket
-    seen = named(decode_frames(LoggedFrame(t, vcan0, can_id, bytes.fromhex(h), ext)
-                               for t, can_id, ext, h in summary["frames"]), "MC1_Feedback")
+    seen = named(
+        decode_frames(
+            LoggedFrame(t, vcan0, can_id, bytes.fromhex(h), ext)
+            for t, can_id, ext, h in summary["frames"]
+        ),
+        "MC1_Feedback",
+    )
     assert abs(seen[-1].signals["ActualSpeed"] - rpm) <= speed_tolerance_rpm(rpm)
 
 
@@ -124,8 +142,11 @@ def test_command_timeout_disables_and_flags(vcan0: str, robot: Callable[..., Rob
     t_cmd = named(decoded, "MC1_Command")[0].timestamp_s
     status = after(named(decoded, "MC1_Status"), t_cmd)
     enabled = [s for s in status if s.signals["State"] == STATE_ENABLED]
-    timed_out = [s for s in status if s.signals["State"] == STATE_DISABLED
-                 and s.signals["Errors"] & FLAG_TIMEOUT]
+    timed_out = [
+        s
+        for s in status
+        if s.signals["State"] == STATE_DISABLED and s.signals["Errors"] & FLAG_TIMEOUT
+    ]
     assert enabled and timed_out, [s.signals for s in status[:5]]
     delay_s = timed_out[0].timestamp_s - t_cmd
     lo = wall_s(FW.command_timeout_s) * 0.9
@@ -134,8 +155,10 @@ def test_command_timeout_disables_and_flags(vcan0: str, robot: Callable[..., Rob
     assert enabled[-1].timestamp_s < timed_out[0].timestamp_s
     # the node no command went to never enabled and never timed out
     other = named(decoded, "MC2_Status")
-    assert all(s.signals["State"] == STATE_DISABLED and not s.signals["Errors"] & FLAG_TIMEOUT
-               for s in other)
+    assert all(
+        s.signals["State"] == STATE_DISABLED and not s.signals["Errors"] & FLAG_TIMEOUT
+        for s in other
+    )
 
 
 def test_parameter_read_and_write(vcan0: str, robot: Callable[..., Robot]) -> None:
@@ -146,16 +169,24 @@ def test_parameter_read_and_write(vcan0: str, robot: Callable[..., Robot]) -> No
     kp = float32(first["Value"] * 0.5)
     assert kp > 0.0
 
-    for frame in (request(1, OP_WRITE, INDEX_KP, kp), request(1, OP_READ, INDEX_KP),
-                  request(1, OP_WRITE, INDEX_MOTOR_SPEED, 1.0), request(1, OP_READ, 0x7E)):
+    for frame in (
+        request(1, OP_WRITE, INDEX_KP, kp),
+        request(1, OP_READ, INDEX_KP),
+        request(1, OP_WRITE, INDEX_MOTOR_SPEED, 1.0),
+        request(1, OP_READ, 0x7E),
+    ):
         cansend(vcan0, frame)
     cansend(vcan0, request(2, OP_READ, INDEX_KP))
     replies = [d.signals for d in wait_decoded(r.dump, "MC1_Response", 5)]
     other = wait_decoded(r.dump, "MC2_Response", 1)[0].signals
 
     got = [(s["Op"], s["Index"], s["ErrorCode"]) for s in replies[1:]]
-    assert got == [(OP_WRITE_OK, INDEX_KP, 0), (OP_READ_OK, INDEX_KP, 0),
-                   (OP_ERROR, INDEX_MOTOR_SPEED, 2), (OP_ERROR, 0x7E, 1)]
+    assert got == [
+        (OP_WRITE_OK, INDEX_KP, 0),
+        (OP_READ_OK, INDEX_KP, 0),
+        (OP_ERROR, INDEX_MOTOR_SPEED, 2),
+        (OP_ERROR, 0x7E, 1),
+    ]
     assert replies[1]["Value"] == replies[2]["Value"] == kp
     assert other["Value"] == first["Value"]  # each node keeps its own parameters
 
@@ -173,10 +204,16 @@ def test_bad_frame_flag_latches_until_cleared(vcan0: str, robot: Callable[..., R
     assert (reply.signals["Op"], reply.signals["ErrorCode"]) == (OP_WRITE_OK, 0)
     status = named(decoded, "MC1_Status")
     before = [s.signals["Errors"] & FLAG_BAD_FRAME for s in status if s.timestamp_s < t_bad]
-    flagged = [s.signals["Errors"] & FLAG_BAD_FRAME for s in status
-               if t_bad + wall_s(2 * FW.status_period_s) < s.timestamp_s < reply.timestamp_s]
-    cleared = [s.signals["Errors"] & FLAG_BAD_FRAME for s in status
-               if s.timestamp_s > reply.timestamp_s + wall_s(2 * FW.status_period_s)]
+    flagged = [
+        s.signals["Errors"] & FLAG_BAD_FRAME
+        for s in status
+        if t_bad + wall_s(2 * FW.status_period_s) < s.timestamp_s < reply.timestamp_s
+    ]
+    cleared = [
+        s.signals["Errors"] & FLAG_BAD_FRAME
+        for s in status
+        if s.timestamp_s > reply.timestamp_s + wall_s(2 * FW.status_period_s)
+    ]
     assert before and not any(before)
     assert len(flagged) >= 3 and all(flagged)  # latched, not a one-status blip
     assert cleared and not any(cleared)
@@ -188,8 +225,13 @@ def test_cantools_decode_cli_reads_the_capture(vcan0: str, robot: Callable[..., 
     time.sleep(wall_s(0.3))
     r.dump.stop()
     with r.dump.path.open("rb") as log, shipped_dbc_path() as dbc:
-        out = subprocess.run([sys.executable, "-m", "cantools", "decode", "--single-line",
-                              str(dbc)], stdin=log, capture_output=True, text=True, timeout=300)
+        out = subprocess.run(
+            [sys.executable, "-m", "cantools", "decode", "--single-line", str(dbc)],
+            stdin=log,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
     (r.dump.path.parent / "cantools-decode.txt").write_text(out.stdout)
     assert out.returncode == 0, out.stderr
     lines = out.stdout.splitlines()

@@ -32,8 +32,17 @@ def link_restored(vcan0: str) -> Iterator[str]:
 
 def drive(iface: str, node: int, rpm: float, sim_s: float) -> dict[str, object]:
     """Command one node at ``rpm`` for ``sim_s`` from a python-can client process."""
-    client = Client(iface, "--send", command(node, rpm, 1, 0), "--counter-byte", "5",
-                    "--period", f"{wall_s(0.02):.4f}", "--duration", f"{wall_s(sim_s):.3f}")
+    client = Client(
+        iface,
+        "--send",
+        command(node, rpm, 1, 0),
+        "--counter-byte",
+        "5",
+        "--period",
+        f"{wall_s(0.02):.4f}",
+        "--duration",
+        f"{wall_s(sim_s):.3f}",
+    )
     return client.result(timeout_s=wall_s(sim_s) + 60)
 
 
@@ -44,8 +53,11 @@ def assert_follows(decoded: list[Decoded], node: int, rpm: float) -> None:
     assert len(speeds) > 100, len(speeds)
     assert all(abs(v - rpm) <= speed_tolerance_rpm(rpm) for v in speeds), speeds
     assert statistics.fmean(speeds) == pytest.approx(rpm, rel=0.02)
-    states = {d.signals["State"] for d in named(decoded, f"MC{node}_Status")
-              if fb[0].timestamp_s < d.timestamp_s < fb[-1].timestamp_s}
+    states = {
+        d.signals["State"]
+        for d in named(decoded, f"MC{node}_Status")
+        if fb[0].timestamp_s < d.timestamp_s < fb[-1].timestamp_s
+    }
     assert states == {STATE_ENABLED}
 
 
@@ -70,12 +82,17 @@ def test_interface_down_and_up_mid_run(link_restored: str, robot: Callable[..., 
     assert rc == 0, r.proc.log_text()
 
 
-def test_flood_then_still_obeys_commands(vcan0: str, robot: Callable[..., Robot],
-                                         capture: Callable[[str], Candump]) -> None:
+def test_flood_then_still_obeys_commands(
+    vcan0: str, robot: Callable[..., Robot], capture: Callable[[str], Candump]
+) -> None:
     r = robot(vcan0)
     r.dump.stop()  # the flood is not worth logging
-    flood = subprocess.run(["timeout", "5", "cangen", vcan0, "-g", "0", "-I", "r", "-L", "r",
-                            "-p", "100"], capture_output=True, text=True, timeout=60)
+    flood = subprocess.run(
+        ["timeout", "5", "cangen", vcan0, "-g", "0", "-I", "r", "-L", "r", "-p", "100"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert flood.returncode == 124, flood.stderr  # ran its 5 s, ended by timeout
     assert r.proc.alive(), r.proc.log_text()
 

@@ -277,7 +277,10 @@ class Daemon:
         self._log.write(("$ " + " ".join(self.argv) + "\n").encode())
         self._log.flush()
         self.proc = subprocess.Popen(
-            self.argv, stdout=self._log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+            self.argv,
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
             start_new_session=True,
         )
         return self
@@ -318,7 +321,9 @@ class Client:
         script = Path(__file__).with_name("vcan_client.py")
         self.proc = subprocess.Popen(
             [sys.executable, str(script), iface, *args],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
         )
         assert self.proc.stdout is not None
         line = self.proc.stdout.readline()
