@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from omnid.daemon.params import BusParams, DaemonParams
-from omnid.nodes.params import FirmwareParams
+from omnid.nodes.firmware_params import FirmwareParams
 from omnid.physics.robot_params import PHYSICS_SECTIONS
 from omnid.protocol.roles import ProtocolParams
 from omnid.telemetry.params import TelemetryParams

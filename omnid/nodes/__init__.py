@@ -2,7 +2,7 @@
 
 from omnid.nodes.bank import FirmwareEvent, NodeBank
 from omnid.nodes.node import Node, wrap_int32
-from omnid.nodes.params import FirmwareParams
+from omnid.nodes.firmware_params import FirmwareParams
 from omnid.nodes.state import (
     LATCHED_FLAGS,
     TRANSITIONS,
@@ -12,7 +12,7 @@ from omnid.nodes.state import (
     NodeState,
     next_state,
 )
-from omnid.nodes.view import DriveView
+from omnid.nodes.drive_view import DriveView
 
 __all__ = [
     "LATCHED_FLAGS",

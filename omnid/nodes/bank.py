@@ -6,9 +6,9 @@ from collections import Counter, deque
 from typing import Any, NamedTuple
 
 from omnid.nodes.node import DEFAULT_COUNTER_MODULUS, EPS_S, Node
-from omnid.nodes.params import FirmwareParams
+from omnid.nodes.firmware_params import FirmwareParams
 from omnid.nodes.state import FaultKind, NodeState
-from omnid.nodes.view import WHEELS, DriveView
+from omnid.nodes.drive_view import WHEELS, DriveView
 from omnid.protocol.frames import (
     CanFrame,
     Command,
