@@ -90,8 +90,8 @@ def test_write_then_read_round_trips(tmp_path: Path) -> None:
     assert path.read_text().splitlines()[0] == ",".join(TRACE_COLUMNS)
     back = columns_to_rows(read_trace(path))
     np.testing.assert_allclose(back, rows, rtol=1e-8)
-    with pytest.raises(ValueError, match="25 columns"):
-        TraceWriter(tmp_path / "u.csv").write(np.zeros((1, 3)))
+    with TraceWriter(tmp_path / "u.csv") as bad, pytest.raises(ValueError, match="25 columns"):
+        bad.write(np.zeros((1, 3)))
 
 
 def test_not_a_trace(tmp_path: Path) -> None:
