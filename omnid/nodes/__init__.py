@@ -1,8 +1,9 @@
 """Emulated motor-controller firmware: state machine, parameters, error flags; ``NodeBank``."""
 
 from omnid.nodes.bank import FirmwareEvent, NodeBank
-from omnid.nodes.node import Node, wrap_int32
+from omnid.nodes.drive_view import DriveView
 from omnid.nodes.firmware_params import FirmwareParams
+from omnid.nodes.node import Node, wrap_int32
 from omnid.nodes.state import (
     LATCHED_FLAGS,
     TRANSITIONS,
@@ -12,7 +13,6 @@ from omnid.nodes.state import (
     NodeState,
     next_state,
 )
-from omnid.nodes.drive_view import DriveView
 
 __all__ = [
     "LATCHED_FLAGS",

@@ -5,10 +5,10 @@ from __future__ import annotations
 from collections import Counter, deque
 from typing import Any, NamedTuple
 
-from omnid.nodes.node import DEFAULT_COUNTER_MODULUS, EPS_S, Node
-from omnid.nodes.firmware_params import FirmwareParams
-from omnid.nodes.state import FaultKind, NodeState
 from omnid.nodes.drive_view import WHEELS, DriveView
+from omnid.nodes.firmware_params import FirmwareParams
+from omnid.nodes.node import DEFAULT_COUNTER_MODULUS, EPS_S, Node
+from omnid.nodes.state import FaultKind, NodeState
 from omnid.protocol.frames import (
     CanFrame,
     Command,

@@ -120,7 +120,7 @@ class DriveView:
 
     def temperatures_c(self) -> list[float]:
         """Winding temperatures of all wheels at once, degC."""
-        return self._temps.tolist()  # type: ignore[no-any-return]
+        return self._temps.tolist()
 
     def feedback_rows(self) -> tuple[list[int], list[float], list[float]]:
         """Encoder counts, measured speeds (rad/s) and currents (A) of all wheels at once."""

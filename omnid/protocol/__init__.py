@@ -13,6 +13,7 @@ from omnid.protocol.files import (
 )
 from omnid.protocol.frames import (
     KIND_OF,
+    MESSAGE_KINDS,
     CanFrame,
     Command,
     CommandAll,
@@ -21,6 +22,7 @@ from omnid.protocol.frames import (
     Feedback,
     FrameKind,
     Heartbeat,
+    MessageKind,
     Mode,
     Op,
     Rejected,
@@ -36,6 +38,7 @@ from omnid.protocol.roles import ROLES, ProtocolError, ProtocolParams, RoleError
 
 __all__ = [
     "KIND_OF",
+    "MESSAGE_KINDS",
     "ROLES",
     "Protocol",
     "ProtocolError",
@@ -55,6 +58,7 @@ __all__ = [
     "Feedback",
     "FrameKind",
     "Heartbeat",
+    "MessageKind",
     "Mode",
     "Op",
     "Rejected",

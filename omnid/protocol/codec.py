@@ -24,14 +24,13 @@ from typing import Any
 
 import cantools
 
-from omnid.protocol.compile import NODES, PER_NODE, Entry, compile_entry, group_roles
+from omnid.protocol.compile import NODES, Entry, compile_entry, group_roles
 from omnid.protocol.frames import (
-    KIND_OF,
+    MESSAGE_KINDS,
     CanFrame,
     FrameKind,
     Rejected,
     RejectReason,
-    Sync,
     TypedFrame,
 )
 from omnid.protocol.roles import ProtocolError, ProtocolParams, RoleError, check_role_text
@@ -56,7 +55,6 @@ _UNKNOWN = Rejected(RejectReason.UNKNOWN_ID)
 _EXTENDED = Rejected(RejectReason.EXTENDED_ID)
 _FD = Rejected(RejectReason.FD_FRAME)
 _MALFORMED = Rejected(RejectReason.MALFORMED)
-_EMPTY_SYNC = Sync(None)
 
 
 def parse_dbc(text: str, name: str = "DBC") -> Any:
@@ -98,7 +96,6 @@ class Protocol:
         self._std: dict[int, Entry] = {}
         self._ext: dict[int, Entry] = {}
         self._enc: dict[tuple[type, int | None], Entry] = {}
-        frame_types = {kind: cls for cls, kind in KIND_OF.items()}
         for e in entries:
             table = self._ext if e.is_extended else self._std
             if e.frame_id in table:
@@ -106,7 +103,7 @@ class Protocol:
                     f"{e.message} and {table[e.frame_id].message} share ID 0x{e.frame_id:X}"
                 )
             table[e.frame_id] = e
-            self._enc[(frame_types[e.kind], e.node)] = e
+            self._enc[(MESSAGE_KINDS[e.kind].frame_class, e.node)] = e
         self.kinds = frozenset(e.kind for e in entries)
 
     @classmethod
@@ -122,7 +119,7 @@ class Protocol:
         db = parse_dbc(text, name)
         entries = []
         for kind, items in group_roles(roles).items():
-            for node in NODES if kind in PER_NODE else (None,):
+            for node in NODES if MESSAGE_KINDS[kind].per_node else (None,):
                 entries.append(compile_entry(db, kind, node, items, id_offset))
         return cls(entries, name, id_offset)
 
@@ -166,8 +163,8 @@ class Protocol:
             return entry.rej_remote
         data = frame.data
         if len(data) != entry.length:
-            if entry.allow_empty and not data:
-                return _EMPTY_SYNC
+            if entry.empty is not None and not data:
+                return entry.empty
             return entry.rej_dlc
         return entry.decode_data(data)
 
@@ -187,6 +184,6 @@ class Protocol:
         entry = self._enc.get((type(frame), getattr(frame, "node", None)))
         if entry is None:
             raise ProtocolError(f"{self.name} has no message for {frame!r}")
-        if entry.allow_empty and frame.counter is None:  # type: ignore[union-attr]
+        if entry.empty is not None and frame == entry.empty:  # Sync without counter: DLC 0
             return CanFrame(entry.frame_id, b"", entry.is_extended)
         return entry.encode_frame(frame)

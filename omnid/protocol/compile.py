@@ -1,11 +1,13 @@
 """Compile a parsed DBC plus a role mapping into per-message entries for the codec.
 
-Pure module: cantools is used only here, at start-up, to read signal placement and scaling.
-Every problem is a :class:`~omnid.protocol.roles.RoleError` naming the config key at fault.
+Pure module, run once at start-up: reads signal placement and scaling from the cantools database
+:func:`omnid.protocol.codec.parse_dbc` parsed. Every problem is a
+:class:`~omnid.protocol.roles.RoleError` naming the config key at fault.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import operator
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -14,53 +16,18 @@ from typing import Any
 from omnid.protocol.fastpath import Arg, build_decoder, build_encoder
 from omnid.protocol.fields import Field, raw_bounds, split_scale
 from omnid.protocol.frames import (
+    MESSAGE_KINDS,
     CanFrame,
-    Command,
-    CommandAll,
-    Feedback,
     FrameKind,
-    Heartbeat,
+    MessageKind,
     Rejected,
     RejectReason,
-    Request,
-    Response,
-    Status,
-    Sync,
     TypedFrame,
 )
 from omnid.protocol.layout import Layout, SignalSpec
-from omnid.protocol.roles import REQUIRED_IF_KIND, ROLE_BY_NAME, UNIT_FACTORS, Role, RoleError
+from omnid.protocol.roles import ROLE_BY_NAME, UNIT_FACTORS, Role, RoleError
 
 NODES = (1, 2, 3)
-_CLASS: dict[FrameKind, Any] = {
-    FrameKind.COMMAND: Command,
-    FrameKind.COMMAND_ALL: CommandAll,
-    FrameKind.FEEDBACK: Feedback,
-    FrameKind.STATUS: Status,
-    FrameKind.REQUEST: Request,
-    FrameKind.RESPONSE: Response,
-    FrameKind.HEARTBEAT: Heartbeat,
-    FrameKind.SYNC: Sync,
-}
-#: Typed-frame fields after ``node``, with the value used when a role is not mapped.
-DEFAULTS: dict[FrameKind, dict[str, object]] = {
-    FrameKind.COMMAND: {"target_motor_rpm": 0.0, "mode": 1, "counter": None},
-    FrameKind.COMMAND_ALL: {"t1": 0.0, "t2": 0.0, "t3": 0.0, "mode": 1, "counter": None},
-    FrameKind.FEEDBACK: {"encoder_count": 0, "actual_speed_rpm": 0.0, "current_a": 0.0},
-    FrameKind.STATUS: {
-        "state": 0,
-        "errors": 0,
-        "voltage_v": 0.0,
-        "supply_voltage_v": 0.0,
-        "temperature_c": 0.0,
-        "last_counter": 0,
-    },
-    FrameKind.REQUEST: {"op": 0, "index": 0, "value": 0.0},
-    FrameKind.RESPONSE: {"op": 0, "index": 0, "error_code": 0, "value": 0.0},
-    FrameKind.HEARTBEAT: {"state": 0},
-    FrameKind.SYNC: {"counter": None},
-}
-PER_NODE = frozenset(k for k in FrameKind if k not in (FrameKind.COMMAND_ALL, FrameKind.SYNC))
 
 
 @dataclass(frozen=True, slots=True)
@@ -73,7 +40,7 @@ class Entry:
     frame_id: int
     is_extended: bool
     length: int
-    allow_empty: bool  #: a DLC 0 frame is valid (Sync without counter)
+    empty: TypedFrame | None  #: what a DLC 0 frame decodes to, if the kind allows one
     layout: Layout
     fields: tuple[Field, ...]
     signals: tuple[str, ...]  #: DBC signal name of each field
@@ -86,14 +53,18 @@ class Entry:
     rej_ext: Rejected
 
 
-def _slot_args(kind: FrameKind, node: int | None, fields: Sequence[Field]) -> list[Arg]:
-    """Typed-frame constructor arguments: a field index where mapped, else the default."""
-    where = {(f"t{f.slot + 1}" if f.slot >= 0 else f.attr): i for i, f in enumerate(fields)}
-    args: list[Arg] = [repr(node)] if kind in PER_NODE else []
-    for name, default in DEFAULTS[kind].items():
-        args.append(where.get(name, repr(default)))
-    if kind is FrameKind.COMMAND_ALL:
-        args = [tuple(args[:3]), *args[3:]]
+def _slot_args(kind: MessageKind, node: int | None, fields: Sequence[Field]) -> list[Arg]:
+    """Typed-frame constructor arguments: a field index where mapped, else the field default."""
+    where = {(f.attr, f.slot): i for i, f in enumerate(fields)}
+    args: list[Arg] = []
+    for slot in dataclasses.fields(kind.frame_class):
+        default = slot.default
+        if slot.name == "node":
+            args.append(repr(node))
+        elif isinstance(default, tuple):  # one value per node (CommandAll speeds)
+            args.append(tuple(where.get((slot.name, i), repr(d)) for i, d in enumerate(default)))
+        else:
+            args.append(where.get((slot.name, -1), repr(default)))
     return args
 
 
@@ -262,11 +233,13 @@ def compile_entry(
     fid = _frame_id(message, id_offset)
     ext = bool(message.is_extended_frame)
     rej = {r: Rejected(r, node, kind) for r in RejectReason}
+    spec = MESSAGE_KINDS[kind]
+    node_arg = (node,) if spec.per_node else ()
     decode_data = build_decoder(
         layout.read,
         fields,
-        _slot_args(kind, node, fields),
-        _CLASS[kind],
+        _slot_args(spec, node, fields),
+        spec.frame_class,
         rej[RejectReason.OUT_OF_RANGE],
     )
     encode_frame = build_encoder(
@@ -284,7 +257,7 @@ def compile_entry(
         fid,
         ext,
         message.length,
-        kind is FrameKind.SYNC,
+        spec.frame_class(*node_arg) if spec.allow_empty else None,
         layout,
         tuple(fields),
         tuple(s.name for s in specs),
@@ -304,16 +277,15 @@ def group_roles(roles: Mapping[str, str]) -> dict[FrameKind, list[tuple[Role, st
     for name, text in roles.items():
         if text:
             by_kind.setdefault(ROLE_BY_NAME[name].kind, []).append((ROLE_BY_NAME[name], text))
-    for kind, required in REQUIRED_IF_KIND.items():
-        if kind in by_kind:
-            mapped = {r.name for r, _t in by_kind[kind]}
-            for name in required:
-                if name not in mapped:
-                    raise RoleError(
-                        f"protocol.{name}",
-                        "",
-                        f"mapped, since other {kind.value} roles are ({', '.join(sorted(mapped))})",
-                    )
+    for kind, items in by_kind.items():
+        mapped = {r.name for r, _t in items}
+        for role in ROLE_BY_NAME.values():
+            if role.kind is kind and role.required and role.name not in mapped:
+                raise RoleError(
+                    f"protocol.{role.name}",
+                    "",
+                    f"mapped, since other {kind.value} roles are ({', '.join(sorted(mapped))})",
+                )
     if FrameKind.COMMAND not in by_kind and FrameKind.COMMAND_ALL not in by_kind:
         raise RoleError(
             "protocol.command_target_speed",

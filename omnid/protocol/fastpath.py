@@ -28,7 +28,7 @@ def frame_builder(cls: type) -> Callable[..., Any]:
     scope: dict[str, Any] = {"new": _NEW, "cls": cls}
     scope.update({f"s{i}": s for i, s in enumerate(setters)})
     exec(src, scope)  # noqa: S102 - generated from slot names only
-    return scope["build"]  # type: ignore[no-any-return]
+    return scope["build"]
 
 
 _CANFRAME = frame_builder(CanFrame)
@@ -90,7 +90,7 @@ def build_decoder(
         "inf": math.inf,
     }
     exec("\n".join(lines) + "\n", scope)  # noqa: S102 - generated from compiled numbers only
-    return scope["decode"]  # type: ignore[no-any-return]
+    return scope["decode"]
 
 
 def _raw_expr(f: Field, i: int, value: str) -> list[str]:
@@ -145,4 +145,4 @@ def build_encoder(
         "struct_error": struct.error,
     }
     exec("\n".join(lines) + "\n", scope)  # noqa: S102 - generated from compiled numbers only
-    return scope["encode"]  # type: ignore[no-any-return]
+    return scope["encode"]

@@ -4,6 +4,10 @@ Pure module. Values in typed frames are in engineering units (rpm, A, V, degC); 
 the DBC scaling and any unit conversion (mA -> A). Enum-valued fields are plain ``int`` so that a
 decoded frame is cheap to build; the ``IntEnum`` classes below name the values and compare equal.
 The codec builds frames through their slot descriptors, so keep them free of ``__post_init__``.
+A field's default is the value decoded when the protocol maps no signal for it.
+
+A new message kind is a :class:`FrameKind` member, its frame class and one row of
+:data:`MESSAGE_KINDS`; its roles are fields of :class:`~omnid.protocol.roles.ProtocolParams`.
 """
 
 from __future__ import annotations
@@ -114,18 +118,18 @@ class Command:
     """Host -> node: speed set point at the motor shaft. ``counter`` is None if not in protocol."""
 
     node: int
-    target_motor_rpm: float
-    mode: int
-    counter: int | None
+    target_motor_rpm: float = 0.0
+    mode: int = Mode.SPEED.value  #: a protocol without a mode signal commands speed control
+    counter: int | None = None
 
 
 @dataclass(frozen=True, slots=True)
 class CommandAll:
     """Host -> all nodes: three set points (node 1..3) in one frame."""
 
-    target_motor_rpm: tuple[float, float, float]
-    mode: int
-    counter: int | None
+    target_motor_rpm: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    mode: int = Mode.SPEED.value
+    counter: int | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -133,9 +137,9 @@ class Feedback:
     """Node -> host: encoder count (wraps at the signal width), speed and motor current."""
 
     node: int
-    encoder_count: int
-    actual_speed_rpm: float
-    current_a: float
+    encoder_count: int = 0
+    actual_speed_rpm: float = 0.0
+    current_a: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -143,12 +147,12 @@ class Status:
     """Node -> host: state, error flags, terminal and supply voltage, temperature, last counter."""
 
     node: int
-    state: int
-    errors: int
-    voltage_v: float
-    supply_voltage_v: float
-    temperature_c: float
-    last_counter: int
+    state: int = 0
+    errors: int = 0
+    voltage_v: float = 0.0
+    supply_voltage_v: float = 0.0
+    temperature_c: float = 0.0
+    last_counter: int = 0
 
 
 @dataclass(frozen=True, slots=True)
@@ -156,9 +160,9 @@ class Request:
     """Host -> node: parameter read (op 0x40) or write (op 0x23) at ``index``."""
 
     node: int
-    op: int
-    index: int
-    value: float
+    op: int = 0
+    index: int = 0
+    value: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -166,10 +170,10 @@ class Response:
     """Node -> host: answer to a Request; ``value`` is the value read or written, else 0."""
 
     node: int
-    op: int
-    index: int
-    error_code: int
-    value: float
+    op: int = 0
+    index: int = 0
+    error_code: int = 0
+    value: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -177,7 +181,7 @@ class Heartbeat:
     """Node -> host: the node's state, sent at boot and periodically."""
 
     node: int
-    state: int
+    state: int = 0
 
 
 @dataclass(frozen=True, slots=True)
@@ -189,13 +193,38 @@ class Sync:
 
 TypedFrame = Command | CommandAll | Feedback | Status | Request | Response | Heartbeat | Sync
 
-KIND_OF: dict[type, FrameKind] = {
-    Command: FrameKind.COMMAND,
-    CommandAll: FrameKind.COMMAND_ALL,
-    Feedback: FrameKind.FEEDBACK,
-    Status: FrameKind.STATUS,
-    Request: FrameKind.REQUEST,
-    Response: FrameKind.RESPONSE,
-    Heartbeat: FrameKind.HEARTBEAT,
-    Sync: FrameKind.SYNC,
+
+@dataclass(frozen=True, slots=True)
+class MessageKind:
+    """What a message kind is: its typed frame class and its message in the shipped omnid.dbc."""
+
+    kind: FrameKind
+    frame_class: type
+    message: str  #: message name in omnid.dbc, ``{n}`` = node 1..3 for per-node kinds
+    allow_empty: bool = False  #: a DLC 0 frame is valid; its roles may name a bare message
+
+    @property
+    def per_node(self) -> bool:
+        """Each node has its own message (the frame has a ``node`` field), else one is shared."""
+        return "node" in self.frame_class.__dataclass_fields__  # type: ignore[attr-defined]
+
+
+_K = FrameKind
+#: The one table of message kinds; everything else about a kind is derived from it.
+MESSAGE_KINDS: dict[FrameKind, MessageKind] = {
+    k.kind: k
+    for k in (
+        MessageKind(_K.COMMAND, Command, "MC{n}_Command"),
+        MessageKind(_K.COMMAND_ALL, CommandAll, "MC_CommandAll"),
+        MessageKind(_K.FEEDBACK, Feedback, "MC{n}_Feedback"),
+        MessageKind(_K.STATUS, Status, "MC{n}_Status"),
+        MessageKind(_K.REQUEST, Request, "MC{n}_Request"),
+        MessageKind(_K.RESPONSE, Response, "MC{n}_Response"),
+        MessageKind(_K.HEARTBEAT, Heartbeat, "MC{n}_Heartbeat"),
+        MessageKind(_K.SYNC, Sync, "Sync", allow_empty=True),
+    )
 }
+del _K
+
+#: The kind of a typed frame: ``KIND_OF[type(frame)]``.
+KIND_OF: dict[type, FrameKind] = {k.frame_class: k.kind for k in MESSAGE_KINDS.values()}

@@ -196,7 +196,7 @@ class Layout:
 
 
 def _bits_to_float(bits: int, fcode: str) -> float:
-    return struct.unpack("<" + fcode, bits.to_bytes(struct.calcsize(fcode), "little"))[0]  # type: ignore[no-any-return]
+    return struct.unpack("<" + fcode, bits.to_bytes(struct.calcsize(fcode), "little"))[0]
 
 
 def _float_to_bits(value: float, fcode: str) -> int:

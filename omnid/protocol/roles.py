@@ -10,9 +10,10 @@ from __future__ import annotations
 import dataclasses
 import math
 import re
+import typing
 from dataclasses import dataclass
 
-from omnid.protocol.frames import FrameKind
+from omnid.protocol.frames import MESSAGE_KINDS, FrameKind
 from omnid.schema import ParameterError, check_fields, param
 
 
@@ -35,51 +36,19 @@ class Role:
     is_int: bool  #: typed value is an int (signal must have scale 1, offset 0)
     wraps: bool = False  #: encode wraps modulo the signal width instead of saturating
     per_signal_node: bool = False  #: ``{n}`` sits in the signal name (CommandAll speeds)
+    required: bool = False  #: must be mapped whenever its kind is (a defining signal)
 
 
-ROLES: tuple[Role, ...] = (
-    Role("command_target_speed", FrameKind.COMMAND, "target_motor_rpm", "rpm", False),
-    Role("command_mode", FrameKind.COMMAND, "mode", "", True),
-    Role("command_counter", FrameKind.COMMAND, "counter", "", True, wraps=True),
-    Role(
-        "command_all_target_speed",
-        FrameKind.COMMAND_ALL,
-        "target_motor_rpm",
-        "rpm",
-        False,
-        per_signal_node=True,
-    ),
-    Role("command_all_mode", FrameKind.COMMAND_ALL, "mode", "", True),
-    Role("command_all_counter", FrameKind.COMMAND_ALL, "counter", "", True, wraps=True),
-    Role("feedback_encoder_count", FrameKind.FEEDBACK, "encoder_count", "counts", True, wraps=True),
-    Role("feedback_actual_speed", FrameKind.FEEDBACK, "actual_speed_rpm", "rpm", False),
-    Role("feedback_current", FrameKind.FEEDBACK, "current_a", "A", False),
-    Role("status_state", FrameKind.STATUS, "state", "", True),
-    Role("status_errors", FrameKind.STATUS, "errors", "", True),
-    Role("status_voltage", FrameKind.STATUS, "voltage_v", "V", False),
-    Role("status_supply_voltage", FrameKind.STATUS, "supply_voltage_v", "V", False),
-    Role("status_temperature", FrameKind.STATUS, "temperature_c", "degC", False),
-    Role("status_last_counter", FrameKind.STATUS, "last_counter", "", True, wraps=True),
-    Role("request_op", FrameKind.REQUEST, "op", "", True),
-    Role("request_index", FrameKind.REQUEST, "index", "", True),
-    Role("request_value", FrameKind.REQUEST, "value", "", False),
-    Role("response_op", FrameKind.RESPONSE, "op", "", True),
-    Role("response_index", FrameKind.RESPONSE, "index", "", True),
-    Role("response_error_code", FrameKind.RESPONSE, "error_code", "", True),
-    Role("response_value", FrameKind.RESPONSE, "value", "", False),
-    Role("heartbeat_state", FrameKind.HEARTBEAT, "state", "", True),
-    Role("sync_counter", FrameKind.SYNC, "counter", "", True, wraps=True),
-)
-ROLE_BY_NAME: dict[str, Role] = {r.name: r for r in ROLES}
+@dataclass(frozen=True, slots=True)
+class _RoleSpec:
+    """What a :class:`ProtocolParams` field says about its role (the rest is derived)."""
 
-#: Roles that must be mapped whenever their frame kind is (the kind's defining signals).
-REQUIRED_IF_KIND: dict[FrameKind, tuple[str, ...]] = {
-    FrameKind.COMMAND: ("command_target_speed",),
-    FrameKind.COMMAND_ALL: ("command_all_target_speed",),
-    FrameKind.REQUEST: ("request_op", "request_index", "request_value"),
-    FrameKind.RESPONSE: ("response_op", "response_index", "response_value"),
-    FrameKind.HEARTBEAT: ("heartbeat_state",),
-}
+    kind: FrameKind
+    attr: str
+    unit: str
+    wraps: bool
+    required: bool
+
 
 #: Factor from a DBC unit to the role's canonical unit. A quantity signal with no unit is
 #: taken to be in the canonical unit; an unknown unit is an error.
@@ -91,11 +60,32 @@ UNIT_FACTORS: dict[str, dict[str, float]] = {
     "counts": {"counts": 1.0, "count": 1.0, "cnt": 1.0, "ticks": 1.0, "inc": 1.0},
 }
 
+#: Metadata key of a :class:`ProtocolParams` field holding its :class:`_RoleSpec`.
+ROLE = "role"
+C, CA, FB, ST = FrameKind.COMMAND, FrameKind.COMMAND_ALL, FrameKind.FEEDBACK, FrameKind.STATUS
+RQ, RS, HB, SY = FrameKind.REQUEST, FrameKind.RESPONSE, FrameKind.HEARTBEAT, FrameKind.SYNC
+
 _ROLE_TEXT = re.compile(r"^[A-Za-z_][A-Za-z0-9_{}]*(\.[A-Za-z_][A-Za-z0-9_{}]*)?$")
 
 
-def _role(default: str, doc: str) -> str:
-    return param(default, unit="-", doc=doc)  # type: ignore[no-any-return]
+def _role(
+    kind: FrameKind,
+    attr: str,
+    signal: str,
+    doc: str,
+    *,
+    unit: str = "",
+    wraps: bool = False,
+    required: bool = False,
+) -> str:
+    """A role field: default ``Message.Signal`` of omnid.dbc, its doc, and what the role means."""
+    message = MESSAGE_KINDS[kind].message
+    default = f"{message}.{signal}" if signal else message
+    meta = {
+        **param(default, unit="-", doc=doc).metadata,
+        ROLE: _RoleSpec(kind, attr, unit, wraps, required),
+    }
+    return dataclasses.field(default=default, metadata=meta)
 
 
 @dataclass(frozen=True)
@@ -110,33 +100,58 @@ class ProtocolParams:
         le=0x1FFFFFFF,
         doc="added to every frame ID of the DBC (e.g. 0x10 for a second robot on one bus)",
     )
-    command_target_speed: str = _role("MC{n}_Command.TargetSpeed", "per-node set speed, rpm")
-    command_mode: str = _role("MC{n}_Command.Mode", "per-node mode (0 off, 1 speed, 2 brake)")
-    command_counter: str = _role("MC{n}_Command.Counter", "per-node rolling command counter")
-    command_all_target_speed: str = _role(
-        "MC_CommandAll.TargetSpeed{n}", "set speed of node n in the all-nodes command, rpm"
+    command_target_speed: str = _role(
+        C, "target_motor_rpm", "TargetSpeed", "per-node set speed, rpm", unit="rpm", required=True
     )
-    command_all_mode: str = _role("MC_CommandAll.Mode", "mode in the all-nodes command")
-    command_all_counter: str = _role("MC_CommandAll.Counter", "counter in the all-nodes command")
-    feedback_encoder_count: str = _role("MC{n}_Feedback.EncoderCount", "encoder count")
-    feedback_actual_speed: str = _role("MC{n}_Feedback.ActualSpeed", "measured motor speed, rpm")
-    feedback_current: str = _role("MC{n}_Feedback.Current", "motor current, A or mA")
-    status_state: str = _role("MC{n}_Status.State", "controller state")
-    status_errors: str = _role("MC{n}_Status.Errors", "error bit flags")
-    status_voltage: str = _role("MC{n}_Status.Voltage", "terminal voltage, V or mV")
-    status_supply_voltage: str = _role("MC{n}_Status.SupplyVoltage", "supply voltage, V or mV")
-    status_temperature: str = _role("MC{n}_Status.Temperature", "temperature, degC")
-    status_last_counter: str = _role("MC{n}_Status.LastCounter", "last command counter")
-    request_op: str = _role("MC{n}_Request.Op", "request opcode")
-    request_index: str = _role("MC{n}_Request.Index", "request parameter index")
-    request_value: str = _role("MC{n}_Request.Value", "request value")
-    response_op: str = _role("MC{n}_Response.Op", "response opcode")
-    response_index: str = _role("MC{n}_Response.Index", "response parameter index")
-    response_error_code: str = _role("MC{n}_Response.ErrorCode", "response error code")
-    response_value: str = _role("MC{n}_Response.Value", "response value")
-    heartbeat_state: str = _role("MC{n}_Heartbeat.State", "heartbeat state")
+    command_mode: str = _role(C, "mode", "Mode", "per-node mode (0 off, 1 speed, 2 brake)")
+    command_counter: str = _role(
+        C, "counter", "Counter", "per-node rolling command counter", wraps=True
+    )
+    command_all_target_speed: str = _role(
+        CA,
+        "target_motor_rpm",
+        "TargetSpeed{n}",
+        "set speed of node n in the all-nodes command, rpm",
+        unit="rpm",
+        required=True,
+    )
+    command_all_mode: str = _role(CA, "mode", "Mode", "mode in the all-nodes command")
+    command_all_counter: str = _role(
+        CA, "counter", "Counter", "counter in the all-nodes command", wraps=True
+    )
+    feedback_encoder_count: str = _role(
+        FB, "encoder_count", "EncoderCount", "encoder count", unit="counts", wraps=True
+    )
+    feedback_actual_speed: str = _role(
+        FB, "actual_speed_rpm", "ActualSpeed", "measured motor speed, rpm", unit="rpm"
+    )
+    feedback_current: str = _role(FB, "current_a", "Current", "motor current, A or mA", unit="A")
+    status_state: str = _role(ST, "state", "State", "controller state")
+    status_errors: str = _role(ST, "errors", "Errors", "error bit flags")
+    status_voltage: str = _role(ST, "voltage_v", "Voltage", "terminal voltage, V or mV", unit="V")
+    status_supply_voltage: str = _role(
+        ST, "supply_voltage_v", "SupplyVoltage", "supply voltage, V or mV", unit="V"
+    )
+    status_temperature: str = _role(
+        ST, "temperature_c", "Temperature", "temperature, degC", unit="degC"
+    )
+    status_last_counter: str = _role(
+        ST, "last_counter", "LastCounter", "last command counter", wraps=True
+    )
+    request_op: str = _role(RQ, "op", "Op", "request opcode", required=True)
+    request_index: str = _role(RQ, "index", "Index", "request parameter index", required=True)
+    request_value: str = _role(RQ, "value", "Value", "request value", required=True)
+    response_op: str = _role(RS, "op", "Op", "response opcode", required=True)
+    response_index: str = _role(RS, "index", "Index", "response parameter index", required=True)
+    response_error_code: str = _role(RS, "error_code", "ErrorCode", "response error code")
+    response_value: str = _role(RS, "value", "Value", "response value", required=True)
+    heartbeat_state: str = _role(HB, "state", "State", "heartbeat state", required=True)
     sync_counter: str = _role(
-        "Sync.Counter", "Sync counter; a bare message name maps a Sync without counter"
+        SY,
+        "counter",
+        "Counter",
+        "Sync counter; a bare message name maps a Sync without counter",
+        wraps=True,
     )
 
     def roles(self) -> dict[str, str]:
@@ -150,6 +165,26 @@ class ProtocolParams:
             check_role_text(name, text)
 
 
+def _derive_roles() -> tuple[Role, ...]:
+    """The roles of the :class:`ProtocolParams` fields; value type from the typed frame."""
+    roles = []
+    for f in dataclasses.fields(ProtocolParams):
+        spec = f.metadata.get(ROLE)
+        if spec is None:
+            continue
+        hint = typing.get_type_hints(MESSAGE_KINDS[spec.kind].frame_class)[spec.attr]
+        is_int = hint is int or int in typing.get_args(hint)  # int or int | None
+        per_signal_node = typing.get_origin(hint) is tuple  # one value per node
+        args = (spec.kind, spec.attr, spec.unit, is_int, spec.wraps, per_signal_node)
+        roles.append(Role(f.name, *args, required=spec.required))
+    return tuple(roles)
+
+
+ROLES: tuple[Role, ...] = _derive_roles()
+ROLE_BY_NAME: dict[str, Role] = {r.name: r for r in ROLES}
+del C, CA, FB, ST, RQ, RS, HB, SY
+
+
 def check_role_text(name: str, text: str) -> None:
     """Raise :class:`RoleError` if ``text`` is not a well-formed value for role ``name``."""
     role = ROLE_BY_NAME.get(name)
@@ -159,9 +194,11 @@ def check_role_text(name: str, text: str) -> None:
     if not isinstance(text, str) or not _ROLE_TEXT.match(text):
         raise RoleError(key, text, '"Message.Signal" (DBC names) or "" to omit the role')
     message, _, signal = text.partition(".")
-    if not signal and role.kind is not FrameKind.SYNC:
-        raise RoleError(key, text, '"Message.Signal"; only sync_counter may be a bare message')
-    per_node = role.kind not in (FrameKind.COMMAND_ALL, FrameKind.SYNC)
+    kind = MESSAGE_KINDS[role.kind]
+    if not signal and not kind.allow_empty:
+        bare = ", ".join(r.name for r in ROLES if MESSAGE_KINDS[r.kind].allow_empty)
+        raise RoleError(key, text, f'"Message.Signal"; only {bare} may be a bare message')
+    per_node = kind.per_node
     if per_node and "{n}" not in message:
         raise RoleError(key, text, "a per-node role: put {n} (1..3) in the message name")
     if not per_node and "{n}" in message:
@@ -175,8 +212,3 @@ def check_role_text(name: str, text: str) -> None:
 def default_roles() -> dict[str, str]:
     """The role mapping of the shipped omnid.dbc."""
     return ProtocolParams().roles()
-
-
-def role_fields() -> tuple[str, ...]:
-    """Names of the role fields of :class:`ProtocolParams`."""
-    return tuple(f.name for f in dataclasses.fields(ProtocolParams) if f.name in ROLE_BY_NAME)
