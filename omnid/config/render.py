@@ -62,6 +62,8 @@ def render_example(index: SchemaIndex) -> str:
         "# < this file (--config) < OMNID_SECTION__KEY environment variables",
         "# < --set section.key=VALUE flags. Keys are commented out, so a copy of this",
         "# file changes nothing until you uncomment a line.",
+        "# Sources in square brackets ([Rajaie], [maxon RE40], ...) are listed under",
+        "# References in docs/physics.md.",
     ]
     for section, infos in index.sections.items():
         out.extend(["", f"[{section}]"])

@@ -13,8 +13,6 @@ from omnid.offline.metrics import BodyCommand
 from omnid.offline.progress import Progress
 from omnid.trace import sample_rows
 
-MODE_SPEED = 1
-
 
 @dataclass(frozen=True)
 class Sampling:
@@ -58,7 +56,7 @@ def run_batch(
     progress: Progress | None = None,
 ) -> None:
     """Simulate ``params`` (one robot each) from rest; call ``on_rows`` with each (N, C) sample."""
-    from omnid.physics import Robots, body_to_motor_radps
+    from omnid.physics import MODE_SPEED, Robots, body_to_motor_radps
 
     robots = Robots(list(params))
     robots.mode[:] = MODE_SPEED

@@ -23,6 +23,7 @@ from omnid.physics.geometry import (
     motor_to_body,
     static_normal_forces_n,
 )
+from omnid.physics.modes import MODE_BRAKE, MODE_FREE, MODE_SPEED
 from omnid.physics.params import (
     ANTI_WINDUP_MODES,
     FRICTION_MODELS,
@@ -38,8 +39,6 @@ from omnid.physics.params import (
 )
 from omnid.physics.robot_params import PHYSICS_SECTIONS, RobotParams
 from omnid.physics.robots import Robots
-
-MODE_FREE, MODE_SPEED, MODE_BRAKE = 0, 1, 2
 
 __all__ = [
     "ANTI_WINDUP_MODES",

@@ -10,17 +10,17 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
+from omnid.physics.jit import jit
 from omnid.physics.params import FRICTION_MODELS
 
 LINEAR, ATAN, PEAK = range(3)
 _TINY = 1e-300
 
 
-@njit(cache=True)
-def friction_secant(model: int, mu: float, vc: float, mu_slide: float, v: float) -> tuple:  # type: ignore[type-arg]
+@jit()
+def friction_secant(model: int, mu: float, vc: float, mu_slide: float, v: float) -> tuple:
     """(f(v), f(v)/v) of curve ``model`` with peak ``mu``, scale ``vc`` and slide level."""
     a = abs(v)
     if model == ATAN:

@@ -11,9 +11,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from omnid.physics.friction import LINEAR, friction_secant
+from omnid.physics.jit import jit
 from omnid.physics.layout import (
     FX,
     FY,
@@ -49,6 +49,7 @@ from omnid.physics.layout import (
     P_SUBSTEPS,
     P_SUPPLY,
     P_TEMPCO,
+    P_TREF,
     P_VC,
     P_VISC,
     TWO_PI,
@@ -76,8 +77,8 @@ from omnid.physics.layout import (
     X,
     Y,
 )
+from omnid.physics.modes import MODE_BRAKE, MODE_FREE, MODE_SPEED
 
-FREE, SPEED, BRAKE = 0, 1, 2
 #: rows of the (NWK, 3) per-wheel scratch array
 (K_F, K_SEC, K_TNET, K_DAMP, K_EFF, K_CUR, K_VOLT, K_LIM, K_ROLL, K_RES, K_ALPHA, K_BETA) = range(
     12
@@ -94,7 +95,7 @@ _S11, _S27, _S30, _S31 = np.uint64(11), np.uint64(27), np.uint64(30), np.uint64(
 _U53 = 1.0 / 9007199254740992.0
 
 
-@njit(cache=True, inline="always")
+@jit(inline="always")
 def _mix(z: np.uint64) -> np.uint64:
     """splitmix64 finaliser."""
     z = (z ^ (z >> _S30)) * _C1
@@ -102,7 +103,7 @@ def _mix(z: np.uint64) -> np.uint64:
     return z ^ (z >> _S31)
 
 
-@njit(cache=True, inline="always")
+@jit(inline="always")
 def gauss(seed: float, tick: int, wheel: int) -> float:
     """Standard normal sample keyed by (seed, tick, wheel): the same for a robot in any batch."""
     z = np.uint64(int(seed)) * _GOLD + np.uint64(tick) * _C3 + np.uint64(wheel + 1) * _C1
@@ -111,7 +112,31 @@ def gauss(seed: float, tick: int, wheel: int) -> float:
     return math.sqrt(-2.0 * math.log(u1)) * math.cos(TWO_PI * u2)
 
 
-@njit(cache=True, inline="always")
+@jit(inline="always")
+def _rho(p):
+    """Ground speed per motor radian, m/rad: wheel radius over the total gear ratio."""
+    return p[P_RADIUS] / p[P_RATIO]
+
+
+@jit(inline="always")
+def _slip(p, j, rho, w, vx, vy, om):
+    """Slip velocity of wheel ``j`` (eq. 5): rim speed minus the contact point's ground speed."""
+    return rho * w - (p[P_ETX + j] * vx + p[P_ETY + j] * vy + p[P_DIST] * om)
+
+
+@jit(inline="always")
+def _resistance(p, temp):
+    """Winding resistance at winding temperature ``temp`` (linear tempco, floored at 5 %)."""
+    return p[P_RES] * max(1.0 + p[P_TEMPCO] * (temp - p[P_TREF]), 0.05)
+
+
+@jit(inline="always")
+def _net_heat_w(p, i, res, temp):
+    """Net heat flow into the winding, W: I^2 R minus the loss to ambient; C dT/dt equals it."""
+    return i * i * res - (temp - p[P_AMBIENT]) / p[P_RTH]
+
+
+@jit(inline="always")
 def bridge(
     mode: int,
     opened: bool,
@@ -121,15 +146,15 @@ def bridge(
     ku: float,
     ilim: float,
     supply: float,
-) -> tuple:  # type: ignore[type-arg]
+) -> tuple:
     """H-bridge and winding: (current, terminal voltage, dI/dw, current-limited).
 
     Free-wheel or an open circuit carries no current; brake shorts the terminals; speed mode
     applies the PID voltage, reduced so |I| <= ilim unless the supply cannot hold it.
     """
-    if opened or (mode != SPEED and mode != BRAKE):
+    if opened or (mode != MODE_SPEED and mode != MODE_BRAKE):
         return 0.0, 0.0, 0.0, False
-    if mode == BRAKE:
+    if mode == MODE_BRAKE:
         return -ku * w / res, 0.0, -ku / res, False
     if not ilim > 0.0:
         return 0.0, 0.0, 0.0, False
@@ -143,14 +168,14 @@ def bridge(
     return (ilim if i > 0.0 else -ilim), u, 0.0, True
 
 
-@njit(cache=True, inline="always")
-def terms(p, s, mode, opened, wk):  # type: ignore[no-untyped-def]
+@jit(inline="always")
+def terms(p, s, mode, opened, wk):
     """Right-hand side pieces of one robot; per-wheel values into ``wk``; returns (Fx, Fy, Mz).
 
     Slip v_s = R w_wheel - (e_theta . v + r omega); traction F = N f(v_s) along e_theta.
     """
     vx, vy, om = s[VX], s[VY], s[OMEGA]
-    rho = p[P_RADIUS] / p[P_RATIO]
+    rho = _rho(p)
     fmodel = int(p[P_FMODEL])
     fx = 0.0
     fy = 0.0
@@ -159,7 +184,7 @@ def terms(p, s, mode, opened, wk):  # type: ignore[no-untyped-def]
         etx, ety = p[P_ETX + j], p[P_ETY + j]
         w = s[W_MOTOR + j]
         n = s[W_NORMAL + j]
-        vs = rho * w - (etx * vx + ety * vy + p[P_DIST] * om)
+        vs = _slip(p, j, rho, w, vx, vy, om)
         f, sec = friction_secant(fmodel, p[P_MU], p[P_VC], p[P_MUSLIDE], vs)
         force = n * f
         froll = 0.0
@@ -172,7 +197,7 @@ def terms(p, s, mode, opened, wk):  # type: ignore[no-untyped-def]
         # and (c - 1) F w >= 0 so the gear never creates energy)
         sig = min(max(w / p[P_SMOOTH], -1.0), 1.0) * (1.0 if force > 0.0 else -1.0)
         c = 1.0 + sig * (1.0 / p[P_EFF] - 1.0) if sig >= 0.0 else 1.0 + sig * (1.0 - p[P_EFF])
-        res = p[P_RES] * max(1.0 + p[P_TEMPCO] * (s[W_TEMP + j] - 25.0), 0.05)
+        res = _resistance(p, s[W_TEMP + j])
         i, u, di, lim = bridge(
             mode[j], opened[j], s[W_UCMD + j], w, res, p[P_KU], s[W_ILIM + j], p[P_SUPPLY]
         )
@@ -194,8 +219,8 @@ def terms(p, s, mode, opened, wk):  # type: ignore[no-untyped-def]
     return fx, fy, mz
 
 
-@njit(cache=True, inline="always")
-def _solve3(a00, a01, a02, a11, a12, a22, b0, b1, b2):  # type: ignore[no-untyped-def]
+@jit(inline="always")
+def _solve3(a00, a01, a02, a11, a12, a22, b0, b1, b2):
     """Solve the symmetric positive definite 3x3 system by cofactors."""
     c00 = a11 * a22 - a12 * a12
     c01 = a02 * a12 - a01 * a22
@@ -211,23 +236,23 @@ def _solve3(a00, a01, a02, a11, a12, a22, b0, b1, b2):  # type: ignore[no-untype
     )
 
 
-@njit(cache=True, inline="always")
-def _update_loads(p, s):  # type: ignore[no-untyped-def]
+@jit(inline="always")
+def _update_loads(p, s):
     """Wheel loads: static loads plus load transfer from the last net ground force, >= 0."""
     for j in range(3):
         n = p[P_N + j] + p[P_LT + 2 * j] * s[FX] + p[P_LT + 2 * j + 1] * s[FY]
         s[W_NORMAL + j] = max(n, 0.0)
 
 
-@njit(cache=True, inline="always")
-def _implicit(p, wk, h, fx, fy, mz):  # type: ignore[no-untyped-def]
+@jit(inline="always")
+def _implicit(p, wk, h, fx, fy, mz):
     """Backward-Euler velocity increments (d_vx, d_vy, d_omega) with frozen secants.
 
     Motor unknowns are eliminated per wheel (dw = alpha + beta a . dq, kept in ``wk``),
     leaving a 3x3 SPD system for the body velocity increment dq.
     """
     jm = p[P_JM]
-    rho = p[P_RADIUS] / p[P_RATIO]
+    rho = _rho(p)
     r = p[P_DIST]
     a00, a01, a02, a11, a12, a22 = p[P_MASS], 0.0, 0.0, p[P_MASS], 0.0, p[P_INERTIA]
     b0, b1, b2 = fx, fy, mz
@@ -254,13 +279,13 @@ def _implicit(p, wk, h, fx, fy, mz):  # type: ignore[no-untyped-def]
     return _solve3(a00, a01, a02, a11, a12, a22, h * b0, h * b1, h * b2)
 
 
-@njit(cache=True, inline="always")
-def _cap_traction(p, s, wk, d0, d1, d2):  # type: ignore[no-untyped-def]
+@jit(inline="always")
+def _cap_traction(p, s, wk, d0, d1, d2):
     """Freeze at +-mu_max N the traction of wheels whose linearised force would exceed it.
 
     Returns the change of (Fx, Fy, Mz) and whether any wheel was capped.
     """
-    rho = p[P_RADIUS] / p[P_RATIO]
+    rho = _rho(p)
     r = p[P_DIST]
     dfx, dfy, dmz = 0.0, 0.0, 0.0
     capped = False
@@ -271,7 +296,7 @@ def _cap_traction(p, s, wk, d0, d1, d2):  # type: ignore[no-untyped-def]
             continue
         dq = ax * d0 + ay * d1 + r * d2
         w = s[W_MOTOR + j] + wk[K_ALPHA, j] + wk[K_BETA, j] * dq
-        vs = rho * w - (ax * (s[VX] + d0) + ay * (s[VY] + d1) + r * (s[OMEGA] + d2))
+        vs = _slip(p, j, rho, w, s[VX] + d0, s[VY] + d1, s[OMEGA] + d2)
         cap = p[P_MU] * s[W_NORMAL + j]
         if abs(k * vs) > cap:
             df = (cap if vs > 0.0 else -cap) - wk[K_F, j]
@@ -285,8 +310,8 @@ def _cap_traction(p, s, wk, d0, d1, d2):  # type: ignore[no-untyped-def]
     return dfx, dfy, dmz, capped
 
 
-@njit(cache=True, inline="always")
-def substep(p, s, mode, opened, wk, h, limited):  # type: ignore[no-untyped-def]
+@jit(inline="always")
+def substep(p, s, mode, opened, wk, h, limited):
     """Advance one robot by ``h`` seconds, linearly implicit in the slip and motor damping.
 
     Friction secants and motor damping enter a backward-Euler step (:func:`_implicit`);
@@ -309,8 +334,8 @@ def substep(p, s, mode, opened, wk, h, limited):  # type: ignore[no-untyped-def]
     s[FX], s[FY] = fx, fy
 
 
-@njit(cache=True, inline="always")
-def _commit(p, s, wk, h, d0, d1, d2, limited):  # type: ignore[no-untyped-def]
+@jit(inline="always")
+def _commit(p, s, wk, h, d0, d1, d2, limited):
     """Apply the velocity increments; integrate pose, motor angles and winding temperature."""
     r = p[P_DIST]
     om = s[OMEGA] + d2
@@ -334,16 +359,15 @@ def _commit(p, s, wk, h, d0, d1, d2, limited):  # type: ignore[no-untyped-def]
         s[W_ANGLE + j] += h * w
         i = wk[K_CUR, j]
         temp = s[W_TEMP + j]
-        heat_w = i * i * wk[K_RES, j] - (temp - p[P_AMBIENT]) / p[P_RTH]
-        s[W_TEMP + j] = temp + h * heat_w / p[P_CTH]
+        s[W_TEMP + j] = temp + h * _net_heat_w(p, i, wk[K_RES, j], temp) / p[P_CTH]
         s[W_CUR + j] = i
         s[W_VOLT + j] = wk[K_VOLT, j]
         if wk[K_LIM, j] > 0.0:
             limited[j] = True
 
 
-@njit(cache=True, inline="always")
-def control(p, s, j, mode, count, limited_before, tick):  # type: ignore[no-untyped-def]
+@jit(inline="always")
+def control(p, s, j, mode, count, limited_before, tick):
     """One PID period of wheel ``j``'s firmware; returns (output saturated, input rejected).
 
     Speed is measured from the (possibly noisy) encoder count difference over the period;
@@ -360,7 +384,7 @@ def control(p, s, j, mode, count, limited_before, tick):  # type: ignore[no-unty
     s[W_READING + j] = reading
     s[W_MEAS + j] = meas
     target, kp, ki, kd = s[W_TARGET + j], s[W_KP + j], s[W_KI + j], s[W_KD + j]
-    if mode != SPEED:
+    if mode != MODE_SPEED:
         s[W_INTEG + j] = 0.0
         s[W_UCMD + j] = 0.0
         return False, False
@@ -385,37 +409,37 @@ def control(p, s, j, mode, count, limited_before, tick):  # type: ignore[no-unty
     return saturated, False
 
 
-@njit(cache=True, inline="always")
-def finish_tick(p, s, stuck, enc):  # type: ignore[no-untyped-def]
+@jit(inline="always")
+def finish_tick(p, s, stuck, enc):
     """End of a controller period: encoder counts, wheel speeds, exact slip and force outputs."""
-    rho = p[P_RADIUS] / p[P_RATIO]
+    rho = _rho(p)
     fmodel = int(p[P_FMODEL])
     for j in range(3):
         w = s[W_MOTOR + j]
         s[W_WHEEL + j] = w / p[P_RATIO]
         if not stuck[j]:
             enc[j] = np.int64(math.floor(s[W_ANGLE + j] * p[P_CPR] / TWO_PI))
-        vs = rho * w - (p[P_ETX + j] * s[VX] + p[P_ETY + j] * s[VY] + p[P_DIST] * s[OMEGA])
+        vs = _slip(p, j, rho, w, s[VX], s[VY], s[OMEGA])
         f, _ = friction_secant(fmodel, p[P_MU], p[P_VC], p[P_MUSLIDE], vs)
         s[W_SLIP + j] = vs
         s[W_FORCE + j] = s[W_NORMAL + j] * f
 
 
-@njit(cache=True, inline="always")
-def control_all(p, s, mode, enc, limited, vsat, tick):  # type: ignore[no-untyped-def]
+@jit(inline="always")
+def control_all(p, s, mode, enc, limited, vsat, tick):
     """Run the three wheels' firmware for one period; returns the number of rejected inputs."""
     rejected = 0
     for j in range(3):
         sat, bad = control(p, s, j, mode[j], enc[j], limited[j], tick)
         vsat[j] = sat
         limited[j] = False
-        if bad or mode[j] < FREE or mode[j] > BRAKE:
+        if bad or mode[j] < MODE_FREE or mode[j] > MODE_BRAKE:
             rejected += 1
     return rejected
 
 
-@njit(cache=True)
-def advance(P, S, mode, opened, stuck, limited, vsat, enc, rejects, count, tick0, wk):  # type: ignore[no-untyped-def]
+@jit()
+def advance(P, S, mode, opened, stuck, limited, vsat, enc, rejects, count, tick0, wk):
     """Advance every robot of the batch by ``count`` controller periods from tick ``tick0``."""
     for r in range(S.shape[0]):
         p = P[r]
@@ -429,8 +453,8 @@ def advance(P, S, mode, opened, stuck, limited, vsat, enc, rejects, count, tick0
             finish_tick(p, s, stuck[r], enc[r])
 
 
-@njit(cache=True)
-def derivative(p, s, mode, opened, wk, y, dy):  # type: ignore[no-untyped-def]
+@jit()
+def derivative(p, s, mode, opened, wk, y, dy):
     """dy/dt of the continuous model for ODE solvers, y = (x, y, heading, vx, vy, omega,
     motor_radps[3], motor_angle_rad[3], temperature_c[3]), the PID voltage held in ``s``."""
     s[X], s[Y], s[HEADING], s[VX], s[VY], s[OMEGA] = y[0], y[1], y[2], y[3], y[4], y[5]
@@ -451,4 +475,4 @@ def derivative(p, s, mode, opened, wk, y, dy):  # type: ignore[no-untyped-def]
         i = wk[K_CUR, j]
         dy[6 + j] = wk[K_TNET, j] / p[P_JM]
         dy[9 + j] = y[6 + j]
-        dy[12 + j] = (i * i * wk[K_RES, j] - (y[12 + j] - p[P_AMBIENT]) / p[P_RTH]) / p[P_CTH]
+        dy[12 + j] = _net_heat_w(p, i, wk[K_RES, j], y[12 + j]) / p[P_CTH]

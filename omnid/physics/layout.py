@@ -104,6 +104,7 @@ P_NAMES = (
     "kt",
     "supply",
     "tempco",
+    "tref",
     "cpr",
     "period",
     "anti_windup",
@@ -149,6 +150,7 @@ P_NAMES = (
     P_KT,
     P_SUPPLY,
     P_TEMPCO,
+    P_TREF,
     P_CPR,
     P_PERIOD,
     P_AW,
@@ -193,6 +195,7 @@ def pack_params(params: RobotParams) -> NDArray[np.float64]:
     row[P_KT] = params.motor.torque_constant_nm_per_a
     row[P_SUPPLY] = params.motor.supply_voltage_v
     row[P_TEMPCO] = params.motor.resistance_tempco_per_k
+    row[P_TREF] = params.motor.reference_temperature_c
     row[P_CPR] = params.encoder.counts_per_rev
     row[P_PERIOD] = params.controller.period_s
     row[P_AW] = 1.0 if params.controller.anti_windup == ANTI_WINDUP_MODES[0] else 0.0

@@ -1,9 +1,10 @@
 """Physics parameter sections (``robot``, ``wheels``, ``friction``, ``motor``, ``drivetrain``, ...).
 
 Each dataclass is one config section; field names are the config keys and carry SI units.
-Defaults are the paper robot (Rajaie et al., section 4) where the paper gives a number and
-documented assumptions from the drive hardware of that era (``facts.md``) elsewhere.
-Derived values are properties. Pure module: no I/O.
+Defaults are the paper robot ([Rajaie], section 4) where the paper gives a number and
+documented assumptions from the drive hardware of that era elsewhere. Sources are cited by the
+short names of the References list in docs/physics.md ([Rajaie], [Tribots 2005],
+[maxon RE40], [Williams 2002]). Derived values are properties. Pure module: no I/O.
 """
 
 from __future__ import annotations
@@ -21,16 +22,16 @@ ANTI_WINDUP_MODES = ("conditional", "none")
 class ChassisParams:
     """Section ``robot``: rigid body and how its weight rests on the three wheels."""
 
-    mass_kg: float = param(17.0, unit="kg", gt=0.0, le=1e4, doc="robot mass (paper, section 4)")
+    mass_kg: float = param(17.0, unit="kg", gt=0.0, le=1e4, doc="robot mass ([Rajaie], section 4)")
     inertia_kg_m2: float = param(
-        0.227, unit="kg m^2", gt=0.0, le=1e4, doc="yaw moment of inertia (paper, section 4)"
+        0.227, unit="kg m^2", gt=0.0, le=1e4, doc="yaw moment of inertia ([Rajaie], section 4)"
     )
     normal_forces_n: tuple[float, float, float] = param(
         (60.43, 50.63, 55.53),
         unit="N",
         ge=0.0,
         length=3,
-        doc="vertical wheel loads N1, N2, N3 (paper eq. 20); ignored when compute_normal_forces",
+        doc="vertical wheel loads N1, N2, N3 ([Rajaie] eq. 20); ignored when compute_normal_forces",
     )
     compute_normal_forces: bool = param(
         False, unit="-", doc="derive the wheel loads from mass, gravity and cog_offset_m instead"
@@ -72,15 +73,13 @@ class ChassisParams:
 class WheelParams:
     """Section ``wheels``: omni-wheel geometry in the robot frame (x forward, y left)."""
 
-    radius_m: float = param(
-        0.04, unit="m", gt=0.0, le=1.0, doc="wheel radius (Tribots 2005 MSL robot, facts.md)"
-    )
+    radius_m: float = param(0.04, unit="m", gt=0.0, le=1.0, doc="wheel radius ([Tribots 2005])")
     distance_m: float = param(
         0.185,
         unit="m",
         gt=0.0,
         le=10.0,
-        doc="distance of each wheel contact from the robot centre (Tribots, facts.md)",
+        doc="distance of each wheel contact from the robot centre ([Tribots 2005])",
     )
     angles_deg: tuple[float, float, float] = param(
         (60.0, -60.0, 180.0),
@@ -89,7 +88,7 @@ class WheelParams:
         le=360.0,
         length=3,
         doc="polar angle of wheels 1, 2, 3 from the x axis; +-60 deg front pair loads wheels 1 "
-        "and 2 when driving along +x, as in the paper's experiment (inferred, facts.md)",
+        "and 2 when driving along +x, as in the experiment of [Rajaie] (inferred from it)",
     )
     roller_friction: float = param(
         0.0,
@@ -133,17 +132,18 @@ class FrictionParams:
         "linear",
         unit="-",
         choices=FRICTION_MODELS,
-        doc="linear: saturated linear (paper Fig. 3); atan: mu_max 2/pi atan(v/v_c); "
+        doc="linear: saturated linear ([Rajaie] Fig. 3); atan: mu_max 2/pi atan(v/v_c) "
+        "([Williams 2002]); "
         "peak: rises to mu_max at v_c then slides down towards slide_ratio mu_max",
     )
-    mu_max: float = param(0.25, unit="-", gt=0.0, le=5.0, doc="peak friction (paper, section 4)")
+    mu_max: float = param(0.25, unit="-", gt=0.0, le=5.0, doc="peak friction ([Rajaie], section 4)")
     slip_velocity_mps: float = param(
         0.1,
         unit="m/s",
         gt=0.0,
         le=10.0,
         doc="characteristic slip velocity v_c: end of the linear part / atan scale / peak "
-        "location (assumed; Fig. 3 gives no scale in the text)",
+        "location (assumed; [Rajaie] Fig. 3 gives no scale in the text)",
     )
     slide_ratio: float = param(
         0.7,
@@ -165,23 +165,27 @@ class FrictionParams:
 
 @dataclass(frozen=True)
 class MotorParams:
-    """Section ``motor``: DC motor per wheel, eqs. 13-17 (Maxon RE40 24 V, facts.md)."""
+    """Section ``motor``: DC motor per wheel, [Rajaie] eqs. 13-17 ([maxon RE40], 24 V winding)."""
 
     resistance_ohm: float = param(
-        0.3, unit="ohm", gt=0.0, le=100.0, doc="terminal resistance at 25 C (RE40, facts.md)"
+        0.3,
+        unit="ohm",
+        gt=0.0,
+        le=100.0,
+        doc="terminal resistance at reference_temperature_c ([maxon RE40])",
     )
     back_emf_v_s_per_rad: float = param(
-        0.0301, unit="V s/rad", gt=0.0, le=10.0, doc="K_u of eq. 13 (317 rpm/V, facts.md)"
+        0.0301, unit="V s/rad", gt=0.0, le=10.0, doc="K_u of eq. 13 (317 rpm/V, [maxon RE40])"
     )
     torque_constant_nm_per_a: float = param(
         0.0302,
         unit="N m/A",
         gt=0.0,
         le=10.0,
-        doc="torque per ampere, 1/K_i of eq. 17 (30.2 mN m/A, facts.md)",
+        doc="torque per ampere, 1/K_i of eq. 17 (30.2 mN m/A, [maxon RE40])",
     )
     rotor_inertia_kg_m2: float = param(
-        1.38e-5, unit="kg m^2", gt=0.0, le=1.0, doc="rotor inertia (134-142 g cm^2, facts.md)"
+        1.38e-5, unit="kg m^2", gt=0.0, le=1.0, doc="rotor inertia (134-142 g cm^2, [maxon RE40])"
     )
     supply_voltage_v: float = param(24.0, unit="V", gt=0.0, le=1000.0, doc="bridge supply voltage")
     resistance_tempco_per_k: float = param(
@@ -189,7 +193,15 @@ class MotorParams:
         unit="1/K",
         ge=0.0,
         le=0.01,
-        doc="winding resistance rise per kelvin above 25 C (copper)",
+        doc="winding resistance rise per kelvin above reference_temperature_c (copper)",
+    )
+    reference_temperature_c: float = param(
+        25.0,
+        unit="C",
+        ge=-60.0,
+        le=200.0,
+        doc="winding temperature at which resistance_ohm is given (25 C in maxon data sheets, "
+        "[maxon RE40])",
     )
 
     def validate(self) -> None:
@@ -206,7 +218,7 @@ class DrivetrainParams:
         unit="-",
         gt=0.0,
         le=1000.0,
-        doc="planetary gearbox ratio motor:output (Tribots' 4.8:1, facts.md)",
+        doc="planetary gearbox ratio motor:output (4.8:1, [Tribots 2005])",
     )
     belt_ratio: float = param(
         1.0,
@@ -269,7 +281,13 @@ class DrivetrainParams:
 class EncoderParams:
     """Section ``encoder``: incremental encoder on the motor shaft."""
 
-    lines_per_rev: int = param(500, unit="lines", ge=1, le=1_000_000, doc="encoder lines")
+    lines_per_rev: int = param(
+        500,
+        unit="lines",
+        ge=1,
+        le=1_000_000,
+        doc="encoder lines per motor revolution ([Tribots 2005])",
+    )
     quadrature: int = param(4, unit="-", ge=1, le=4, doc="edges counted per line (4 = x4)")
 
     @property
@@ -295,7 +313,7 @@ class ControllerParams:
     )
     rate_hz: float = param(1000.0, unit="Hz", ge=10.0, le=100_000.0, doc="PID update rate")
     current_limit_a: float = param(
-        10.0, unit="A", gt=0.0, le=1000.0, doc="bridge current limit (Tribots 10 A, facts.md)"
+        10.0, unit="A", gt=0.0, le=1000.0, doc="bridge current limit (10 A, [Tribots 2005])"
     )
     anti_windup: str = param(
         "conditional",
@@ -324,18 +342,22 @@ class ThermalParams:
         unit="K/W",
         gt=0.0,
         le=1e3,
-        doc="winding-to-ambient thermal resistance (assumed, order of the RE40 catalogue)",
+        doc="winding-to-ambient thermal resistance (assumed, order of [maxon RE40])",
     )
     time_constant_s: float = param(
         40.0,
         unit="s",
         gt=0.0,
         le=1e5,
-        doc="thermal time constant of the winding (assumed, order of the RE40 catalogue)",
+        doc="thermal time constant of the winding (assumed, order of [maxon RE40])",
     )
     ambient_c: float = param(25.0, unit="C", ge=-60.0, le=200.0, doc="ambient temperature")
     limit_c: float = param(
-        155.0, unit="C", gt=0.0, le=400.0, doc="maximum winding temperature (for the firmware)"
+        155.0,
+        unit="C",
+        gt=0.0,
+        le=400.0,
+        doc="maximum winding temperature, for the firmware (155 C, [maxon RE40])",
     )
 
     @property

@@ -59,11 +59,6 @@ class RobotParams:
             + self.drivetrain.wheel_inertia_kg_m2 / g**2
         )
 
-    @property
-    def substep_s(self) -> float:
-        """Integrator substep, s."""
-        return self.controller.period_s / self.simulation.substeps
-
     def replace(self, **changes: object) -> RobotParams:
         """A copy with ``section.key`` changes: ``replace(**{"friction.mu_max": 1.0})``."""
         sections: dict[str, dict[str, object]] = {}
@@ -73,7 +68,7 @@ class RobotParams:
                 raise KeyError(f"not a physics key: {key!r}")
             sections.setdefault(section, {})[name] = value
         parts = {s: dataclasses.replace(getattr(self, s), **kv) for s, kv in sections.items()}
-        return dataclasses.replace(self, **parts)  # type: ignore[arg-type]
+        return dataclasses.replace(self, **parts)
 
     def validate(self) -> None:
         """Validate every section, then the checks that span sections."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from physics_rig import Trace, drive, record
 
 from omnid.physics import MODE_SPEED, RobotParams, Robots
@@ -75,3 +76,23 @@ def test_winding_temperature_follows_the_i2r_energy_balance() -> None:
     assert np.all(rise > 0.0)
     # over 2 s (tau = 40 s) cooling is small: the rise is the heat over the capacity
     np.testing.assert_allclose(rise, heat_j / p.thermal.capacity_j_per_k, rtol=0.05)
+
+
+@pytest.mark.parametrize("reference_c", [25.0, 20.0])
+def test_stall_current_uses_the_resistance_at_the_reference_temperature(
+    reference_c: float,
+) -> None:
+    # one substep per period: the current reported is the one at rest, I = U / R(T)
+    p = RobotParams().replace(
+        **{"motor.reference_temperature_c": reference_c, "simulation.substeps": 1}
+    )
+    r = Robots(p)
+    winding_c = 100.0
+    r.temperature_c[:] = winding_c
+    r.target_motor_radps[:] = 40.0  # kp * 40 rad/s = 2 V, below the current limit
+    r.mode[:] = MODE_SPEED
+    r.tick(1)
+    m = p.motor
+    r_winding = m.resistance_ohm * (1.0 + m.resistance_tempco_per_k * (winding_c - reference_c))
+    np.testing.assert_allclose(r.voltage_v, 2.0, rtol=1e-12)
+    np.testing.assert_allclose(r.current_a, 2.0 / r_winding, rtol=1e-12)

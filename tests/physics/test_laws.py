@@ -8,6 +8,7 @@ from physics_rig import Trace, drive, record
 from omnid.physics import (
     MODE_BRAKE,
     MODE_FREE,
+    MODE_SPEED,
     RobotParams,
     Robots,
     body_to_motor_radps,
@@ -102,7 +103,7 @@ def test_kernel_agrees_with_the_solve_ivp_reference(paper: RobotParams) -> None:
 
     ref = Robots(paper)
     ref.target_motor_radps[0] = body_to_motor_radps(paper, 2.0, 0.0, 0.0)
-    ref.mode[:] = 1
+    ref.mode[:] = MODE_SPEED
     y = run_reference(ref, 300)
     tr = drive(paper, (2.0, 0.0, 0.0), 0.3)
     assert np.allclose(tr.vx_mps, y[:, 3], atol=0.005 * 2.0)

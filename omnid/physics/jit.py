@@ -1,0 +1,52 @@
+"""``jit``: numba's ``njit(cache=True)``, falling back to an uncached compile when no cache fits.
+
+numba caches compiled code under ``NUMBA_CACHE_DIR``, in a writable ``__pycache__`` next to the
+sources or in the user's cache directory. When none of them is writable (a read-only install
+tree and no writable home, as in a read-only VM export) ``@njit(cache=True)`` raises
+``RuntimeError: cannot cache function ...: no locator available``. Then the functions compile
+without the cache (every start pays the JIT compile) and one :class:`NumbaCacheWarning` says so.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable
+from typing import Any
+
+from numba import njit
+
+
+class NumbaCacheWarning(RuntimeWarning):
+    """No numba cache location is writable: physics compiles at every start."""
+
+
+_warned = False
+
+
+def _warn_once(error: RuntimeError) -> None:
+    global _warned
+    if _warned:
+        return
+    _warned = True
+    warnings.warn(
+        f"omnid.physics: numba found no writable cache location ({error}); compiling without "
+        "the cache, so every start pays the JIT compile. Set NUMBA_CACHE_DIR to a writable "
+        "directory to cache the compiled code.",
+        NumbaCacheWarning,
+        stacklevel=4,
+    )
+
+
+def jit(**options: Any) -> Callable[[Callable[..., Any]], Any]:
+    """``@jit(inline="always")``: ``njit(cache=True, **options)``, uncached if no cache fits."""
+
+    def decorate(fn: Callable[..., Any]) -> Any:
+        try:
+            return njit(cache=True, **options)(fn)
+        except RuntimeError as error:
+            if "no locator available" not in str(error):
+                raise
+            _warn_once(error)
+            return njit(**options)(fn)
+
+    return decorate
