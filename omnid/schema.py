@@ -12,9 +12,14 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
+from omnid.errors import ConfigurationError
 
-class ParameterError(ValueError):
-    """A parameter value is not allowed; names the config key, the value and what is allowed."""
+
+class ParameterError(ConfigurationError):
+    """A parameter value is not allowed; names the config key, the value and what is allowed.
+
+    A :class:`~omnid.errors.ConfigurationError`, hence a ``ValueError``.
+    """
 
     def __init__(self, key: str, value: object, allowed: str) -> None:
         self.key = key

@@ -8,14 +8,32 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from omnid.config import DEFAULT_PRESET, Config, load_config
+from omnid.errors import UsageError
+
+__all__ = [
+    "NO_PRESET",
+    "PROG_DEST",
+    "UsageError",
+    "add_command",
+    "add_command_args",
+    "add_config_args",
+    "config_from_args",
+]
 
 NO_PRESET = "none"
+#: Namespace attribute holding the program name of the chosen subcommand (``omnid simulate``,
+#: ``omnid config check``) for error messages. Not ``command``: ``--command`` would overwrite it.
+PROG_DEST = "_omnid_prog"
 
 
 def add_command(
     subparsers: Any, name: str, summary: str, description: str, examples: Sequence[str]
 ) -> argparse.ArgumentParser:
-    """A subcommand parser whose ``--help`` ends with usage examples (every subcommand has one)."""
+    """A subcommand parser whose ``--help`` ends with usage examples (every subcommand has one).
+
+    It records its program name under :data:`PROG_DEST`, so that ``main`` prefixes errors
+    with the innermost subcommand's name.
+    """
     epilog = "examples:\n" + "\n".join(f"  {line}" for line in examples)
     parser: argparse.ArgumentParser = subparsers.add_parser(
         name,
@@ -24,6 +42,7 @@ def add_command(
         epilog=epilog,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    parser.set_defaults(**{PROG_DEST: parser.prog})
     return parser
 
 
@@ -66,10 +85,6 @@ def config_from_args(args: argparse.Namespace, env: Mapping[str, str] | None = N
         env=os.environ if env is None else env,
         sets=list(args.set),
     )
-
-
-class UsageError(ValueError):
-    """A bad option value outside the configuration (exit code 2)."""
 
 
 def add_command_args(parser: argparse.ArgumentParser, duration_s: float = 5.0) -> None:

@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 from typing import Any
 
 from omnid.cli.options import UsageError, add_command
-from omnid.offline.figure import PLOT_HINT, PlotUnavailable, sweep_figure, trace_figure
+from omnid.offline.figure import PLOT_HINT, sweep_figure, trace_figure
 from omnid.offline.metrics import METRIC_COLUMNS
 from omnid.offline.sweep_csv import VARIANT_COLUMN, read_sweep_csv
-from omnid.trace import TraceFormatError, read_trace
+from omnid.trace import read_trace
 
 
 def add_parser(subparsers: Any) -> None:
@@ -44,20 +43,19 @@ def _first_column(path: Path) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Draw the figure; a file that is not a trace or sweep CSV is a usage error (exit 2),
+    missing matplotlib a runtime error (exit 1)."""
     path: Path = args.file
     png: Path = args.out or path.with_suffix(".png")
-    try:
-        if _first_column(path) == VARIANT_COLUMN:
+    if _first_column(path) == VARIANT_COLUMN:
+        try:
             keys, columns = read_sweep_csv(path)
-            if len(keys) not in (1, 2):
-                raise UsageError(f"{path}: {len(keys)} varied keys; a plot needs one or two")
-            sweep_figure(keys, columns, [m for m in METRIC_COLUMNS if m in columns], png)
-        else:
-            trace_figure(read_trace(path), png, title=str(path))
-    except PlotUnavailable as exc:
-        print(f"omnid plot: {exc}", file=sys.stderr)
-        return 1
-    except (TraceFormatError, ValueError) as exc:
-        raise UsageError(str(exc)) from None
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
+        if len(keys) not in (1, 2):
+            raise UsageError(f"{path}: {len(keys)} varied keys; a plot needs one or two")
+        sweep_figure(keys, columns, [m for m in METRIC_COLUMNS if m in columns], png)
+    else:
+        trace_figure(read_trace(path), png, title=str(path))
     print(f"wrote {png}")
     return 0

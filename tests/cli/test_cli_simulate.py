@@ -103,4 +103,4 @@ def test_unwritable_output_is_a_runtime_error(
     blocker.write_text("not a folder")
     argv = ["simulate", "--preset", "none", "--duration", "0.01", "--out", str(blocker / "sub")]
     assert main(argv) == 1
-    assert "omnid: error:" in capsys.readouterr().err
+    assert capsys.readouterr().err.startswith("omnid simulate: error: ")
