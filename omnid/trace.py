@@ -14,6 +14,8 @@ from typing import Any, TextIO
 
 import numpy as np
 
+from omnid.errors import UsageError
+
 #: Body columns: name of the column, attribute of ``Robots`` ((N,) arrays).
 BODY_COLUMNS: tuple[tuple[str, str], ...] = (
     ("x_m", "x_m"),
@@ -43,7 +45,7 @@ COLUMN_INDEX: Mapping[str, int] = {name: k for k, name in enumerate(TRACE_COLUMN
 _FORMAT = "%.9g"
 
 
-class TraceFormatError(ValueError):
+class TraceFormatError(UsageError):
     """A file is not a trace: names the file and what is wrong."""
 
 

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from omnid.errors import ConfigurationError
 
-class ConfigError(ValueError):
+
+class ConfigError(ConfigurationError):
     """Unusable configuration: names the origin, the key, the value and what is allowed."""
 
     def __init__(

@@ -12,6 +12,7 @@ from typing import Any
 
 import can
 
+from omnid.errors import OperationError
 from omnid.protocol import CanFrame
 from omnid.protocol.fastpath import frame_builder
 
@@ -20,7 +21,7 @@ _TRANSIENT_TEXT = ("buffer full", "one or more recipients", "timed out")
 _new_frame = frame_builder(CanFrame)  # positional, skips the frozen __init__ (hot path)
 
 
-class BusAttachError(RuntimeError):
+class BusAttachError(OperationError, RuntimeError):
     """The bus could not be opened at start; the message names the fix."""
 
 

@@ -13,6 +13,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+from omnid.errors import OmnidError
 from omnid.protocol.frames import ErrorCode
 
 if TYPE_CHECKING:
@@ -22,7 +23,7 @@ if TYPE_CHECKING:
 ERROR_FLAGS_INDEX = 0x20
 
 
-class ParameterWriteError(ValueError):
+class ParameterWriteError(OmnidError, ValueError):
     """A write was refused; ``code`` is the Response error code."""
 
     def __init__(self, code: ErrorCode, message: str) -> None:

@@ -8,11 +8,13 @@ from typing import Any
 
 import numpy as np
 
+from omnid.errors import OperationError
+
 PLOT_HINT = "install the plot extra (pip install 'omnid[plot]') for figures"
 _WHEEL_COLOURS = ("tab:blue", "tab:orange", "tab:green")
 
 
-class PlotUnavailable(RuntimeError):
+class PlotUnavailable(OperationError, RuntimeError):
     """matplotlib is not installed."""
 
 

@@ -13,11 +13,12 @@ import re
 import typing
 from dataclasses import dataclass
 
+from omnid.errors import OmnidError
 from omnid.protocol.frames import MESSAGE_KINDS, FrameKind
 from omnid.schema import ParameterError, check_fields, param
 
 
-class ProtocolError(ValueError):
+class ProtocolError(OmnidError, ValueError):
     """The DBC or the role mapping cannot be compiled, or a frame kind is not in the protocol."""
 
 

@@ -12,6 +12,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from omnid.errors import OperationError
 from omnid.schema import ParameterError, check_fields, param
 
 CONTROL_NAMES = ("friction", "load", "pose", "fault")
@@ -28,7 +29,7 @@ FAULT_KINDS = (
 WHEEL_FAULTS = ("encoder_stuck", "encoder_noise", "open_circuit", "controller")
 
 
-class ControlError(ValueError):
+class ControlError(OperationError, ValueError):
     """A control request is refused: unknown name, bad key or value, or control disabled."""
 
 

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from omnid.errors import ConfigurationError
 from omnid.telemetry.requests import ControlError, ControlRequest, parse_request
 
 #: float tolerance when comparing event times with tick times (well below any period)
@@ -27,7 +28,7 @@ TIME_TOLERANCE_S = 1e-7
 _TOP_KEYS = ("name", "description", "event")
 
 
-class ScenarioError(ValueError):
+class ScenarioError(ConfigurationError):
     """A scenario file cannot be used; the message names the file, event and key."""
 
 
