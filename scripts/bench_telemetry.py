@@ -86,7 +86,9 @@ def after_tick_cost_us(params: TelemetryParams, calls: int = 20_000) -> tuple[fl
 
     Every call is due (one record per 1 ms tick); the publisher thread encodes and puts.
     """
-    from omnid.daemon.services import EventSink, FaultKnobs, ServiceContext
+    from omnid.daemon.events import EventSink
+    from omnid.daemon.faults import FaultKnobs
+    from omnid.daemon.service import ServiceContext
     from omnid.daemon.stats import Counters
     from omnid.nodes import DriveView, NodeBank
     from omnid.physics import Robots

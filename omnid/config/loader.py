@@ -13,13 +13,16 @@ from collections.abc import Iterable, Iterator, Mapping, Sequence
 from importlib import resources
 from importlib.resources.abc import Traversable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from omnid.config.errors import ConfigError, describe_origin
 from omnid.config.schema_index import SchemaIndex
 from omnid.config.validate import build_all
 from omnid.config.values import coerce, format_value, parse_value
 from omnid.schema import allowed_text
+
+if TYPE_CHECKING:
+    from omnid.physics import RobotParams
 
 ENV_PREFIX = "OMNID_"
 ENV_SEPARATOR = "__"
@@ -239,10 +242,10 @@ class Config:
                 f"{cls.__name__} is not registered in omnid/config/sections.py"
             ) from None
 
-    def robot_params(self) -> Any:
+    def robot_params(self) -> RobotParams:
         """The physics ``RobotParams`` aggregating the physics sections."""
         if self._robot is None:
-            raise KeyError("omnid.physics.RobotParams is not available or its sections are missing")
+            raise KeyError("the registry lacks a physics section of omnid.physics.RobotParams")
         return self._robot
 
     def override(self, values: Mapping[str, Any], source: str) -> Config:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -91,8 +91,3 @@ class SchemaIndex:
         if elsewhere:
             return f"; did you mean {elsewhere[0]}?"
         return f"; keys of [{section}]: " + ", ".join(names)
-
-    def closest_key(self, candidates: Iterable[str], word: str) -> str | None:
-        """The closest of ``candidates`` to ``word``, or None."""
-        close = difflib.get_close_matches(word, list(candidates), n=1, cutoff=0.6)
-        return close[0] if close else None

@@ -9,6 +9,7 @@ from typing import Any
 from omnid.config.errors import ConfigError, describe_origin
 from omnid.config.schema_index import SchemaIndex
 from omnid.config.values import format_value
+from omnid.physics import RobotParams
 from omnid.schema import ParameterError, check_fields
 
 
@@ -45,12 +46,9 @@ def _build_one(
 
 def _build_robot(
     instances: Mapping[type, Any], index: SchemaIndex, sources: Mapping[str, str]
-) -> Any:
-    """Aggregate the physics sections into ``RobotParams`` and run its cross-section checks."""
-    try:
-        from omnid.physics import RobotParams  # type: ignore[attr-defined]
-    except ImportError:
-        return None
+) -> RobotParams | None:
+    """Aggregate the physics sections into ``RobotParams`` and run its cross-section checks;
+    None when the registry lacks a physics section (a test registry)."""
     template = RobotParams()
     parts: dict[str, Any] = {}
     for f in dataclasses.fields(RobotParams):
@@ -60,9 +58,7 @@ def _build_robot(
         parts[f.name] = instances[cls]
     try:
         robot = RobotParams(**parts)
-        validate = getattr(robot, "validate", None)
-        if callable(validate):
-            validate()
+        robot.validate()
     except ParameterError as exc:
         raise _error(exc, sources, "default") from None
     return robot
@@ -70,7 +66,7 @@ def _build_robot(
 
 def build_all(
     index: SchemaIndex, values: Mapping[str, Any], sources: Mapping[str, str]
-) -> tuple[dict[type, Any], Any]:
-    """Every registered dataclass built and validated, plus RobotParams when physics is present."""
+) -> tuple[dict[type, Any], RobotParams | None]:
+    """Every registered dataclass built and validated, plus RobotParams (None without physics)."""
     instances = {cls: _build_one(section, cls, values, sources) for section, cls in index.classes}
     return instances, _build_robot(instances, index, sources)

@@ -1,9 +1,12 @@
 """The daemon: composes physics, nodes and the bus; runs the clock; supervises; tears down.
 
-Per controller tick (realtime, against absolute ``loop.time()`` deadlines): ``robots.tick()``,
-then ``bank.on_tick(t)``, then the frames go out. Received frames go through ``bank.handle`` as
-they arrive. In lockstep mode nothing advances on its own: each received Sync advances time by
-one feedback period, inline, so the same input frames give the same output frames.
+Per controller tick (realtime, one ``call_at`` wake-up at each absolute ``loop.time()``
+deadline): first send the frames computed for this instant at the previous tick, then take the
+frames a polled ``virtual`` bus received, then ``robots.tick()``, then keep ``bank.on_tick(t)``'s
+frames for the next wake-up (a frame leaves when the wall clock reaches its simulation time).
+Other buses hand received frames to ``bank.handle`` as they arrive. In lockstep mode nothing
+advances on its own: each received Sync advances time by one feedback period and sends at once,
+inline, so the same input frames give the same output frames.
 """
 
 from __future__ import annotations
@@ -13,31 +16,39 @@ import contextlib
 import gc
 import logging
 import time
+import typing
 from collections.abc import Callable, Coroutine, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any
 
 import can
 
 from omnid.daemon.clock import set_realtime_priority, ticks_per_period
+from omnid.daemon.events import DaemonEvent, EventSink
+from omnid.daemon.faults import FaultKnobs
 from omnid.daemon.params import BusParams, DaemonParams
-from omnid.daemon.services import DaemonEvent, EventSink, FaultKnobs, Service, ServiceContext
+from omnid.daemon.service import Service, ServiceContext
 from omnid.daemon.stats import Counters, JitterStats, RateLimiter
 from omnid.daemon.transport import BusSpec, BusTransport
 from omnid.nodes import DriveView, FirmwareParams, NodeBank
-from omnid.physics import Robots
-from omnid.protocol import CanFrame, Feedback, FrameKind, Sync
+from omnid.physics import RobotParams, Robots
+from omnid.protocol import CanFrame, Feedback, FrameKind, Protocol, Sync
 from omnid.schema import ParameterError
 from omnid.sdnotify import SdNotifier
+
+if TYPE_CHECKING:
+    from omnid.config import Config
 
 log = logging.getLogger("omnid.daemon")
 
 _SERVICE_START_TIMEOUT_S = 10.0
 
 
-class Notifier(Protocol):
+class Notifier(typing.Protocol):
     """What the daemon needs of :class:`omnid.sdnotify.SdNotifier`."""
 
+    @property
+    def enabled(self) -> bool: ...
     @property
     def watchdog_interval_s(self) -> float | None: ...
     def ready(self, status: str | None = None) -> bool: ...
@@ -52,12 +63,12 @@ class DaemonSetup:
 
     bus: BusParams
     daemon: DaemonParams
-    robot: Any  #: ``omnid.physics.RobotParams``
+    robot: RobotParams
     firmware: FirmwareParams
-    protocol: Any  #: ``omnid.protocol.Protocol``
+    protocol: Protocol
     protocol_name: str = "omnid.dbc"
     bus_kwargs: dict[str, object] = field(default_factory=dict)  #: merged over ``bus.args``
-    config: object | None = None
+    config: Config | None = None
     services: Sequence[Service] = ()
     notifier: Notifier | None = None
     bus_factory: Callable[[], can.BusABC] | None = None  #: instead of ``can.Bus(...)``
@@ -395,9 +406,7 @@ class Daemon:
         while not stop.is_set():
             with contextlib.suppress(TimeoutError):
                 await asyncio.wait_for(stop.wait(), interval)
-            if getattr(self.notifier, "enabled", True) is False and not log.isEnabledFor(
-                logging.DEBUG
-            ):
+            if not self.notifier.enabled and not log.isEnabledFor(logging.DEBUG):
                 continue
             await self._tick_done()
             now = self.snapshot()

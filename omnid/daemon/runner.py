@@ -11,13 +11,16 @@ import logging
 import os
 import signal
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from omnid.daemon.clock import new_event_loop
 from omnid.daemon.core import Daemon, DaemonSetup
 from omnid.daemon.params import BusParams, DaemonParams
-from omnid.daemon.services import ServiceStartError
+from omnid.daemon.service import ServiceStartError
 from omnid.daemon.transport import BusAttachError
+
+if TYPE_CHECKING:
+    from omnid.config import Config
 
 log = logging.getLogger("omnid.daemon")
 
@@ -70,7 +73,7 @@ def run_daemon(
         loop.close()
 
 
-def setup_from_config(config: Any, **extra: Any) -> DaemonSetup:
+def setup_from_config(config: Config, **extra: Any) -> DaemonSetup:
     """A :class:`DaemonSetup` from a loaded config; ``extra`` sets the other fields."""
     from omnid.nodes import FirmwareParams
     from omnid.protocol import ProtocolParams, load_protocol

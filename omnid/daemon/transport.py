@@ -31,8 +31,8 @@ from omnid.daemon.busio import (
     is_transient,
     to_message,
 )
+from omnid.daemon.faults import FaultKnobs
 from omnid.daemon.params import DaemonParams
-from omnid.daemon.services import FaultKnobs
 from omnid.daemon.stats import Counters, RateLimiter
 from omnid.protocol import CanFrame
 

@@ -55,7 +55,7 @@ def robot_name(args: argparse.Namespace, params: TelemetryParams) -> str:
     """The robot name from ``--robot`` or the config; a bad name is a ConfigError (exit 2)."""
     from omnid.config import ConfigError
 
-    name: str = args.robot if getattr(args, "robot", None) else params.robot_name
+    name: str = args.robot or params.robot_name
     try:
         check_robot_name("--robot", name)
     except ParameterError as exc:
@@ -67,16 +67,6 @@ def session_spec(args: argparse.Namespace, params: TelemetryParams, *, daemon: b
     """The session spec from config and ``--zenoh-*`` flags."""
     make = daemon_spec if daemon else client_spec
     return make(params, args.zenoh_listen, args.zenoh_connect, args.zenoh_config)
-
-
-def params_from_args(args: argparse.Namespace) -> TelemetryParams:
-    """The telemetry section of the configuration selected by the config options, if any."""
-    if hasattr(args, "preset"):
-        from omnid.cli.options import config_from_args
-
-        params: TelemetryParams = config_from_args(args).build(TelemetryParams)
-        return params
-    return TelemetryParams()
 
 
 def decode_value(sample: Any) -> Any:

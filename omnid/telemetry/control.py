@@ -7,7 +7,7 @@ telemetry service logs it and publishes it as an event.
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from omnid.schema import ParameterError
 from omnid.telemetry.requests import (
@@ -19,6 +19,11 @@ from omnid.telemetry.requests import (
     PoseRequest,
 )
 
+if TYPE_CHECKING:
+    from omnid.daemon.faults import FaultKnobs
+    from omnid.nodes import NodeBank
+    from omnid.physics import RobotParams, Robots
+
 #: faults the node bank injects (the firmware knows about them and sets its flags)
 _BANK_FAULTS = ("controller", "encoder_stuck", "open_circuit")
 
@@ -26,7 +31,9 @@ _BANK_FAULTS = ("controller", "encoder_stuck", "open_circuit")
 class ControlTarget:
     """One robot of the daemon: physics row ``index``, its node bank and the transport knobs."""
 
-    def __init__(self, robots: Any, index: int, bank: Any, faults: Any, params: Any) -> None:
+    def __init__(
+        self, robots: Robots, index: int, bank: NodeBank, faults: FaultKnobs, params: RobotParams
+    ) -> None:
         self.robots = robots
         self.index = index
         self.bank = bank
@@ -63,17 +70,19 @@ class ControlTarget:
             "faults": dict(self.active_faults),
         }
 
-    def _set_params(self, new: Any) -> None:
+    def _set_params(self, new: RobotParams) -> None:
         try:
-            for section in ("friction", "robot"):
-                getattr(new, section).validate()
+            new.friction.validate()
+            new.robot.validate()
         except ParameterError as exc:
             raise ControlError(str(exc)) from exc
         self.robots.set_params(self.index, new)
         self.params = new
 
     def _friction(self, changes: dict[str, Any]) -> dict[str, Any]:
-        values = {k: tuple(v) if isinstance(v, list) else v for k, v in changes.items()}
+        values: dict[str, Any] = {
+            k: tuple(v) if isinstance(v, list) else v for k, v in changes.items()
+        }
         try:
             friction = dataclasses.replace(self.params.friction, **values)
         except (TypeError, ValueError) as exc:

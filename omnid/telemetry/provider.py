@@ -1,7 +1,8 @@
 """Plugs telemetry into ``omnid run``: its options, and the service built from them.
 
 Options: ``--allow-control``, ``--scenario FILE``, ``--robot NAME``, ``--no-telemetry``,
-``--zenoh-config FILE``, ``--zenoh-listen``, ``--zenoh-connect``.
+``--zenoh-config FILE``, ``--zenoh-listen``, ``--zenoh-connect``. Each has a default, so
+:meth:`TelemetryProvider.create` reads them from the namespace directly.
 """
 
 from __future__ import annotations
@@ -9,17 +10,20 @@ from __future__ import annotations
 import argparse
 import dataclasses
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from omnid.config import ConfigError
+from omnid.config import Config, ConfigError
 from omnid.telemetry.client import add_zenoh_args, robot_name, session_spec
 from omnid.telemetry.params import TelemetryParams
 from omnid.telemetry.scenario import ScenarioError, load_scenario
 from omnid.telemetry.service import TelemetryService, check_state_rate
 
+if TYPE_CHECKING:
+    from omnid.physics import RobotParams
+
 
 class TelemetryProvider:
-    """The :class:`~omnid.daemon.services.ServiceProvider` of the telemetry service."""
+    """The :class:`~omnid.daemon.service.ServiceProvider` of the telemetry service."""
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         """Add the telemetry options to the ``omnid run`` parser."""
@@ -45,21 +49,23 @@ class TelemetryProvider:
             help="open no zenoh session (a --scenario still runs)",
         )
 
-    def create(self, args: Any, config: Any, robot_params: Any) -> TelemetryService | None:
+    def create(
+        self, args: argparse.Namespace, config: Config, robot_params: RobotParams
+    ) -> TelemetryService | None:
         """The service, or None when telemetry is off and there is no scenario."""
         params: TelemetryParams = config.build(TelemetryParams)
         changes: dict[str, Any] = {"robot_name": robot_name(args, params)}
-        if getattr(args, "allow_control", None):
+        if args.allow_control:
             changes["allow_control"] = True
         params = dataclasses.replace(params, **changes)
         check_state_rate(params, float(robot_params.controller.rate_hz))
         scenario = None
-        if getattr(args, "scenario", None) is not None:
+        if args.scenario is not None:
             try:
                 scenario = load_scenario(args.scenario, type(robot_params.friction))
             except ScenarioError as exc:
                 raise ConfigError(str(exc), origin=str(args.scenario)) from exc
-        enabled = params.enabled and not getattr(args, "no_telemetry", False)
+        enabled = params.enabled and not args.no_telemetry
         if not enabled and scenario is None:
             return None
         spec = session_spec(args, params, daemon=True) if enabled else None

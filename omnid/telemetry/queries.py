@@ -9,24 +9,57 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import zenoh
 
-from omnid.telemetry.record import BINARY_ENCODING, JSON_ENCODING, encode_binary, encode_json
+from omnid.telemetry.record import (
+    BINARY_ENCODING,
+    JSON_ENCODING,
+    StateSnapshot,
+    encode_binary,
+    encode_json,
+)
 from omnid.telemetry.requests import ControlError
 
-if TYPE_CHECKING:
-    from omnid.telemetry.service import TelemetryService
-
 _JSON = zenoh.Encoding("application/json")
+
+
+class Answerer(Protocol):
+    """What the answers read: the telemetry service's public face (loop thread only)."""
+
+    @property
+    def prefix(self) -> str:
+        """``omnid/<robot>``."""
+
+    @property
+    def binary(self) -> bool:
+        """Whether state records use the binary encoding (else JSON)."""
+
+    def current_state(self) -> StateSnapshot:
+        """The latest state snapshot."""
+
+    def info(self) -> dict[str, Any]:
+        """The ``info`` answer."""
+
+    def control_state(self) -> dict[str, Any]:
+        """The ``params`` answer."""
+
+    def recent_events(self) -> list[dict[str, Any]]:
+        """The ``events`` answer."""
+
+    def all_counters(self) -> dict[str, dict[str, Any]]:
+        """The ``counters`` answer."""
+
+    def control(self, name: str, payload: Any, source: str = "zenoh") -> dict[str, Any]:
+        """Apply a control request; raises :class:`ControlError` when refused."""
 
 
 def _is_concrete(key: str) -> bool:
     return "*" not in key and "$" not in key
 
 
-def answer_query(service: TelemetryService, query: zenoh.Query) -> None:
+def answer_query(service: Answerer, query: zenoh.Query) -> None:
     """Reply to ``query``: control request or latest values of every intersecting key."""
     key = str(query.key_expr)
     control_prefix = f"{service.prefix}/control/"
@@ -42,31 +75,26 @@ def answer_query(service: TelemetryService, query: zenoh.Query) -> None:
                 query.reply(full, payload, encoding=encoding)
 
 
-def _readers(service: TelemetryService) -> dict[str, Callable[[], tuple[bytes | None, Any]]]:
+def _readers(service: Answerer) -> dict[str, Callable[[], tuple[bytes | None, Any]]]:
     def state() -> tuple[bytes | None, Any]:
-        snap = service.latest
-        if snap is None:
-            snap = service.latest = service.snapshot()
-        if service.params.encoding == "binary":
+        snap = service.current_state()
+        if service.binary:
             return encode_binary(snap), zenoh.Encoding(BINARY_ENCODING)
         return encode_json(snap), zenoh.Encoding(JSON_ENCODING)
 
     def as_json(produce: Callable[[], Any]) -> Callable[[], tuple[bytes | None, Any]]:
         return lambda: (json.dumps(produce()).encode(), _JSON)
 
-    target = service.target
     return {
         "state": state,
         "info": as_json(service.info),
-        "params": as_json(lambda: target.state() if target is not None else {}),
-        "events": as_json(lambda: list(service.events)),
-        "counters": as_json(
-            lambda: {"daemon": service._ctx.counters(), "telemetry": service.telemetry_counters()}
-        ),
+        "params": as_json(service.control_state),
+        "events": as_json(service.recent_events),
+        "counters": as_json(service.all_counters),
     }
 
 
-def _answer_control(service: TelemetryService, query: zenoh.Query, key: str, name: str) -> None:
+def _answer_control(service: Answerer, query: zenoh.Query, key: str, name: str) -> None:
     def refuse(message: str) -> None:
         query.reply_err(json.dumps({"error": message}).encode(), encoding=_JSON)
 

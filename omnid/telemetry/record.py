@@ -11,9 +11,12 @@ from __future__ import annotations
 import json
 import struct
 from collections.abc import Sequence
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 from omnid.protocol.frames import ErrorFlag, State
+
+if TYPE_CHECKING:
+    from omnid.physics import Robots
 
 SCHEMA = "omnid.state.v1"
 JSON_ENCODING = f"application/json;{SCHEMA}"
@@ -32,7 +35,6 @@ WHEEL_FLOAT_FIELDS = (
     "voltage_v",
     "temperature_c",
 )
-WHEEL_FIELDS = (*WHEEL_FLOAT_FIELDS, "encoder_count", "state", "errors")
 
 #: binary state code of a node whose state is not a protocol ``State``
 UNKNOWN_STATE_CODE = 255
@@ -61,7 +63,7 @@ class StateSnapshot(NamedTuple):
 
 
 def take_snapshot(
-    robots: Any, index: int, states: Sequence[str], errors: Sequence[int]
+    robots: Robots, index: int, states: Sequence[str], errors: Sequence[int]
 ) -> StateSnapshot:
     """Copy robot ``index``'s state out of the batched ``Robots`` arrays (a few microseconds)."""
     i = index

@@ -1,4 +1,4 @@
-"""The telemetry :class:`~omnid.daemon.services.Service`: state, events, queries and control.
+"""The telemetry :class:`~omnid.daemon.service.Service`: state, events, queries and control.
 
 On the loop, ``after_tick`` applies due scenario events and, at the state rate, copies a
 snapshot into a bounded queue; a thread encodes and puts it. zenoh callbacks only hand the
@@ -10,12 +10,13 @@ from __future__ import annotations
 import json
 import logging
 from collections import deque
-from typing import Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 import zenoh
 
 from omnid import __version__
-from omnid.daemon.services import ServiceStartError
+from omnid.daemon.service import ServiceContext, ServiceStartError
 from omnid.schema import ParameterError
 from omnid.telemetry.control import ControlTarget
 from omnid.telemetry.events import event_record
@@ -32,6 +33,9 @@ from omnid.telemetry.record import (
 from omnid.telemetry.requests import ControlError, ControlRequest, parse_request
 from omnid.telemetry.scenario import Scenario, ScenarioCursor
 from omnid.telemetry.session import SessionSpec, TelemetryConfigError, open_session
+
+if TYPE_CHECKING:
+    from omnid.physics import RobotParams
 
 log = logging.getLogger(__name__)
 
@@ -62,7 +66,7 @@ class TelemetryService:
         self,
         params: TelemetryParams,
         spec: SessionSpec | None,
-        robot_params: Any,
+        robot_params: RobotParams,
         scenario: Scenario | None = None,
         index: int = 0,
     ) -> None:
@@ -93,12 +97,19 @@ class TelemetryService:
         self._session: zenoh.Session | None = None
         self._state_pub: QueuedPublisher | None = None
         self._event_pub: QueuedPublisher | None = None
-        self._unsubscribe: Any = None
-        self._ctx: Any = None
+        self._unsubscribe: Callable[[], None] | None = None
+        self._ctx: ServiceContext | None = None
         self.target: ControlTarget | None = None
 
     # lifecycle ------------------------------------------------------------------------------
-    async def start(self, ctx: Any) -> None:
+    @property
+    def ctx(self) -> ServiceContext:
+        """The daemon's context; only between :meth:`start` and :meth:`close`."""
+        if self._ctx is None:
+            raise RuntimeError("telemetry service used before start()")
+        return self._ctx
+
+    async def start(self, ctx: ServiceContext) -> None:
         """Open the session; declare publishers, the liveliness token and the queryable."""
         self._ctx = ctx
         check_state_rate(self.params, float(self.robot_params.controller.rate_hz))
@@ -119,7 +130,7 @@ class TelemetryService:
 
     def _open_zenoh(self, spec: SessionSpec) -> None:
         self._session = session = open_session(spec)
-        binary = self.params.encoding == "binary"
+        binary = self.binary
         state = session.declare_publisher(
             f"{self.prefix}/state",
             encoding=zenoh.Encoding(BINARY_ENCODING if binary else JSON_ENCODING),
@@ -182,11 +193,22 @@ class TelemetryService:
 
     def snapshot(self) -> StateSnapshot:
         """The current state of the robot (physics arrays plus node states and flags)."""
-        bank = self._ctx.bank
-        by_node, flags = bank.states(), bank.errors()
+        ctx = self.ctx
+        by_node, flags = ctx.bank.states(), ctx.bank.errors()
         states = [by_node[n].name.lower() for n in (1, 2, 3)]
         errors = [flags[n] for n in (1, 2, 3)]
-        return take_snapshot(self._ctx.robots, self.index, states, errors)
+        return take_snapshot(ctx.robots, self.index, states, errors)
+
+    @property
+    def binary(self) -> bool:
+        """Whether state records use the binary encoding (else JSON)."""
+        return self.params.encoding == "binary"
+
+    def current_state(self) -> StateSnapshot:
+        """The latest published snapshot, or a fresh one before the first."""
+        if self.latest is None:
+            self.latest = self.snapshot()
+        return self.latest
 
     # events ---------------------------------------------------------------------------------
     def publish_event(self, record: dict[str, Any]) -> None:
@@ -209,7 +231,7 @@ class TelemetryService:
         change = self.target.apply(request)
         now = self._sim_time()
         self.counters["scenario_applied" if source == "scenario" else "control_applied"] += 1
-        log.warning("%s %s at t = %.6f s: %s", source, request.name, now, change)
+        log.info("%s %s at t = %.6f s: %s", source, request.name, now, change)
         record = {
             "t_s": now,
             "kind": "control",
@@ -229,7 +251,7 @@ class TelemetryService:
 
     def _refused(self, name: str, source: str, exc: Exception, counter: str) -> None:
         self.counters[counter] += 1
-        log.error("%s %s refused: %s", source, name, exc)
+        log.warning("%s %s refused: %s", source, name, exc)
         self.publish_event(
             {
                 "t_s": self._sim_time(),
@@ -259,7 +281,7 @@ class TelemetryService:
     def _on_query(self, query: zenoh.Query) -> None:
         """zenoh thread: hand the query to the loop; never touch the simulation here."""
         try:
-            self._ctx.loop.call_soon_threadsafe(self._answer, query)
+            self.ctx.loop.call_soon_threadsafe(self._answer, query)
         except RuntimeError:  # loop closed: shutting down
             query.reply_err(json.dumps({"error": "omnid is shutting down"}))
             query.drop()
@@ -285,7 +307,7 @@ class TelemetryService:
             "state_rate_hz": self.params.state_rate_hz,
             "encoding": self.params.encoding,
             "allow_control": self.params.allow_control,
-            "lockstep": bool(getattr(self._ctx, "lockstep", False)),
+            "lockstep": self._ctx is not None and self._ctx.lockstep,
             "scenario": None
             if self.scenario is None
             else {
@@ -294,6 +316,18 @@ class TelemetryService:
                 "remaining": self._cursor.remaining if self._cursor else 0,
             },
         }
+
+    def control_state(self) -> dict[str, Any]:
+        """What control has changed so far (the ``params`` answer); empty before start."""
+        return self.target.state() if self.target is not None else {}
+
+    def recent_events(self) -> list[dict[str, Any]]:
+        """The kept event history, oldest first."""
+        return list(self.events)
+
+    def all_counters(self) -> dict[str, dict[str, Any]]:
+        """The ``counters`` answer: the daemon's and the telemetry's own."""
+        return {"daemon": self.ctx.counters(), "telemetry": self.telemetry_counters()}
 
     def telemetry_counters(self) -> dict[str, int]:
         """Own counters plus the publisher threads' (sent, dropped)."""

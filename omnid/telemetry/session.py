@@ -9,12 +9,11 @@ from pathlib import Path
 
 import zenoh
 
+from omnid.errors import OperationError
 from omnid.telemetry.params import TelemetryParams, split_endpoints
 
-DEFAULT_ENDPOINT = "tcp/127.0.0.1:7448"
 
-
-class TelemetryConfigError(ValueError):
+class TelemetryConfigError(OperationError, ValueError):
     """The zenoh session cannot be configured (bad file, bad endpoint)."""
 
 

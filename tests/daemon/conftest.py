@@ -10,8 +10,6 @@ import can
 import can.interfaces.virtual as virtual
 import pytest
 
-from omnid.config import sections
-
 _ids = itertools.count()
 
 
@@ -30,17 +28,6 @@ def no_bus_left_open() -> Iterator[None]:
     readers = [t for t in threading.enumerate() if t.name == "omnid-can-rx"]
     assert not leaked, f"test left virtual buses open: {leaked}"
     assert not readers, "test left a daemon reader thread running"
-
-
-@pytest.fixture(autouse=True)
-def physics_sections(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Make sure the physics dataclasses are config sections (until physics registers them)."""
-    from omnid.physics import PHYSICS_SECTIONS
-
-    registered = {cls for _, cls in sections.SECTIONS}
-    missing = [(s, c) for s, c in PHYSICS_SECTIONS if c not in registered]
-    if missing:
-        monkeypatch.setattr(sections, "SECTIONS", missing + list(sections.SECTIONS))
 
 
 @pytest.fixture

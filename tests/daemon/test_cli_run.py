@@ -11,16 +11,8 @@ import time
 import pytest
 
 from omnid.cli import main
-from omnid.config import sections
 
 START_TIMEOUT_S = 120.0  # imports and the physics JIT on a loaded machine
-
-
-def physics_registered() -> bool:
-    from omnid.physics import PHYSICS_SECTIONS
-
-    registered = {cls for _, cls in sections.SECTIONS}
-    return all(cls in registered for _, cls in PHYSICS_SECTIONS)
 
 
 def start(args: list[str]) -> subprocess.Popen[str]:
@@ -50,7 +42,6 @@ def wait_for_line(proc: subprocess.Popen[str], needle: str) -> list[str]:
     raise AssertionError(f"no {needle!r} in output: {''.join(lines)}")
 
 
-@pytest.mark.skipif(not physics_registered(), reason="physics sections not registered yet")
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_signal_stops_gracefully_within_1_s(sig: signal.Signals) -> None:
     proc = start(["--interface", "virtual", "--channel", "cli-test"])

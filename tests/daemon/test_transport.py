@@ -11,8 +11,8 @@ import can
 import pytest
 from can.interfaces.virtual import VirtualBus
 
+from omnid.daemon.faults import FaultKnobs
 from omnid.daemon.params import DaemonParams
-from omnid.daemon.services import FaultKnobs
 from omnid.daemon.stats import Counters
 from omnid.daemon.transport import (
     BusAttachError,

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from omnid.daemon.services import DaemonEvent
+from omnid.daemon.events import DaemonEvent
 from omnid.nodes.bank import FirmwareEvent
 from omnid.telemetry.events import event_record
 from omnid.telemetry.params import TelemetryParams

@@ -1,0 +1,100 @@
+"""The service seam: what a service plugged into the daemon sees, and how ``omnid run`` finds it.
+
+A :class:`Service` is started once the bus is attached and closed, in reverse order, at
+shutdown. ``after_tick`` runs on the control loop after every advance of time: it must be cheap
+and must never block (hand heavy work to a thread or a bounded queue). A provider module listed
+in :data:`PROVIDER_MODULES` adds a service's options to ``omnid run`` and builds it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import importlib
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
+
+from omnid.daemon.events import EventSink
+from omnid.daemon.faults import FaultKnobs
+from omnid.errors import OperationError
+
+if TYPE_CHECKING:
+    from omnid.config import Config
+    from omnid.nodes import NodeBank
+    from omnid.physics import RobotParams, Robots
+
+log = logging.getLogger(__name__)
+
+
+class ServiceStartError(OperationError, RuntimeError):
+    """A service cannot start (e.g. its port is taken): ``omnid run`` prints it and exits 1."""
+
+
+@dataclass
+class ServiceContext:
+    """What a service may use. ``robots`` and ``bank`` are live: read them in ``after_tick``."""
+
+    loop: asyncio.AbstractEventLoop
+    config: Config | None  #: the loaded config, None when the setup was built directly
+    robots: Robots
+    bank: NodeBank
+    events: EventSink
+    faults: FaultKnobs
+    counters: Callable[[], dict[str, float]]  #: snapshot of the daemon's counters
+    lockstep: bool
+
+
+@runtime_checkable
+class Service(Protocol):
+    """A component plugged into the daemon (see module doc)."""
+
+    name: str
+
+    async def start(self, ctx: ServiceContext) -> None:
+        """Open resources; called once after the bus is attached."""
+
+    def after_tick(self, t_s: float) -> None:
+        """Called after each advance of simulation time to ``t_s``; cheap, non-blocking."""
+
+    async def close(self) -> None:
+        """Release resources; bounded by the daemon's shutdown timeout."""
+
+
+class ServiceProvider(Protocol):
+    """Adds a service's options to ``omnid run`` and builds the service from them.
+
+    A provider module listed in :data:`PROVIDER_MODULES` exposes one as ``PROVIDER``.
+    """
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        """Add options to the ``omnid run`` parser; every option gets a default."""
+
+    def create(
+        self, args: argparse.Namespace, config: Config, robot_params: RobotParams
+    ) -> Service | None:
+        """The service for these options and config, or None when it is switched off.
+
+        May raise ``ParameterError`` or ``omnid.config.ConfigError`` (exit code 2).
+        """
+
+
+#: Modules whose ``PROVIDER`` plugs a service into ``omnid run``; a missing module is skipped.
+PROVIDER_MODULES: tuple[str, ...] = ("omnid.telemetry.provider",)
+
+
+def load_providers(modules: tuple[str, ...] = PROVIDER_MODULES) -> list[ServiceProvider]:
+    """Import the provider modules that exist (an error inside one propagates)."""
+    out: list[ServiceProvider] = []
+    for name in modules:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name != name:
+                raise
+            log.debug("service provider %s not installed", name)
+            continue
+        provider: ServiceProvider = module.PROVIDER
+        out.append(provider)
+    return out
