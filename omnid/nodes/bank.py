@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from collections import Counter, deque
-from typing import Any, NamedTuple
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, NamedTuple
 
 from omnid.nodes.drive_view import WHEELS, DriveView
 from omnid.nodes.firmware_params import FirmwareParams
@@ -14,6 +15,7 @@ from omnid.protocol.frames import (
     Command,
     CommandAll,
     ErrorCode,
+    Feedback,
     FrameKind,
     Heartbeat,
     Op,
@@ -26,7 +28,13 @@ from omnid.protocol.frames import (
 )
 from omnid.schema import ParameterError
 
+if TYPE_CHECKING:
+    from omnid.physics.params import ControllerParams
+    from omnid.protocol.codec import Protocol
+
 NODE_NUMBERS = tuple(range(1, WHEELS + 1))
+#: Frames a node sends.
+NodeFrame = Feedback | Status | Heartbeat | Response
 
 
 class FirmwareEvent(NamedTuple):
@@ -47,10 +55,10 @@ class NodeBank:
 
     def __init__(
         self,
-        protocol: Any,
+        protocol: Protocol,
         view: DriveView,
         firmware_params: FirmwareParams,
-        controller_params: object,
+        controller_params: ControllerParams,
         *,
         max_events: int = 1024,
     ) -> None:
@@ -68,7 +76,10 @@ class NodeBank:
         self._tx_feedback = self._supports[FrameKind.FEEDBACK]
         self._tx_status = self._supports[FrameKind.STATUS]
         self._tx_heartbeat = self._supports[FrameKind.HEARTBEAT]
-        self._modulus = _counter_moduli(protocol)
+        self._modulus = {
+            kind: protocol.counter_modulus(kind) or DEFAULT_COUNTER_MODULUS
+            for kind in (FrameKind.COMMAND, FrameKind.COMMAND_ALL)
+        }
         self.booted = False
         self.now_s = 0.0
 
@@ -102,7 +113,7 @@ class NodeBank:
         return {n: node.errors() for n, node in self.nodes.items()}
 
     # output -------------------------------------------------------------------------------
-    def _encode(self, frames: list[Any], out: list[CanFrame], counter: str) -> None:
+    def _encode(self, frames: Sequence[NodeFrame], out: list[CanFrame], counter: str) -> None:
         if not frames:
             return
         encode = self.protocol.encode
@@ -113,7 +124,7 @@ class NodeBank:
                 sent += 1
             except ValueError as exc:  # a value the protocol cannot carry: count, never raise
                 self._counts["encode_errors"] += 1
-                self._emit(self.now_s, getattr(typed, "node", 0), "flag", f"encode: {exc}")
+                self._emit(self.now_s, typed.node, "flag", f"encode: {exc}")
         self._counts[counter] += sent
 
     def boot(self, t_s: float) -> list[CanFrame]:
@@ -186,8 +197,7 @@ class NodeBank:
         except Exception:  # the codec promises not to raise; never let a frame crash us
             self._counts["decode_errors"] += 1
             return []
-        kind = type(decoded)
-        if kind is Command:
+        if isinstance(decoded, Command):
             self._command(
                 decoded.node,
                 t_s,
@@ -196,18 +206,18 @@ class NodeBank:
                 decoded.counter,
                 self._modulus[FrameKind.COMMAND],
             )
-        elif kind is CommandAll:
+        elif isinstance(decoded, CommandAll):
             self._counts["rx_command_all"] += 1
             modulus = self._modulus[FrameKind.COMMAND_ALL]
             for n, rpm in zip(NODE_NUMBERS, decoded.target_motor_rpm, strict=True):
                 self._command(
                     n, t_s, rpm, decoded.mode, decoded.counter, modulus, "rx_command_all_node"
                 )
-        elif kind is Request:
+        elif isinstance(decoded, Request):
             return self._request(decoded, t_s)
-        elif kind is Rejected:
+        elif isinstance(decoded, Rejected):
             return self._rejected(decoded, t_s)
-        elif kind is Sync:
+        elif isinstance(decoded, Sync):
             self._counts["rx_sync"] += 1
         else:  # a node -> host frame from someone else on the bus
             self._counts["rx_node_to_host"] += 1
@@ -308,26 +318,12 @@ class NodeBank:
         return self.nodes[node]
 
 
-def _check_rates(firmware: FirmwareParams, controller: object) -> None:
+def _check_rates(firmware: FirmwareParams, controller: ControllerParams) -> None:
     """The firmware runs once per controller period: no frame can be faster than that."""
-    rate_hz = getattr(controller, "rate_hz", None)
-    if rate_hz and firmware.feedback_period_s * rate_hz < 1.0 - 1e-9:
+    rate_hz = controller.rate_hz
+    if firmware.feedback_period_s * rate_hz < 1.0 - 1e-9:
         raise ParameterError(
             "controller.feedback_period_s",
             firmware.feedback_period_s,
             f">= the controller period 1 / controller.rate_hz = {1 / rate_hz:g} s",
         )
-
-
-def _counter_moduli(protocol: Any) -> dict[FrameKind, int]:
-    """Rolling-counter modulus of Command and CommandAll (256 for a uint8 counter)."""
-    moduli = {
-        FrameKind.COMMAND: DEFAULT_COUNTER_MODULUS,
-        FrameKind.COMMAND_ALL: DEFAULT_COUNTER_MODULUS,
-    }
-    for entry in getattr(protocol, "entries", ()):
-        if entry.kind in moduli:
-            for f in entry.fields:
-                if f.attr == "counter":
-                    moduli[entry.kind] = int(f.raw_hi - f.raw_lo) + 1
-    return moduli

@@ -7,7 +7,10 @@ them; it never advances the physics.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from omnid.physics import Robots
 
 WHEELS = 3
 
@@ -15,7 +18,7 @@ WHEELS = 3
 class DriveView:
     """Read/write access to the drive arrays of robot ``index`` of ``robots``."""
 
-    def __init__(self, robots: Any, index: int = 0) -> None:
+    def __init__(self, robots: Robots, index: int = 0) -> None:
         count = int(robots.target_motor_radps.shape[0])
         if not 0 <= index < count:
             raise IndexError(f"robot index {index} outside the batch of {count}")
@@ -33,11 +36,11 @@ class DriveView:
         self.robots.target_motor_radps[self.index, wheel] = value
 
     def set_mode(self, wheel: int, mode: int) -> None:
-        """Physics drive mode: 0 free-wheel, 1 speed control, 2 brake."""
+        """Physics bridge mode: ``omnid.physics.MODE_FREE``, ``MODE_SPEED`` or ``MODE_BRAKE``."""
         self.robots.mode[self.index, wheel] = mode
 
     def mode(self, wheel: int) -> int:
-        """The physics drive mode of ``wheel``."""
+        """The physics bridge mode of ``wheel`` (``omnid.physics.MODE_*``)."""
         return int(self.robots.mode[self.index, wheel])
 
     def target_motor_radps(self, wheel: int) -> float:

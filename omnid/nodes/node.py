@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING
 
 from omnid.nodes.drive_view import DriveView
 from omnid.nodes.firmware_params import FirmwareParams
@@ -19,8 +19,12 @@ from omnid.nodes.parameter_table import (
     replaced,
 )
 from omnid.nodes.state import LATCHED_FLAGS, ErrorFlag, NodeEvent, NodeState, next_state
+from omnid.physics import MODE_BRAKE, MODE_FREE, MODE_SPEED
 from omnid.protocol.fastpath import frame_builder
 from omnid.protocol.frames import ErrorCode, Feedback, Mode, Op
+
+if TYPE_CHECKING:
+    from omnid.physics.params import ControllerParams
 
 #: Tolerance of deadline comparisons, s (simulation times are sums of float periods).
 EPS_S = 1e-9
@@ -32,7 +36,12 @@ DEFAULT_COUNTER_MODULUS = 256
 #: (t_s, node, kind, detail) -> None
 EventSink = Callable[[float, int, str, str], None]
 
-_VALID_MODES = frozenset(int(m) for m in Mode)
+#: Command mode on the wire -> bridge mode of the physics (two numberings, kept apart).
+BRIDGE_MODE: dict[int, int] = {
+    int(Mode.DISABLE): MODE_FREE,
+    int(Mode.SPEED): MODE_SPEED,
+    int(Mode.BRAKE): MODE_BRAKE,
+}
 _new_feedback = frame_builder(Feedback)  # positional, skips the frozen __init__ (every tick)
 
 
@@ -68,7 +77,7 @@ class Node:
         number: int,
         view: DriveView,
         firmware: FirmwareParams,
-        controller: Any,
+        controller: ControllerParams,
         emit: EventSink,
     ) -> None:
         self.number = number
@@ -122,10 +131,10 @@ class Node:
         """Write the set point the state allows: only ENABLED drives; else free-wheel."""
         w, view = self.wheel, self.view
         if self.state is NodeState.ENABLED:
-            view.set_mode(w, self.mode)
+            view.set_mode(w, BRIDGE_MODE[self.mode])
             view.set_target_motor_radps(w, self.target_radps if self.mode == Mode.SPEED else 0.0)
         else:
-            view.set_mode(w, int(Mode.DISABLE))
+            view.set_mode(w, MODE_FREE)
             view.set_target_motor_radps(w, 0.0)
 
     # commands -----------------------------------------------------------------------------
@@ -139,7 +148,7 @@ class Node:
     ) -> str | None:
         """Apply a set point; returns None, ``"counter_gap"`` or the reason it was refused."""
         self.now_s = t_s
-        if mode not in _VALID_MODES:
+        if mode not in BRIDGE_MODE:
             self.flag_bad(t_s, f"command mode {mode} unknown")
             return "command_bad_mode"
         radps = float(target_rpm) * RPM_TO_RADPS
@@ -270,12 +279,12 @@ class Node:
         if name.endswith("_s") and math.isfinite(value):
             value = round(value * 1e6) / 1e6
         new = replaced(self.firmware, name, value)
-        rate_hz = getattr(self.controller, "rate_hz", None)
-        if name == "feedback_period_s" and rate_hz and value * rate_hz < 1.0 - 1e-9:
+        rate_hz = self.controller.rate_hz
+        if name == "feedback_period_s" and value * rate_hz < 1.0 - 1e-9:
             raise ParameterWriteError(
                 ErrorCode.OUT_OF_RANGE, f"feedback period below the controller period 1/{rate_hz}"
             )
-        self.firmware = new  # type: ignore[assignment]
+        self.firmware = new
         if name == "feedback_period_s":
             self.feedback_due = Deadline(value, self.now_s)
         elif name == "status_period_s":

@@ -1,4 +1,4 @@
-"""The parameter index table served over Request/Response (issue 3).
+"""The parameter index table served over Request/Response.
 
 Writable entries change a field of the node's own copy of a parameter dataclass; the new
 dataclass is validated with the same rules as the config file (``validate()``), so a value
@@ -11,7 +11,7 @@ import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol, TypeVar
 
 from omnid.errors import OmnidError
 from omnid.protocol.frames import ErrorCode
@@ -95,7 +95,14 @@ def _table() -> dict[int, ParamEntry]:
 PARAMETERS: dict[int, ParamEntry] = _table()
 
 
-def replaced(params: object, name: str, value: float) -> object:
+class _Validated(Protocol):
+    def validate(self) -> None: ...
+
+
+_P = TypeVar("_P", bound=_Validated)
+
+
+def replaced(params: _P, name: str, value: float) -> _P:
     """``params`` with field ``name`` set to ``value``, validated like a config value.
 
     Raises :class:`ParameterWriteError` (out of range) when the value is not finite or the
@@ -105,7 +112,7 @@ def replaced(params: object, name: str, value: float) -> object:
         raise ParameterWriteError(ErrorCode.OUT_OF_RANGE, f"{name} = {value}: not finite")
     new = dataclasses.replace(params, **{name: value})  # type: ignore[type-var]
     try:
-        new.validate()  # type: ignore[attr-defined]
+        new.validate()
     except ValueError as exc:
         raise ParameterWriteError(ErrorCode.OUT_OF_RANGE, str(exc)) from exc
     return new

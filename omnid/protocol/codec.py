@@ -139,6 +139,17 @@ class Protocol:
                 return e.frame_id
         raise ProtocolError(f"no {kind.value} message for node {node} in {self.name}")
 
+    def counter_modulus(self, kind: FrameKind) -> int | None:
+        """Modulus of the rolling ``counter`` of ``kind`` (256 for a uint8 signal); None when
+        the protocol has no such kind or maps no counter for it."""
+        for e in self.entries:
+            if e.kind is kind:
+                for f in e.fields:
+                    if f.attr == "counter":
+                        return int(f.raw_hi - f.raw_lo) + 1
+                return None
+        return None
+
     def describe(self) -> str:
         """One line for logs: name, messages, ID offset."""
         kinds = ", ".join(k.value for k in FrameKind if k in self.kinds)

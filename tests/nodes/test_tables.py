@@ -6,9 +6,13 @@ The rig runs the firmware with feedback and status every 50 ms and the heartbeat
 
 from __future__ import annotations
 
+import pytest
 from nodes_rig import RX, STATUS_REST, TX, Rig, with_firmware
 
 from omnid.nodes import NodeState
+from omnid.nodes import node as node_module
+from omnid.physics import MODE_BRAKE, MODE_FREE, MODE_SPEED
+from omnid.protocol import Mode
 
 H = bytes.fromhex
 ZERO8 = bytes(8)
@@ -289,3 +293,18 @@ def test_command_all_and_command_share_the_node_counter(rig: Rig) -> None:
         H("02 00 00 00 c0 5d 19 08"),
         H("02 00 00 00 c0 5d 19 07"),
     ]
+
+
+def test_wire_modes_are_translated_to_physics_bridge_modes(
+    rig: Rig, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    assert node_module.BRIDGE_MODE == {
+        Mode.DISABLE: MODE_FREE,
+        Mode.SPEED: MODE_SPEED,
+        Mode.BRAKE: MODE_BRAKE,
+    }
+    # a physics numbering that differs from the wire's still gets the translated value
+    monkeypatch.setitem(node_module.BRIDGE_MODE, int(Mode.BRAKE), 7)
+    rig.send(0.01, 0x202, H("00 00 00 00 02 00 00 00"))  # node 2: mode 2 brake
+    rig.run_until(0.02)
+    assert int(rig.robots.mode[0, 1]) == 7

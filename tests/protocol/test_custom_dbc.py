@@ -3,6 +3,7 @@ in one frame, other scalings and units, optional roles left out. Bytes worked ou
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
@@ -15,9 +16,12 @@ from omnid.protocol import (
     Heartbeat,
     Protocol,
     ProtocolError,
+    ProtocolParams,
     Rejected,
     RejectReason,
     Status,
+    default_dbc_text,
+    load_default_protocol,
 )
 
 RAD_S_TO_RPM = 60 / (2 * math.pi)
@@ -72,6 +76,19 @@ def test_encoder_count_wraps_at_the_24_bit_width(acme: Protocol) -> None:
 
 def test_4_bit_counter_wraps_at_16(acme: Protocol) -> None:
     assert acme.encode(CommandAll((0.0, 0.0, 0.0), 1, 17)).data[6] == 0x11
+
+
+def test_counter_modulus_is_the_signal_range(acme: Protocol) -> None:
+    default = load_default_protocol()
+    assert default.counter_modulus(FrameKind.COMMAND) == 256
+    assert default.counter_modulus(FrameKind.SYNC) == 256
+    assert default.counter_modulus(FrameKind.FEEDBACK) is None  # a kind without counter
+    assert acme.counter_modulus(FrameKind.COMMAND_ALL) == 16
+    assert acme.counter_modulus(FrameKind.COMMAND) is None  # a kind not in the protocol
+    no_counter = Protocol.from_params(
+        dataclasses.replace(ProtocolParams(), command_counter=""), default_dbc_text(), "x"
+    )
+    assert no_counter.counter_modulus(FrameKind.COMMAND) is None
 
 
 def test_saturation_uses_the_custom_range(acme: Protocol) -> None:
