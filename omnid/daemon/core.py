@@ -28,7 +28,7 @@ from omnid.daemon.events import DaemonEvent, EventSink
 from omnid.daemon.faults import FaultKnobs
 from omnid.daemon.params import BusParams, DaemonParams
 from omnid.daemon.service import Service, ServiceContext
-from omnid.daemon.stats import Counters, JitterStats, RateLimiter
+from omnid.daemon.stats import Counters, JitterStats, LateTicks
 from omnid.daemon.transport import BusSpec, BusTransport
 from omnid.nodes import DriveView, FirmwareParams, NodeBank
 from omnid.physics import RobotParams, Robots
@@ -127,7 +127,7 @@ class Daemon:
         self.services = list(setup.services)
         self._loop: asyncio.AbstractEventLoop | None = None
         self._ready = False
-        self._overrun_log = RateLimiter(p.overrun_log_interval_s)
+        self._late = LateTicks(p.overrun_log_interval_s)
         self._wall_start_s = 0.0
         self._deadline_s = 0.0
         self._tick_handle: asyncio.TimerHandle | None = None
@@ -148,6 +148,7 @@ class Daemon:
         self._warm_up()
         set_realtime_priority(self.params.rt_priority)
         self._wall_start_s = loop.time()
+        self._late.restart(self._wall_start_s)
         async with contextlib.AsyncExitStack() as stack:
             await self.transport.attach()
             stack.push_async_callback(self._bounded, "bus", self.transport.aclose)
@@ -279,7 +280,7 @@ class Daemon:
             self.transport.poll()  # frames received since the last tick, before it uses them
             if behind > 0:
                 catchup = self.params.max_catchup_ticks
-                self._overrun(behind, now, catchup)
+                self._overrun(behind, now, now - deadline, catchup)
                 deadline += behind * period
                 self.robots.tick(1 + min(behind, catchup))
             else:
@@ -303,22 +304,33 @@ class Daemon:
             if not waiter.done():
                 waiter.set_result(None)
 
-    def _overrun(self, behind: int, now: float, catchup: int) -> None:
+    def _overrun(self, behind: int, now: float, late_s: float, catchup: int) -> None:
         c = self.counters
         c.inc("overruns")
         c.inc("missed_ticks", behind)
         if behind > catchup:
             c.inc("slipped_ticks", behind - catchup)
-        if self._overrun_log.ready(now):
-            log.warning(
-                "control loop %d tick(s) late (%.2f ms); skipped to the next deadline "
-                "(%d overruns so far, %d warnings suppressed)",
-                behind,
-                behind * self.wall_tick_s * 1e3,
-                c.get("overruns"),
-                self._overrun_log.suppressed,
-            )
-            self.events.emit(DaemonEvent(self.robots.t_s, "overrun", {"missed_ticks": behind}))
+        if self._late.add(now, late_s, behind):
+            self._warn_late(now)
+
+    def _warn_late(self, now: float) -> None:
+        """One summary line of the late wake-ups since the last one, naming the remedies."""
+        late, missed, worst_s, span_s = self._late.take(now)
+        log.warning(
+            "control loop behind real time: %d late wake-up(s), %d tick(s) missed in the last "
+            "%.1f s, worst %.2f ms late (%d overruns in all; at most one such line per %g s). "
+            "This machine cannot tick %g times per wall second: try --time-scale 0.5 (slow "
+            "motion), a quieter machine, or --lockstep (time advances on Sync frames only)",
+            late,
+            missed,
+            span_s,
+            worst_s * 1e3,
+            self.counters.get("overruns"),
+            self._late.interval_s,
+            self.rate_hz * self.params.time_scale,
+        )
+        detail = {"late_wakeups": late, "missed_ticks": missed, "worst_late_ms": worst_s * 1e3}
+        self.events.emit(DaemonEvent(self.robots.t_s, "overrun", detail))
 
     async def _lockstep_idle(self, stop: asyncio.Event) -> None:
         """Lockstep: time moves in :meth:`_on_frame`; this task only feeds the watchdog."""

@@ -87,3 +87,39 @@ class RateLimiter:
             return True
         self.suppressed += 1
         return False
+
+
+class LateTicks:
+    """Late control wake-ups summed over a reporting window: one warning line per interval.
+
+    :meth:`add` records one late wake-up and says whether a summary is due: at the first one,
+    then at the first one ``interval_s`` or more after the last summary. :meth:`take` returns
+    the window's figures and starts the next window.
+    """
+
+    def __init__(self, interval_s: float, start_s: float = 0.0) -> None:
+        self.interval_s = interval_s
+        self._limit = RateLimiter(interval_s)
+        self._window_start_s = start_s
+        self._overruns = 0
+        self._missed = 0
+        self._worst_s = 0.0
+
+    def restart(self, start_s: float) -> None:
+        """Begin the first window at ``start_s`` (the daemon's start)."""
+        self._window_start_s = start_s
+
+    def add(self, now_s: float, late_s: float, missed: int) -> bool:
+        """Record a wake-up ``late_s`` late that missed ``missed`` ticks; True: summary due."""
+        self._overruns += 1
+        self._missed += missed
+        self._worst_s = max(self._worst_s, late_s)
+        return self._limit.ready(now_s)
+
+    def take(self, now_s: float) -> tuple[int, int, float, float]:
+        """``(late wake-ups, missed ticks, worst lateness s, window length s)``; resets."""
+        out = (self._overruns, self._missed, self._worst_s, now_s - self._window_start_s)
+        self._window_start_s = now_s
+        self._overruns = self._missed = 0
+        self._worst_s = 0.0
+        return out

@@ -1,0 +1,108 @@
+"""The overrun warning: at most one summary line per ``daemon.overrun_log_interval_s``."""
+
+from __future__ import annotations
+
+import logging
+import re
+import time
+from typing import Any
+
+import can
+import pytest
+from daemon_harness import RunningDaemon, collect, make_setup
+
+from omnid.daemon.core import Daemon
+from omnid.daemon.events import DaemonEvent
+from omnid.daemon.stats import LateTicks
+
+LINE = re.compile(
+    r"control loop behind real time: (\d+) late wake-up\(s\), (\d+) tick\(s\) missed in the "
+    r"last ([\d.]+) s, worst ([\d.]+) ms late \((\d+) overruns in all; at most one such line "
+    r"per ([\d.]+) s\)"
+)
+
+
+def warnings_of(caplog: pytest.LogCaptureFixture) -> list[str]:
+    return [
+        r.getMessage()
+        for r in caplog.records
+        if r.name == "omnid.daemon" and r.levelno == logging.WARNING
+    ]
+
+
+def test_late_ticks_sums_a_window_and_limits_the_summaries() -> None:
+    late = LateTicks(10.0, start_s=0.0)
+    assert late.add(2.0, 0.004, 3)  # the first one is reported at once
+    assert late.take(2.0) == (1, 3, 0.004, 2.0)
+    assert not late.add(5.0, 0.002, 2)
+    assert not late.add(9.0, 0.009, 9)
+    assert late.add(12.5, 0.001, 1)
+    assert late.take(12.5) == (3, 12, 0.009, 10.5)
+    assert late.take(13.0) == (0, 0, 0.0, 0.5)
+
+
+def test_64_overruns_in_11_s_give_two_summary_lines(
+    channel: str, caplog: pytest.LogCaptureFixture
+) -> None:
+    """The reported case, on a controlled clock: 64 late wake-ups over 11 s, interval 10 s."""
+    daemon = Daemon(make_setup(channel, ["daemon.overrun_log_interval_s=10"]))
+    events: list[Any] = []
+    daemon.events.subscribe(events.append)
+    times = [i * 11.0 / 63 for i in range(64)]
+    for i, now in enumerate(times):
+        late_s = 0.0011 + (0.006 if i == 40 else 0.0)  # one bad stall of 7.1 ms
+        daemon._overrun(1 + (i == 40) * 6, now, late_s, catchup=5)
+    lines = warnings_of(caplog)
+    assert len(lines) == 2, lines
+    first, second = (LINE.match(line) for line in lines)
+    assert first is not None and second is not None, lines
+    assert first.group(1, 2, 5, 6) == ("1", "1", "1", "10")
+    in_second = [t for t in times if 0.0 < t <= 10.0 + 11.0 / 63]
+    assert int(second.group(1)) == len(in_second)  # every late wake-up after the first line
+    assert int(second.group(2)) == len(in_second) + 6  # the bad one missed 7 ticks
+    assert float(second.group(3)) == pytest.approx(in_second[-1], abs=0.05)
+    assert float(second.group(4)) == pytest.approx(7.1, abs=0.01)  # worst lateness, ms
+    assert int(second.group(5)) == len(in_second) + 1
+    for line in lines:
+        assert "--time-scale 0.5" in line and "quieter machine" in line and "--lockstep" in line
+        assert "1000 times per wall second" in line
+    overruns = [e for e in events if isinstance(e, DaemonEvent) and e.kind == "overrun"]
+    assert [e.detail["late_wakeups"] for e in overruns] == [1, len(in_second)]
+    assert daemon.counters.get("overruns") == 64
+
+
+class Stalls:
+    """A service that blocks the loop for ``stall_s`` every ``every_s`` (overruns on purpose)."""
+
+    name = "stalls"
+
+    def __init__(self, every_s: float, stall_s: float) -> None:
+        self.every_s, self.stall_s, self.next_s, self.count = every_s, stall_s, 0.1, 0
+
+    async def start(self, ctx: Any) -> None:
+        self.ctx = ctx
+
+    def after_tick(self, t_s: float) -> None:
+        if t_s >= self.next_s:
+            self.next_s += self.every_s
+            self.count += 1
+            time.sleep(self.stall_s)
+
+    async def close(self) -> None:
+        pass
+
+
+def test_repeated_overruns_in_a_real_run_log_one_line(
+    channel: str, host: can.BusABC, caplog: pytest.LogCaptureFixture
+) -> None:
+    stalls = Stalls(every_s=0.1, stall_s=0.004)
+    setup = make_setup(channel, ["daemon.overrun_log_interval_s=30"], services=[stalls])
+    with RunningDaemon(setup):
+        collect(host, 1.2)
+    counters = stalls.ctx.counters()
+    assert stalls.count >= 8 and counters["overruns"] >= stalls.count
+    lines = warnings_of(caplog)
+    assert len(lines) == 1, lines  # the first overrun; the rest wait for the next interval
+    match = LINE.match(lines[0])
+    assert match is not None, lines[0]
+    assert int(match.group(1)) == 1 and float(match.group(4)) >= 1.0  # >= one 1 ms period
