@@ -3,6 +3,10 @@
 A role value is ``"Message.Signal"``. Per-node roles put ``{n}`` (1..3) in the message name
 (``MC{n}_Feedback.Current``); the all-in-one command puts it in the signal name
 (``MC_CommandAll.TargetSpeed{n}``). An empty string omits an optional role. Pure module.
+
+Each role is described once, as a field of :class:`ProtocolParams`: its default is the omnid.dbc
+message of its kind (:data:`~omnid.protocol.frames.MESSAGE_KINDS`) plus a signal name, and its
+value type comes from the typed frame; :data:`ROLES` is derived from those fields.
 """
 
 from __future__ import annotations
@@ -62,7 +66,8 @@ UNIT_FACTORS: dict[str, dict[str, float]] = {
 }
 
 #: Metadata key of a :class:`ProtocolParams` field holding its :class:`_RoleSpec`.
-ROLE = "role"
+_ROLE_KEY = "role"
+# short kind names for the role fields below (deleted after ROLES is built)
 C, CA, FB, ST = FrameKind.COMMAND, FrameKind.COMMAND_ALL, FrameKind.FEEDBACK, FrameKind.STATUS
 RQ, RS, HB, SY = FrameKind.REQUEST, FrameKind.RESPONSE, FrameKind.HEARTBEAT, FrameKind.SYNC
 
@@ -84,7 +89,7 @@ def _role(
     default = f"{message}.{signal}" if signal else message
     meta = {
         **param(default, unit="-", doc=doc).metadata,
-        ROLE: _RoleSpec(kind, attr, unit, wraps, required),
+        _ROLE_KEY: _RoleSpec(kind, attr, unit, wraps, required),
     }
     return dataclasses.field(default=default, metadata=meta)
 
@@ -170,7 +175,7 @@ def _derive_roles() -> tuple[Role, ...]:
     """The roles of the :class:`ProtocolParams` fields; value type from the typed frame."""
     roles = []
     for f in dataclasses.fields(ProtocolParams):
-        spec = f.metadata.get(ROLE)
+        spec = f.metadata.get(_ROLE_KEY)
         if spec is None:
             continue
         hint = typing.get_type_hints(MESSAGE_KINDS[spec.kind].frame_class)[spec.attr]
