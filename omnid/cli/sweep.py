@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import shlex
 import sys
 from pathlib import Path
 from typing import Any
@@ -104,15 +105,27 @@ def run(args: argparse.Namespace) -> int:
         if len(keys) > 2:
             print("no sweep.png: a plot is drawn when one or two keys vary", file=sys.stderr)
         return 0
-    return _plot(csv_path, out / "sweep.png")
+    return _plot(csv_path, out / "sweep.png", _command_line(args))
 
 
-def _plot(csv_path: Path, png: Path) -> int:
+def _command_line(args: argparse.Namespace) -> str:
+    """The sweep's command line (without --out), for the figure's title."""
+    words = ["omnid", "sweep", "--preset", args.preset]
+    for name in args.config:
+        words += ["--config", str(name)]
+    for item in args.set:
+        words += ["--set", item]
+    words += ["--command", args.command, "--duration", f"{args.duration:g}"]
+    words += ["--sample-period", f"{args.sample_period:g}"]
+    return shlex.join(words)
+
+
+def _plot(csv_path: Path, png: Path, title: str) -> int:
     from omnid.offline.sweep_csv import read_sweep_csv
 
     keys, columns = read_sweep_csv(csv_path)
     try:
-        sweep_figure(keys, columns, [m for m in METRIC_COLUMNS if m in columns], png)
+        sweep_figure(keys, columns, [m for m in METRIC_COLUMNS if m in columns], png, title)
     except PlotUnavailable:
         print(f"omnid sweep: no figure: {PLOT_HINT}, then `omnid plot {csv_path}`", file=sys.stderr)
         return 0

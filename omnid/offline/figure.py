@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from omnid.errors import OperationError
+from omnid.offline.metrics import RISE_FRACTION
 
 PLOT_HINT = "install the plot extra (pip install 'omnid[plot]') for figures"
 _WHEEL_COLOURS = ("tab:blue", "tab:orange", "tab:green")
@@ -39,13 +40,9 @@ def _path(ax: Any, data: Mapping[str, np.ndarray]) -> None:
     ax.plot(x, y, color="tab:purple", lw=1.5)
     ax.plot(x[:1], y[:1], "o", color="k", ms=4, label="start")
     ax.plot(x[-1:], y[-1:], "s", color="k", ms=4, label="end")
-    span_x, span_y = float(np.ptp(x)), float(np.ptp(y))
-    title = "(e) path in the field"
-    if span_y > 0 and span_x > 5 * span_y:
-        title += f" (y scale x{span_x / span_y:.0f})"
-    elif span_x > 0 and span_y > 5 * span_x:
-        title += f" (x scale x{span_y / span_x:.0f})"
-    ax.set_title(title, loc="left", fontsize=10)
+    # one metre is as long on both axes, so the curve's angles are the real ones
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title("(e) path in the field (equal scales)", loc="left", fontsize=10)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.legend(loc="best", fontsize=8)
@@ -62,6 +59,16 @@ def trace_figure(
 
     ``command`` (vx, vy, omega), when known, is drawn dashed in the body-velocity panel.
     """
+    draw_trace(data, title, command).savefig(path, dpi=110)
+    return path
+
+
+def draw_trace(
+    data: Mapping[str, np.ndarray],
+    title: str = "",
+    command: tuple[float, float, float] | None = None,
+) -> Any:
+    """The matplotlib Figure of :func:`trace_figure`; the path panel is ``fig.axes[4]``."""
     fig = _figure(12.0, 10.0)
     axes = fig.subplots(3, 2)
     t = data["t_s"]
@@ -93,14 +100,48 @@ def trace_figure(
         ax.set_xlabel("t [s]")
     if title:
         fig.suptitle(title)
-    fig.savefig(path, dpi=110)
-    return path
+    return fig
+
+
+def sweep_title(params: Sequence[str], columns: Mapping[str, np.ndarray]) -> str:
+    """``sweep of KEY (START .. STOP, COUNT values) x ...``: what varied, from the CSV alone."""
+    parts = []
+    for key in params:
+        values = np.unique(columns[key])
+        parts.append(f"{key} ({values[0]:g} .. {values[-1]:g}, {values.size} values)")
+    return "sweep of " + " x ".join(parts)
+
+
+def missing_label(metric: str) -> str:
+    """Legend text for the variants where ``metric`` has no value (NaN)."""
+    if metric == "rise_time_s":
+        return f"no rise time (never reached {RISE_FRACTION:.0%})"
+    return "no value"
 
 
 def sweep_figure(
-    params: Sequence[str], columns: Mapping[str, np.ndarray], metrics: Sequence[str], path: Path
+    params: Sequence[str],
+    columns: Mapping[str, np.ndarray],
+    metrics: Sequence[str],
+    path: Path,
+    title: str = "",
 ) -> Path:
-    """Metrics against one varied parameter (lines) or two (heat maps), written to ``path``."""
+    """Metrics against one varied parameter (lines) or two (heat maps), written to ``path``.
+
+    ``title`` (e.g. the command line) heads the figure, above what varied; variants without
+    a value of a metric are marked and explained in that panel's legend.
+    """
+    draw_sweep(params, columns, metrics, title).savefig(path, dpi=110)
+    return path
+
+
+def draw_sweep(
+    params: Sequence[str],
+    columns: Mapping[str, np.ndarray],
+    metrics: Sequence[str],
+    title: str = "",
+) -> Any:
+    """The matplotlib Figure of :func:`sweep_figure`, one panel per metric in ``metrics``."""
     if len(params) not in (1, 2):
         raise ValueError("a sweep figure needs one or two varied parameters")
     shown = list(metrics)[:9]
@@ -108,18 +149,36 @@ def sweep_figure(
     axes = fig.subplots(3, 3).ravel()
     for ax, name in zip(axes, shown, strict=False):
         if len(params) == 1:
-            x = columns[params[0]]
-            order = np.argsort(x)
-            ax.plot(x[order], columns[name][order], "o-", ms=3, lw=1.2)
-            ax.set_xlabel(params[0])
-            ax.grid(True, alpha=0.3)
+            _line(ax, columns, params[0], name)
         else:
             _heatmap(fig, ax, columns, params, name)
         ax.set_title(name, loc="left", fontsize=10)
     for ax in axes[len(shown) :]:
         ax.set_visible(False)
-    fig.savefig(path, dpi=110)
-    return path
+    heading = sweep_title(params, columns)
+    fig.suptitle(f"{title}\n{heading}" if title else heading, fontsize=11)
+    return fig
+
+
+def _line(ax: Any, columns: Mapping[str, np.ndarray], param: str, name: str) -> None:
+    x = columns[param]
+    order = np.argsort(x)
+    ax.plot(x[order], columns[name][order], "o-", ms=3, lw=1.2)
+    missing = np.isnan(columns[name])
+    if np.any(missing):
+        # x in data units, y in axes units: a row of crosses along the bottom edge
+        ax.plot(
+            x[missing],
+            np.full(int(missing.sum()), 0.04),
+            "x",
+            color="tab:red",
+            ms=6,
+            transform=ax.get_xaxis_transform(),
+            label=missing_label(name),
+        )
+        _legend_above(ax)
+    ax.set_xlabel(param)
+    ax.grid(True, alpha=0.3)
 
 
 def _heatmap(
@@ -130,10 +189,40 @@ def _heatmap(
     ix = np.searchsorted(xs, columns[params[0]])
     iy = np.searchsorted(ys, columns[params[1]])
     grid[iy, ix] = columns[name]
-    mesh = ax.pcolormesh(_edges(xs), _edges(ys), np.ma.masked_invalid(grid), shading="flat")
+    present = np.zeros(grid.shape, dtype=bool)
+    present[iy, ix] = True
+    ex, ey = _edges(xs), _edges(ys)
+    mesh = ax.pcolormesh(ex, ey, np.ma.masked_invalid(grid), shading="flat")
     fig.colorbar(mesh, ax=ax)
+    missing = np.argwhere(present & np.isnan(grid))
+    if missing.size:
+        from matplotlib.patches import Rectangle
+
+        label = missing_label(name)
+        for row, col in missing:
+            ax.add_patch(
+                Rectangle(
+                    (ex[col], ey[row]),
+                    ex[col + 1] - ex[col],
+                    ey[row + 1] - ey[row],
+                    facecolor="0.85",
+                    edgecolor="0.45",
+                    hatch="//",
+                    lw=0.0,
+                    label=label,
+                )
+            )
+            label = "_nolegend_"
+        _legend_above(ax)
     ax.set_xlabel(params[0])
     ax.set_ylabel(params[1])
+
+
+def _legend_above(ax: Any) -> None:
+    """The legend right-aligned above the panel (the title is left-aligned), off the data."""
+    ax.legend(
+        loc="lower right", bbox_to_anchor=(1.0, 1.0), fontsize=7, frameon=False, borderaxespad=0.1
+    )
 
 
 def _edges(centres: np.ndarray) -> np.ndarray:
