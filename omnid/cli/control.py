@@ -4,21 +4,20 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from typing import Any
 
 from omnid.cli.options import add_command, add_config_args
-from omnid.schema import ParameterError
+from omnid.cli.telemetry_options import params_from_args
+from omnid.errors import OperationError
 from omnid.telemetry.client import (
     add_zenoh_args,
     decode_value,
-    params_from_args,
     parse_assignments,
     robot_name,
     session_spec,
 )
 from omnid.telemetry.requests import CONTROL_NAMES
-from omnid.telemetry.session import TelemetryConfigError, open_session
+from omnid.telemetry.session import open_session
 
 
 def add_parser(subparsers: Any) -> None:
@@ -58,26 +57,15 @@ def add_parser(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Send the request; print the daemon's answer as JSON."""
+    """Send the request; print the daemon's answer as JSON (a refusal or no answer raises)."""
     params = params_from_args(args)
-    try:
-        payload = parse_assignments(args.items)
-    except ParameterError as exc:
-        print(f"omnid: error: {exc}", file=sys.stderr)
-        return 2
+    payload = parse_assignments(args.items)
     key = f"omnid/{robot_name(args, params)}/control/{args.name}"
-    try:
-        session = open_session(session_spec(args, params, daemon=False))
-    except TelemetryConfigError as exc:
-        print(f"omnid: error: {exc}", file=sys.stderr)
-        return 1
-    with session:
+    with open_session(session_spec(args, params, daemon=False)) as session:
         replies = list(session.get(key, payload=json.dumps(payload).encode(), timeout=args.timeout))
     for reply in replies:
         if reply.ok is not None:
             print(json.dumps(decode_value(reply.ok)))
             return 0
-        print(f"omnid: refused: {json.dumps(decode_value(reply.err))}", file=sys.stderr)
-        return 1
-    print(f"omnid: no reply to {key} (is omnid run up and reachable?)", file=sys.stderr)
-    return 1
+        raise OperationError(f"refused: {json.dumps(decode_value(reply.err))}")
+    raise OperationError(f"no reply to {key} (is omnid run up and reachable?)")

@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import json
 import socket
-import sys
 import time
 from collections import deque
 from typing import Any
@@ -13,16 +12,17 @@ from typing import Any
 import zenoh
 
 from omnid.cli.options import add_command, add_config_args
+from omnid.cli.telemetry_options import params_from_args
+from omnid.errors import OperationError, UsageError
 from omnid.telemetry.client import (
     add_zenoh_args,
     decode_value,
-    params_from_args,
     robot_name,
     session_spec,
 )
+from omnid.telemetry.monitor_text import render
 from omnid.telemetry.record import flatten, state_code
-from omnid.telemetry.session import TelemetryConfigError, open_session
-from omnid.telemetry.view import render
+from omnid.telemetry.session import open_session
 
 PLOTJUGGLER_DEFAULT = "127.0.0.1:9870"
 _CLEAR = "\x1b[H\x1b[J"
@@ -78,10 +78,10 @@ def add_parser(subparsers: Any) -> None:
 
 
 def parse_host_port(text: str) -> tuple[str, int]:
-    """``"127.0.0.1:9870"`` -> ``("127.0.0.1", 9870)``; ValueError with the text otherwise."""
+    """``"127.0.0.1:9870"`` -> ``("127.0.0.1", 9870)``; UsageError (a ValueError) otherwise."""
     host, sep, port = text.rpartition(":")
     if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
-        raise ValueError(f"--plotjuggler {text!r}: expected HOST:PORT, e.g. {PLOTJUGGLER_DEFAULT}")
+        raise UsageError(f"--plotjuggler {text!r}: expected HOST:PORT, e.g. {PLOTJUGGLER_DEFAULT}")
     return host.strip("[]"), int(port)
 
 
@@ -136,19 +136,8 @@ def run(args: argparse.Namespace) -> int:
     """Run the view until Ctrl+C, --duration, or (with --once) one screen."""
     params = params_from_args(args)
     robot = robot_name(args, params)
-    target = None
-    if args.plotjuggler is not None:
-        try:
-            target = parse_host_port(args.plotjuggler)
-        except ValueError as exc:
-            print(f"omnid: error: {exc}", file=sys.stderr)
-            return 2
-    try:
-        session = open_session(session_spec(args, params, daemon=False))
-    except TelemetryConfigError as exc:
-        print(f"omnid: error: {exc}", file=sys.stderr)
-        return 1
-    with session:
+    target = None if args.plotjuggler is None else parse_host_port(args.plotjuggler)
+    with open_session(session_spec(args, params, daemon=False)) as session:
         feed = _Feed(session, robot)
         try:
             if args.once:
@@ -164,7 +153,9 @@ def _once(feed: _Feed, robot: str, timeout_s: float) -> int:
         feed.drain()
         time.sleep(0.02)
     print(render(robot, feed.record, feed.events, feed.alive))
-    return 0 if feed.record is not None else 1
+    if feed.record is None:
+        raise OperationError(f"no state record of {robot} within {timeout_s:g} s")
+    return 0
 
 
 def _loop(feed: _Feed, robot: str, target: tuple[str, int] | None, duration: float | None) -> int:

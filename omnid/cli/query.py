@@ -4,18 +4,18 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from typing import Any
 
 from omnid.cli.options import add_command, add_config_args
+from omnid.cli.telemetry_options import params_from_args
+from omnid.errors import OperationError, UsageError
 from omnid.telemetry.client import (
     add_zenoh_args,
     decode_value,
-    params_from_args,
     robot_name,
     session_spec,
 )
-from omnid.telemetry.session import TelemetryConfigError, open_session
+from omnid.telemetry.session import open_session
 
 
 def add_parser(subparsers: Any) -> None:
@@ -60,21 +60,16 @@ def full_selector(selector: str, robot: str) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Print the replies; 0 if at least one and no error, 1 otherwise."""
+    """Print the replies; 0 if at least one and no error, else raises (exit 1)."""
     params = params_from_args(args)
     selector = full_selector(args.selector, robot_name(args, params))
-    try:
-        session = open_session(session_spec(args, params, daemon=False))
-    except TelemetryConfigError as exc:
-        print(f"omnid: error: {exc}", file=sys.stderr)
-        return 1
+    session = open_session(session_spec(args, params, daemon=False))
     replies = errors = 0
     with session:
         try:
             handler = session.get(selector, timeout=args.timeout)
         except Exception as exc:  # zenoh.ZError: bad key expression
-            print(f"omnid: error: selector {selector!r}: {exc}", file=sys.stderr)
-            return 2
+            raise UsageError(f"selector {selector!r}: {exc}") from exc
         for reply in handler:
             if reply.ok is not None:
                 line = {"key": str(reply.ok.key_expr), "value": decode_value(reply.ok)}
@@ -84,5 +79,7 @@ def run(args: argparse.Namespace) -> int:
             replies += 1
             print(json.dumps(line), flush=True)
     if replies == 0:
-        print(f"omnid: no reply to {selector} (is omnid run up and reachable?)", file=sys.stderr)
-    return 0 if replies and not errors else 1
+        raise OperationError(f"no reply to {selector} (is omnid run up and reachable?)")
+    if errors:
+        raise OperationError(f"{errors} of {replies} replies to {selector} were errors")
+    return 0

@@ -12,15 +12,15 @@ import numpy as np
 import zenoh
 
 from omnid.cli.options import add_command, add_config_args
+from omnid.cli.telemetry_options import params_from_args
 from omnid.telemetry.client import (
     add_zenoh_args,
     decode_value,
-    params_from_args,
     robot_name,
     session_spec,
 )
 from omnid.telemetry.record import flatten
-from omnid.telemetry.session import TelemetryConfigError, open_session
+from omnid.telemetry.session import open_session
 from omnid.trace import TRACE_COLUMNS, TraceWriter
 
 
@@ -62,11 +62,7 @@ def run(args: argparse.Namespace) -> int:
     """Record until stopped; prints the number of rows written."""
     params = params_from_args(args)
     robot = robot_name(args, params)
-    try:
-        session = open_session(session_spec(args, params, daemon=False))
-    except TelemetryConfigError as exc:
-        print(f"omnid: error: {exc}", file=sys.stderr)
-        return 1
+    session = open_session(session_spec(args, params, daemon=False))
     rows = 0
     with session, TraceWriter(args.file) as writer:
         sub = session.declare_subscriber(f"omnid/{robot}/state", zenoh.handlers.FifoChannel(4096))

@@ -5,17 +5,13 @@ from __future__ import annotations
 import argparse
 import logging
 import os
-import sys
 from typing import Any
 
 from omnid.cli.options import add_command, add_config_args, config_from_args
 from omnid.daemon.params import parse_bus_args
 from omnid.daemon.runner import run_daemon, setup_from_config
-from omnid.daemon.services import ServiceProvider, load_providers
-from omnid.schema import ParameterError
+from omnid.daemon.service import ServiceProvider, load_providers
 from omnid.sdnotify import SdNotifier
-
-EXIT_USAGE = 2
 
 _EXAMPLES = [
     "omnid run                                   # socketcan vcan0, real time",
@@ -84,27 +80,26 @@ def _overrides(args: argparse.Namespace) -> dict[str, object]:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Load the config, build the daemon and its services, run until a signal."""
+    """Load the config, build the daemon and its services, run until a signal.
+
+    A bad ``--bus-arg`` or configuration raises (exit 2); a bus or service that cannot start
+    exits 1.
+    """
     logging.getLogger("omnid").setLevel(logging.DEBUG if args.verbose else logging.INFO)
     config = config_from_args(args)
     overrides = _overrides(args)
     if overrides:
         config = config.override(overrides, "command line")
-    try:
-        bus_kwargs = parse_bus_args(args.bus_arg, "--bus-arg")
-        services = [
-            svc
-            for p in _providers()
-            if (svc := p.create(args, config, config.robot_params())) is not None
-        ]
-        setup = setup_from_config(
-            config,
-            bus_kwargs=bus_kwargs,
-            services=services,
-            notifier=SdNotifier.from_env(os.environ),
-        )
-        code = run_daemon(setup)
-    except ParameterError as exc:
-        print(f"omnid: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    return code
+    bus_kwargs = parse_bus_args(args.bus_arg, "--bus-arg")
+    services = [
+        svc
+        for p in _providers()
+        if (svc := p.create(args, config, config.robot_params())) is not None
+    ]
+    setup = setup_from_config(
+        config,
+        bus_kwargs=bus_kwargs,
+        services=services,
+        notifier=SdNotifier.from_env(os.environ),
+    )
+    return run_daemon(setup)

@@ -191,7 +191,7 @@ def test_ctrl_c_in_a_subcommand_exits_130(
 
 
 def _omnid_exceptions() -> dict[str, type[BaseException]]:
-    """Every exception class (not warning) defined in a module of omnid, by qualified name."""
+    """Every public exception class (not a warning) defined in omnid, by qualified name."""
     found: dict[str, type[BaseException]] = {}
     for info in pkgutil.walk_packages(omnid.__path__, "omnid."):
         module = importlib.import_module(info.name)
@@ -200,6 +200,7 @@ def _omnid_exceptions() -> dict[str, type[BaseException]]:
                 inspect.isclass(value)
                 and issubclass(value, BaseException)
                 and not issubclass(value, Warning)  # warnings are not failures
+                and not attr.startswith("_")  # private: never leaves its module
                 and value.__module__ == module.__name__
             ):
                 found[f"{module.__name__}.{attr}"] = value
