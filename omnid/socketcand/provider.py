@@ -1,0 +1,50 @@
+"""Plugs the socketcand server into ``omnid run``: ``--socketcand HOST[:PORT]``."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from typing import TYPE_CHECKING
+
+from omnid.daemon.busio import BusSpec
+from omnid.daemon.params import BusParams, parse_bus_args
+from omnid.socketcand.params import DEFAULT_PORT, SocketcandParams
+from omnid.socketcand.service import SocketcandService
+
+if TYPE_CHECKING:
+    from omnid.config import Config
+    from omnid.physics import RobotParams
+
+
+class SocketcandProvider:
+    """The :class:`~omnid.daemon.service.ServiceProvider` of the socketcand server."""
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        """Add ``--socketcand`` to the ``omnid run`` parser."""
+        group = parser.add_argument_group("socketcand (CAN over TCP)")
+        group.add_argument(
+            "--socketcand",
+            metavar="HOST[:PORT]",
+            default=None,
+            help=f"serve the bus over the socketcand protocol (port {DEFAULT_PORT} by default); "
+            "loopback unless another address is given; no authentication",
+        )
+
+    def create(
+        self, args: argparse.Namespace, config: Config, robot_params: RobotParams
+    ) -> SocketcandService | None:
+        """The service for the daemon's bus, or None when ``socketcand.listen`` is empty."""
+        params: SocketcandParams = config.build(SocketcandParams)
+        if args.socketcand is not None:
+            params = dataclasses.replace(params, listen=args.socketcand)
+            params.validate()
+        if not params.listen:
+            return None
+        bus: BusParams = config.build(BusParams)
+        extra = parse_bus_args(getattr(args, "bus_arg", []), "--bus-arg")
+        return SocketcandService(
+            params, BusSpec(bus.interface, bus.channel, {**bus.kwargs, **extra})
+        )
+
+
+PROVIDER = SocketcandProvider()
