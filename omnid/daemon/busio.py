@@ -76,12 +76,29 @@ def is_transient(exc: BaseException) -> bool:
     return isinstance(exc, can.CanOperationError) and any(t in text for t in _TRANSIENT_TEXT)
 
 
+def _errno(exc: BaseException) -> int | None:
+    """The OS error number behind ``exc`` (python-can may wrap the ``OSError``)."""
+    for err in (exc, exc.__cause__, exc.__context__):
+        code = getattr(err, "errno", None) or getattr(err, "error_code", None)
+        if isinstance(code, int):
+            return code
+    return None
+
+
 def attach_hint(spec: BusSpec, exc: BaseException) -> str:
-    """The message of a failed first attach, naming the fix."""
-    if spec.interface == "socketcan":
+    """The message of a failed first attach, naming the fix that fits the cause."""
+    if spec.interface != "socketcan":
+        return f"cannot open python-can bus {spec.describe()} ({type(exc).__name__}: {exc})"
+    if _errno(exc) == errno.EAFNOSUPPORT:
         return (
-            f"cannot open SocketCAN interface {spec.channel!r} ({exc}). Create it with "
-            f"'sudo scripts/setup-vcan {spec.channel}' (vcan), bring it up with "
-            f"'ip link set {spec.channel} up', or choose another bus, e.g. --interface virtual"
+            f"cannot open SocketCAN interface {spec.channel!r}: this kernel has no SocketCAN "
+            f"support ({exc}), so no CAN interface can exist here. Instead: the in-process bus "
+            f"(omnid run --interface virtual --channel {spec.channel}), the offline model "
+            "(omnid simulate --out out/), or a real vcan in a VM (scripts/vm-test, see "
+            "docs/testing.md)"
         )
-    return f"cannot open python-can bus {spec.describe()} ({type(exc).__name__}: {exc})"
+    return (
+        f"cannot open SocketCAN interface {spec.channel!r} ({exc}). Create it with "
+        f"'sudo scripts/setup-vcan {spec.channel}' (vcan), bring it up with "
+        f"'ip link set {spec.channel} up', or choose another bus, e.g. --interface virtual"
+    )

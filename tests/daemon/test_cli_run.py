@@ -2,15 +2,20 @@
 
 from __future__ import annotations
 
+import errno
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
 
+import can
 import pytest
+from daemon_harness import make_setup
 
 from omnid.cli import main
+from omnid.daemon.runner import run_daemon
 
 START_TIMEOUT_S = 120.0  # imports and the physics JIT on a loaded machine
 
@@ -43,10 +48,10 @@ def wait_for_line(proc: subprocess.Popen[str], needle: str) -> list[str]:
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
-def test_signal_stops_gracefully_within_1_s(sig: signal.Signals) -> None:
-    proc = start(["--interface", "virtual", "--channel", "cli-test"])
+def test_signal_stops_gracefully_within_1_s(sig: signal.Signals, channel: str) -> None:
+    proc = start(["--interface", "virtual", "--channel", channel])
     try:
-        head = wait_for_line(proc, "omnid run: bus virtual:cli-test")
+        head = wait_for_line(proc, f"omnid run: bus virtual:{channel}")
         assert "nodes 1,2,3" in head[-1] and "controller 1000 Hz" in head[-1]
         time.sleep(0.3)
         t0 = time.monotonic()
@@ -61,16 +66,44 @@ def test_signal_stops_gracefully_within_1_s(sig: signal.Signals) -> None:
     assert "counters:" in err and "ticks=" in err
 
 
-def test_missing_vcan0_names_the_fix(capsys: pytest.CaptureFixture[str]) -> None:
-    code = main(["run", "--preset", "none", "--channel", "vcan-absent9"])
+def kernel_has_socketcan() -> bool:
+    try:
+        socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW).close()
+    except OSError as exc:
+        if exc.errno == errno.EAFNOSUPPORT:
+            return False
+    return True
+
+
+@pytest.mark.skipif(kernel_has_socketcan(), reason="this kernel has SocketCAN (the VM tier)")
+def test_socketcan_without_kernel_can_names_the_alternatives() -> None:
+    """For real: on a kernel without AF_CAN, advice that can work there, exit 1, no traceback."""
+    proc = start(["--interface", "socketcan", "--channel", "vcan0"])
+    _, err = proc.communicate(timeout=START_TIMEOUT_S)
+    assert proc.returncode == 1, err
+    assert "this kernel has no SocketCAN support ([Errno 97]" in err
+    assert "--interface virtual --channel vcan0" in err
+    assert "omnid simulate" in err and "scripts/vm-test" in err
+    assert "setup-vcan" not in err and "Traceback" not in err
+
+
+def test_missing_interface_names_setup_vcan(channel: str, capsys: pytest.CaptureFixture) -> None:
+    """A kernel with CAN but no such interface (python-can raises ENODEV): create it."""
+
+    def open_bus() -> can.BusABC:
+        raise OSError(errno.ENODEV, "No such device")
+
+    setup = make_setup(channel, ['bus.interface="socketcan"'], bus_factory=open_bus)
+    assert run_daemon(setup, install_signals=False) == 1
     err = capsys.readouterr().err
-    assert code == 1
-    assert "vcan-absent9" in err and "scripts/setup-vcan" in err and "--interface virtual" in err
+    assert f"cannot open SocketCAN interface {channel!r} ([Errno 19] No such device)" in err
+    assert f"sudo scripts/setup-vcan {channel}" in err and "--interface virtual" in err
 
 
 def test_bad_bus_arg_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -> None:
     code = main(
-        ["run", "--preset", "none", "--interface", "virtual", "--bus-arg", "no-equals-sign"]
+        ["run", "--preset", "none", "--no-telemetry", "--interface", "virtual"]
+        + ["--bus-arg", "no-equals-sign"]
     )
     assert code == 2
     assert "--bus-arg" in capsys.readouterr().err

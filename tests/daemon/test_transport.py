@@ -5,7 +5,9 @@ from __future__ import annotations
 import asyncio
 import errno
 import logging
+import os
 import time
+from collections.abc import Callable
 
 import can
 import pytest
@@ -217,11 +219,41 @@ async def test_bus_down_logs_once_and_reattaches(
         await tr.aclose()
 
 
-async def test_missing_socketcan_interface_names_the_fix() -> None:
+def failing_factory(code: int) -> Callable[[], can.BusABC]:
+    """A bus factory failing as python-can's socketcan does (a plain ``OSError``)."""
+
+    def open_bus() -> can.BusABC:
+        raise OSError(code, os.strerror(code))
+
+    return open_bus
+
+
+async def attach_error(code: int) -> str:
     spec = BusSpec("socketcan", "vcan-missing0")
     tr = BusTransport(
-        spec, DaemonParams(), Counters(), FaultKnobs(), lambda f: None, lambda k, r: None
+        spec,
+        DaemonParams(),
+        Counters(),
+        FaultKnobs(),
+        lambda f: None,
+        lambda k, r: None,
+        failing_factory(code),
     )
     with pytest.raises(BusAttachError) as info:
         await tr.attach()
-    assert "scripts/setup-vcan" in str(info.value) and "--interface virtual" in str(info.value)
+    return str(info.value)
+
+
+async def test_missing_socketcan_interface_names_the_fix() -> None:
+    text = await attach_error(errno.ENODEV)
+    assert "'vcan-missing0' ([Errno 19] No such device)" in text
+    assert "sudo scripts/setup-vcan vcan-missing0" in text and "--interface virtual" in text
+    assert "no SocketCAN support" not in text
+
+
+async def test_kernel_without_socketcan_names_the_alternatives() -> None:
+    text = await attach_error(errno.EAFNOSUPPORT)
+    assert "this kernel has no SocketCAN support ([Errno 97]" in text
+    assert "omnid run --interface virtual --channel vcan-missing0" in text
+    assert "omnid simulate" in text and "scripts/vm-test" in text
+    assert "setup-vcan" not in text  # cannot work without kernel CAN

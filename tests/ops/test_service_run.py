@@ -2,11 +2,13 @@
 
 The daemon runs as a subprocess on python-can's `virtual` bus (no kernel CAN here), with
 `NOTIFY_SOCKET`, `WATCHDOG_USEC` and `WATCHDOG_PID` set the way systemd sets them for the
-main process of a `Type=notify` unit.
+main process of a `Type=notify` unit. Its telemetry listens on a free loopback port of its
+own, so another omnid holding the default port 7448 does not matter.
 """
 
 from __future__ import annotations
 
+import itertools
 import os
 import re
 import shutil
@@ -23,6 +25,14 @@ import pytest
 
 WATCHDOG_USEC = 1_000_000
 STARTUP_TIMEOUT_S = 90.0  # first run compiles the numba kernels
+_ids = itertools.count()
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 nobody listens on right now."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
 
 
 @dataclass
@@ -62,12 +72,13 @@ def _receive_until(
     return False
 
 
-def _daemon_cmd(config: Path, channel: str) -> list[str]:
+def _daemon_cmd(config: Path, channel: str, zenoh_port: int) -> list[str]:
     # The shell execs python, so $$ is the daemon's pid: WATCHDOG_PID names the main process.
     return [
         "sh", "-c", 'WATCHDOG_PID=$$ exec "$0" "$@"',
         sys.executable, "-m", "omnid", "run",
         "--interface", "virtual", "--channel", channel, "--config", str(config),
+        "--zenoh-listen", f"tcp/127.0.0.1:{zenoh_port}",
     ]  # fmt: skip
 
 
@@ -85,6 +96,7 @@ def _start(
 ) -> subprocess.Popen[str]:
     config = tmp_path / "vcan0.toml"
     config.write_text("# empty: built-in defaults, as with `touch /etc/omnid/vcan0.toml`\n")
+    channel = f"omnid-ops-{os.getpid()}-{next(_ids)}"
     env = {
         **os.environ,
         "NOTIFY_SOCKET": notify_path,
@@ -92,7 +104,7 @@ def _start(
         "PYTHONUNBUFFERED": "1",
     }
     return subprocess.Popen(
-        [*(prefix or []), *_daemon_cmd(config, f"omnid-ops-{os.getpid()}")],
+        [*(prefix or []), *_daemon_cmd(config, channel, free_port())],
         env=env,
         cwd=tmp_path,
         stdout=subprocess.PIPE,

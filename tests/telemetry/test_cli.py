@@ -124,7 +124,7 @@ def test_run_with_taken_telemetry_port_exits_1_naming_the_fix(endpoint: str, cap
             "--interface",
             "virtual",
             "--channel",
-            "taken-port",
+            f"taken-port-{port}",
             "--zenoh-listen",
             endpoint,
         ]
