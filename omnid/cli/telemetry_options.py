@@ -10,5 +10,4 @@ from omnid.telemetry.params import TelemetryParams
 
 def params_from_args(args: argparse.Namespace) -> TelemetryParams:
     """The ``telemetry`` section of the configuration the config options select."""
-    params: TelemetryParams = config_from_args(args).build(TelemetryParams)
-    return params
+    return config_from_args(args).build(TelemetryParams)

@@ -13,7 +13,7 @@ from collections.abc import Iterable, Iterator, Mapping, Sequence
 from importlib import resources
 from importlib.resources.abc import Traversable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from omnid.config.errors import ConfigError, describe_origin
 from omnid.config.schema_index import SchemaIndex
@@ -23,6 +23,8 @@ from omnid.schema import allowed_text
 
 if TYPE_CHECKING:
     from omnid.physics import RobotParams
+
+_T = TypeVar("_T")
 
 ENV_PREFIX = "OMNID_"
 ENV_SEPARATOR = "__"
@@ -233,7 +235,7 @@ class Config:
         """Where the value of ``key`` came from: default, preset:NAME, file:/p, env:VAR or --set."""
         return self._sources[key]
 
-    def build(self, cls: type[Any]) -> Any:
+    def build(self, cls: type[_T]) -> _T:
         """The validated instance of registered dataclass ``cls``."""
         try:
             return self._instances[cls]
