@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from omnid.config import Config, ConfigError
+from omnid.daemon.service import ServiceProvider
 from omnid.telemetry.client import add_zenoh_args, robot_name, session_spec
 from omnid.telemetry.params import TelemetryParams
 from omnid.telemetry.scenario import ScenarioError, load_scenario
@@ -72,4 +73,4 @@ class TelemetryProvider:
         return TelemetryService(params, spec, robot_params, scenario)
 
 
-PROVIDER = TelemetryProvider()
+PROVIDER: ServiceProvider = TelemetryProvider()  # mypy checks it against the seam
