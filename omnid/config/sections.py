@@ -6,6 +6,7 @@ from omnid.daemon.params import BusParams, DaemonParams
 from omnid.nodes.firmware_params import FirmwareParams
 from omnid.physics.robot_params import PHYSICS_SECTIONS
 from omnid.protocol.roles import ProtocolParams
+from omnid.socketcand.params import SocketcandParams
 from omnid.telemetry.params import TelemetryParams
 
 # (section name, dataclass) pairs; fields of dataclasses sharing a section are disjoint.
@@ -17,4 +18,5 @@ SECTIONS: list[tuple[str, type]] = [
     ("controller", FirmwareParams),
     ("protocol", ProtocolParams),
     ("telemetry", TelemetryParams),
+    ("socketcand", SocketcandParams),
 ]

@@ -147,7 +147,8 @@ class Connection(asyncio.BufferedProtocol):
         if self._paused or self._holdoff:
             self._queue.append(data)
             self._queued_frames += frames
-            if self._queued_frames > self.server.params.queue_frames:
+            # the settle time after rawmode is short and bounded: only a stall counts
+            if self._paused and self._queued_frames > self.server.params.queue_frames:
                 self._drop()
             return
         self._transport.write(data)
@@ -200,8 +201,8 @@ class Connection(asyncio.BufferedProtocol):
     def _stream_error(self, error: StreamError) -> None:
         self.server.count("malformed_lines")
         reason = {
-            "garbage": f"garbage skipped ({error.size} bytes outside < >)",
-            "unterminated": "missing '>' before the next '<'",
+            "garbage": "garbage outside elements skipped",
+            "unterminated": "unterminated element before the next one",
             "too_long": f"line too long (max {self.server.params.max_line_bytes} bytes)",
         }[error.kind]
         self._error(reason)
@@ -214,7 +215,7 @@ class Connection(asyncio.BufferedProtocol):
         elif isinstance(cmd, lines.Unsupported):
             self._error(f"{cmd.name} not supported")
         elif self.mode == "nobus" and not isinstance(cmd, lines.Open | lines.Echo):
-            self._error("no bus open: send < open CHANNEL > first")
+            self._error("no bus open: open CHANNEL first")
         elif handler is not None:
             handler(self, cmd)
 
@@ -265,7 +266,7 @@ class Connection(asyncio.BufferedProtocol):
 
     def _bcm_only(self, what: str) -> bool:
         if self.mode != "bcm":
-            self._error(f"{what} needs BCM mode (< bcmmode >)")
+            self._error(f"{what} needs BCM mode (bcmmode)")
             return False
         return True
 

@@ -1,7 +1,7 @@
 """Cutting a client's byte stream into ``< ... >`` elements, in bounded memory.
 
 Pure module (no I/O). Bytes between elements are skipped (whitespace silently, anything else
-reported once per run as garbage); a ``<`` before the closing ``>`` ends the unfinished
+reported once per run as garbage, however many reads the run spans); a ``<`` before the closing ``>`` ends the unfinished
 element as unterminated and starts a new one; an element longer than the limit is reported
 once and skipped up to its ``>`` (or the next ``<``). The reader never holds more than
 ``max_element_bytes`` however much arrives.
@@ -41,6 +41,7 @@ class ElementReader:
         self.max_element_bytes = max_element_bytes
         self._buf = bytearray()  #: the unfinished element, from its ``<``
         self._skipping = False  #: inside an over-long element, dropping it
+        self._in_garbage = False  #: a garbage run was reported and has not ended yet
 
     @property
     def pending(self) -> int:
@@ -65,9 +66,11 @@ class ElementReader:
         """Outside an element: skip to the next ``<``; non-whitespace on the way is garbage."""
         start = data.find(_OPEN, pos)
         stop = len(data) if start < 0 else start
-        if bytes(view[pos:stop]).strip():
+        if not self._in_garbage and bytes(view[pos:stop]).strip():
             out.append(StreamError("garbage", stop - pos))
+            self._in_garbage = True
         if start >= 0:
+            self._in_garbage = False
             self._buf += b"<"
             return start + 1
         return stop
