@@ -1,0 +1,367 @@
+"""The emulator handle a HIL test holds: time, ground truth, captures, control, counters.
+
+:class:`Emulator` holds what every kind of emulator shares (Sync-driven lockstep time,
+``wait_until``, captures, the control requests of ``omnid control``, async variants); the
+in-process kind (:mod:`omnid.testing.inprocess`) and the child-process kind
+(:mod:`omnid.testing.child`) add how to reach the daemon. Every wait is bounded in wall time.
+"""
+
+from __future__ import annotations
+
+import abc
+import asyncio
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import can
+
+from omnid.errors import OperationError
+from omnid.testing.capture import Capture
+from omnid.testing.truth import GroundTruth
+
+if TYPE_CHECKING:
+    from omnid.config import Config
+    from omnid.protocol import CanFrame, Protocol
+
+#: Sync frames sent before waiting for the daemon: below its receive buffer (rx_queue_frames)
+SYNC_CHUNK = 200
+
+PROFILES = ("dbc",)
+
+
+class EmulatorError(OperationError, RuntimeError):
+    """The emulator cannot start, stopped unexpectedly, or did not answer in time."""
+
+
+@dataclass(frozen=True)
+class EmulatorOptions:
+    """How to start an emulator (the keyword arguments of the ``omnid_emulator`` factory)."""
+
+    preset: str = "paper"
+    profile: str = "dbc"  #: the protocol family; only "dbc" exists so far
+    interface: str = "virtual"
+    channel: str | None = None  #: None: a unique virtual channel (required for other buses)
+    lockstep: bool = True
+    sets: tuple[str, ...] = ()  #: ``section.key=VALUE`` (TOML), applied after ``config``
+    config: Path | None = None  #: a TOML config file
+    process: bool = False  #: run ``omnid run`` as a child process
+    bus_args: dict[str, Any] = field(default_factory=dict)  #: extra ``can.Bus`` arguments
+    robot: str = "robot1"
+    start_timeout_s: float = 60.0  #: wall time to boot (the physics kernel may compile)
+    wait_timeout_s: float = 30.0  #: wall time bound of any single wait for the daemon
+
+    def check(self) -> None:
+        """Refuse what cannot work, with the fix."""
+        if self.profile not in PROFILES:
+            raise EmulatorError(
+                f"profile {self.profile!r}: not available; one of {', '.join(PROFILES)} "
+                "(the CANopen CiA 402 profile has not landed yet)"
+            )
+        if self.interface != "virtual" and not self.channel:
+            raise EmulatorError(
+                f"interface {self.interface!r} needs a channel (--omnid-channel vcan0)"
+            )
+
+    def config_sets(self, channel: str) -> list[str]:
+        """The ``--set`` items that put the daemon on this bus and mode, then the test's own."""
+        return [
+            f"bus.interface={json.dumps(self.interface)}",
+            f"bus.channel={json.dumps(channel)}",
+            f"daemon.lockstep={'true' if self.lockstep else 'false'}",
+            f"telemetry.robot_name={json.dumps(self.robot)}",
+            "telemetry.allow_control=true",
+            "telemetry.event_history=100000",
+            *self.sets,
+        ]
+
+    def load(self, channel: str) -> Config:
+        """The merged configuration (environment variables are ignored: tests repeat)."""
+        from omnid.config import load_config
+
+        return load_config(
+            preset=self.preset,
+            files=[self.config] if self.config else [],
+            env={},
+            sets=self.config_sets(channel),
+        )
+
+
+class Emulator(abc.ABC):
+    """One running emulator of the robot's three controllers (see the module doc)."""
+
+    def __init__(self, options: EmulatorOptions, channel: str, config: Config) -> None:
+        from omnid.nodes import FirmwareParams
+        from omnid.protocol import FrameKind, ProtocolParams, Sync, load_protocol
+
+        self.options = options
+        self.channel = channel
+        self.interface = options.interface
+        self.lockstep = options.lockstep
+        self.config = config
+        self.protocol: Protocol = load_protocol(config.build(ProtocolParams))
+        firmware = config.build(FirmwareParams)
+        self.feedback_period_s = float(firmware.feedback_period_s)
+        self.time_scale = float(config.value("daemon.time_scale"))
+        self.sync_frame: CanFrame | None = (
+            self.protocol.encode(Sync(None)) if self.protocol.supports(FrameKind.SYNC) else None
+        )
+        self._captures: list[Capture] = []
+        self._buses: list[can.BusABC] = []
+        self._host: can.BusABC | None = None
+        self._sync_msg: can.Message | None = None
+        self.closed = False
+
+    # -- the bus ------------------------------------------------------------------------------
+
+    @property
+    def bus_kwargs(self) -> dict[str, Any]:
+        """Keyword arguments for ``can.Bus(**emu.bus_kwargs)``: the bus of the software."""
+        return {"interface": self.interface, "channel": self.channel, **self.options.bus_args}
+
+    def open_bus(self) -> can.BusABC:
+        """A ``can.Bus`` on the emulator's channel, shut down with the emulator."""
+        bus = can.Bus(**self.bus_kwargs)
+        self._buses.append(bus)
+        return bus
+
+    def _open_host(self) -> None:
+        """The emulator's own bus: it sends the lockstep Sync frames."""
+        self._host = can.Bus(**self.bus_kwargs)
+        if self.sync_frame is not None:
+            f = self.sync_frame
+            self._sync_msg = can.Message(
+                arbitration_id=f.can_id, data=f.data, is_extended_id=f.is_extended
+            )
+
+    # -- time ---------------------------------------------------------------------------------
+
+    @property
+    @abc.abstractmethod
+    def time_s(self) -> float:
+        """Simulation time, s (the latest the test side knows)."""
+
+    @abc.abstractmethod
+    def _wait_time(self, target_s: float) -> None:
+        """Return once the daemon's time reached ``target_s`` and its frames are on the bus."""
+
+    def syncs_for(self, seconds: float) -> int:
+        """How many Sync frames advance ``seconds``; a fraction of a period is refused."""
+        n = round(seconds / self.feedback_period_s)
+        if n < 0 or not math.isclose(n * self.feedback_period_s, seconds, abs_tol=1e-9):
+            raise ValueError(
+                f"advance({seconds!r}): a whole number of feedback periods "
+                f"({self.feedback_period_s * 1e3:g} ms) >= 0 in lockstep"
+            )
+        return n
+
+    def advance(self, seconds: float) -> float:
+        """Advance simulated time by ``seconds``; returns the new time.
+
+        Lockstep: sends the Sync frames (one per feedback period) and returns when the frames
+        of that time are on the bus. Real time: sleeps ``seconds / time_scale``.
+        """
+        self._check_open()
+        if not self.lockstep:
+            time.sleep(max(seconds, 0.0) / self.time_scale)
+            self._drain_captures()
+            return self.time_s
+        n = self.syncs_for(seconds)
+        assert self._host is not None and self._sync_msg is not None
+        host, sync = self._host, self._sync_msg
+        # a capture stamps frames by counting Syncs: each Sync's frames before the next Sync
+        most = 1 if self._captures else SYNC_CHUNK
+        target = self.time_s
+        while n > 0:
+            chunk = min(n, most)
+            for _ in range(chunk):
+                host.send(sync)
+            n -= chunk
+            target += chunk * self.feedback_period_s
+            self._wait_time(target)
+            while host.recv(timeout=0.0) is not None:  # the host bus hears everything: empty it
+                pass
+            self._drain_captures()
+        return self.time_s
+
+    def wait_until(
+        self,
+        predicate: Callable[[GroundTruth], object],
+        timeout_s: float,
+        step_s: float | None = None,
+        each_step: Callable[[], object] | None = None,
+    ) -> GroundTruth:
+        """Advance (lockstep) or poll (real time) until ``predicate(ground_truth)`` holds.
+
+        ``timeout_s`` is simulated time in lockstep, wall time otherwise; ``step_s`` (default:
+        one feedback period) is how far time goes between checks, ``each_step`` is called
+        before each step (e.g. the software's own control cycle). Returns the ground truth
+        that satisfied the predicate; raises AssertionError showing the last one.
+        """
+        step = step_s if step_s is not None else self.feedback_period_s
+        if self.lockstep:
+            self.syncs_for(step)
+            end = self.time_s + timeout_s
+        else:
+            end = time.monotonic() + timeout_s
+        while True:
+            truth = self.ground_truth()
+            if predicate(truth):
+                return truth
+            now = self.time_s if self.lockstep else time.monotonic()
+            if now >= end - 1e-9:
+                unit = "simulated" if self.lockstep else "wall"
+                raise AssertionError(
+                    f"wait_until: {_name(predicate)} still false after {timeout_s:g} s "
+                    f"({unit}); last ground truth: {truth.summary()}"
+                )
+            if each_step is not None:
+                each_step()
+            self.advance(step)
+
+    # -- ground truth, control, counters, events ---------------------------------------------
+
+    @abc.abstractmethod
+    def ground_truth(self) -> GroundTruth:
+        """The state record now: pose, twist, per wheel slip, forces, current, state, errors."""
+
+    @abc.abstractmethod
+    def control(self, name: str, **payload: Any) -> dict[str, Any]:
+        """A control request of ``omnid control`` (friction, load, pose, fault).
+
+        Checked and applied by the same code; returns the change event. A refused request
+        raises :class:`omnid.telemetry.requests.ControlError` and changes nothing.
+        """
+
+    def friction(self, **changes: Any) -> dict[str, Any]:
+        """A change of carpet: any ``friction.*`` key (``mu_max=0.1``)."""
+        return self.control("friction", **changes)
+
+    def load(self, **changes: Any) -> dict[str, Any]:
+        """``extra_mass_kg=...`` and/or ``normal_forces_n=[n1, n2, n3]``."""
+        return self.control("load", **changes)
+
+    def set_pose(self, x_m: float = 0.0, y_m: float = 0.0, heading_rad: float = 0.0) -> Any:
+        """Put the robot at a pose in the field."""
+        return self.control("pose", x_m=x_m, y_m=y_m, heading_rad=heading_rad)
+
+    def fault(self, kind: str, wheel: int | None = None, **params: Any) -> dict[str, Any]:
+        """Inject a fault: ``encoder_stuck``, ``encoder_noise`` (``noise_counts``),
+        ``open_circuit``, ``controller`` (per wheel 1..3, None = all three), ``frame_drop``
+        (``rate``), ``frame_delay`` (``delay_s``)."""
+        payload = {"kind": kind, **params}
+        if wheel is not None:
+            payload["wheel"] = wheel
+        return self.control("fault", **payload)
+
+    def clear_fault(self, kind: str, wheel: int | None = None) -> dict[str, Any]:
+        """Remove a fault injected with :meth:`fault`."""
+        return self.fault(kind, wheel, active=False)
+
+    @abc.abstractmethod
+    def counters(self) -> dict[str, float]:
+        """The daemon's counters (frames, drops, ``node.*``, ``sim_time_s``...)."""
+
+    @abc.abstractmethod
+    def events(self) -> list[dict[str, Any]]:
+        """Every event so far as the JSON records of ``omnid/<robot>/events``, oldest first."""
+
+    def capture(self) -> Capture:
+        """A context manager recording the frames on the bus (see :class:`Capture`)."""
+        self._check_open()
+        return Capture(self)
+
+    # -- async variants (the blocking wait runs in a worker thread; the loop keeps running) ---
+
+    async def advance_async(self, seconds: float) -> float:
+        """:meth:`advance` for asyncio tests."""
+        return await asyncio.to_thread(self.advance, seconds)
+
+    async def ground_truth_async(self) -> GroundTruth:
+        """:meth:`ground_truth` for asyncio tests."""
+        return await asyncio.to_thread(self.ground_truth)
+
+    async def wait_until_async(
+        self,
+        predicate: Callable[[GroundTruth], object],
+        timeout_s: float,
+        step_s: float | None = None,
+    ) -> GroundTruth:
+        """:meth:`wait_until` for asyncio tests; the loop runs between the steps."""
+        step = step_s if step_s is not None else self.feedback_period_s
+        end = self.time_s + timeout_s if self.lockstep else time.monotonic() + timeout_s
+        while True:
+            truth = await self.ground_truth_async()
+            if predicate(truth):
+                return truth
+            now = self.time_s if self.lockstep else time.monotonic()
+            if now >= end - 1e-9:
+                raise AssertionError(
+                    f"wait_until: {_name(predicate)} still false after {timeout_s:g} s; "
+                    f"last ground truth: {truth.summary()}"
+                )
+            await self.advance_async(step)
+
+    async def control_async(self, name: str, **payload: Any) -> dict[str, Any]:
+        """:meth:`control` for asyncio tests."""
+        return await asyncio.to_thread(lambda: self.control(name, **payload))
+
+    async def fault_async(self, kind: str, wheel: int | None = None, **params: Any) -> Any:
+        """:meth:`fault` for asyncio tests."""
+        return await asyncio.to_thread(lambda: self.fault(kind, wheel, **params))
+
+    async def counters_async(self) -> dict[str, float]:
+        """:meth:`counters` for asyncio tests."""
+        return await asyncio.to_thread(self.counters)
+
+    async def events_async(self) -> list[dict[str, Any]]:
+        """:meth:`events` for asyncio tests."""
+        return await asyncio.to_thread(self.events)
+
+    async def close_async(self) -> None:
+        """:meth:`close` for asyncio tests."""
+        await asyncio.to_thread(self.close)
+
+    # -- teardown -----------------------------------------------------------------------------
+
+    def _drain_captures(self) -> None:
+        for cap in self._captures:
+            cap.drain()
+
+    def _check_open(self) -> None:
+        if self.closed:
+            raise EmulatorError(f"emulator on {self.channel} is closed")
+
+    def _close_buses(self) -> None:
+        for cap in list(self._captures):
+            cap.close()
+        for bus in self._buses:
+            bus.shutdown()
+        self._buses.clear()
+        if self._host is not None:
+            self._host.shutdown()
+            self._host = None
+
+    @abc.abstractmethod
+    def close(self) -> None:
+        """Stop the daemon and release every bus, bounded in time (idempotent)."""
+
+    def __enter__(self) -> Emulator:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def describe(self) -> str:
+        """One line: how the emulator runs."""
+        kind = "child process" if self.options.process else "in-process"
+        mode = "lockstep" if self.lockstep else f"realtime x{self.time_scale:g}"
+        return f"omnid emulator ({kind}, {self.interface} {self.channel}, {mode})"
+
+
+def _name(predicate: Callable[..., object]) -> str:
+    return getattr(predicate, "__name__", None) or repr(predicate)
