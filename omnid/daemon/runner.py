@@ -16,16 +16,12 @@ from typing import TYPE_CHECKING, Any
 from omnid.daemon.clock import new_event_loop
 from omnid.daemon.core import Daemon, DaemonSetup
 from omnid.daemon.params import BusParams, DaemonParams
-from omnid.daemon.service import ServiceStartError
-from omnid.daemon.transport import BusAttachError
 
 if TYPE_CHECKING:
     from omnid.config import Config
 
 log = logging.getLogger("omnid.daemon")
 
-EXIT_OK = 0
-EXIT_RUNTIME = 1
 EXIT_FORCED = 130
 
 
@@ -50,7 +46,12 @@ def _install_signals(loop: asyncio.AbstractEventLoop, stop: asyncio.Event) -> li
 def run_daemon(
     setup: DaemonSetup, stop: asyncio.Event | None = None, install_signals: bool = True
 ) -> int:
-    """Run the daemon on a new (precise) event loop until a signal or ``stop``; the exit code."""
+    """Run the daemon on a new (precise) event loop until a signal or ``stop``; returns 0.
+
+    Raises :class:`~omnid.daemon.busio.BusAttachError` or
+    :class:`~omnid.daemon.service.ServiceStartError` (``OperationError``s: the CLI prints them as
+    ``omnid run: error: ...`` and exits 1).
+    """
     loop = new_event_loop(setup.daemon.precise_timer)
     installed: list[int] = []
     try:
@@ -60,10 +61,7 @@ def run_daemon(
             installed = _install_signals(loop, stop)
         daemon = Daemon(setup)
         loop.run_until_complete(daemon.run(stop))
-        return EXIT_OK
-    except (BusAttachError, ServiceStartError) as exc:
-        print(f"omnid: error: {exc}", file=sys.stderr)
-        return EXIT_RUNTIME
+        return 0
     finally:
         for sig in installed:
             loop.remove_signal_handler(sig)

@@ -14,7 +14,8 @@ import can
 import pytest
 from daemon_harness import make_setup
 
-from omnid.cli import main
+from omnid.cli import exit_code, main
+from omnid.daemon.busio import BusAttachError
 from omnid.daemon.runner import run_daemon
 
 START_TIMEOUT_S = 120.0  # imports and the physics JIT on a loaded machine
@@ -81,21 +82,24 @@ def test_socketcan_without_kernel_can_names_the_alternatives() -> None:
     proc = start(["--interface", "socketcan", "--channel", "vcan0"])
     _, err = proc.communicate(timeout=START_TIMEOUT_S)
     assert proc.returncode == 1, err
+    assert "omnid run: error: " in err
     assert "this kernel has no SocketCAN support ([Errno 97]" in err
     assert "--interface virtual --channel vcan0" in err
     assert "omnid simulate" in err and "scripts/vm-test" in err
     assert "setup-vcan" not in err and "Traceback" not in err
 
 
-def test_missing_interface_names_setup_vcan(channel: str, capsys: pytest.CaptureFixture) -> None:
+def test_missing_interface_names_setup_vcan(channel: str) -> None:
     """A kernel with CAN but no such interface (python-can raises ENODEV): create it."""
 
     def open_bus() -> can.BusABC:
         raise OSError(errno.ENODEV, "No such device")
 
     setup = make_setup(channel, ['bus.interface="socketcan"'], bus_factory=open_bus)
-    assert run_daemon(setup, install_signals=False) == 1
-    err = capsys.readouterr().err
+    with pytest.raises(BusAttachError) as caught:
+        run_daemon(setup, install_signals=False)
+    err = str(caught.value)
+    assert exit_code(caught.value) == 1
     assert f"cannot open SocketCAN interface {channel!r} ([Errno 19] No such device)" in err
     assert f"sudo scripts/setup-vcan {channel}" in err and "--interface virtual" in err
 
