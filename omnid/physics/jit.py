@@ -33,7 +33,7 @@ def _warn_once(error: RuntimeError) -> None:
         "the cache, so every start pays the JIT compile. Set NUMBA_CACHE_DIR to a writable "
         "directory to cache the compiled code.",
         NumbaCacheWarning,
-        stacklevel=4,
+        stacklevel=3,
     )
 
 
