@@ -49,6 +49,7 @@ SUBCOMMANDS: tuple[str, ...] = (
     "monitor",
     "record",
     "control",
+    "drive",
 )
 
 

@@ -1,10 +1,10 @@
 """Cutting a client's byte stream into ``< ... >`` elements, in bounded memory.
 
-Pure module (no I/O). Bytes between elements are skipped (whitespace silently, anything else
-reported once per run as garbage, however many reads the run spans); a ``<`` before the closing ``>`` ends the unfinished
-element as unterminated and starts a new one; an element longer than the limit is reported
-once and skipped up to its ``>`` (or the next ``<``). The reader never holds more than
-``max_element_bytes`` however much arrives.
+Pure module (no I/O). Bytes between elements are skipped: whitespace silently, anything else
+reported once per run as garbage, however many reads the run spans. A ``<`` before the
+closing ``>`` ends the unfinished element as unterminated and starts a new one. An element
+longer than the limit is reported once and skipped up to its ``>`` (or the next ``<``). The
+reader never holds more than ``max_element_bytes``, however much arrives.
 
 >>> reader = ElementReader(64)
 >>> reader.feed(b"< echo >\\n< send 123 0 >< ope")
