@@ -21,7 +21,7 @@ def beacon_xml(name: str, url_host: str, port: int, channel: str) -> bytes:
     """The beacon of doc/protocol.md: device name, type, URL and one Bus element.
 
     >>> xml = beacon_xml("host1", "127.0.0.1", 29536, "vcan0").decode()
-    >>> xml.startswith('<CANBeacon name="host1" type="SocketCAN"'), xml[-54:]
+    >>> xml.startswith('<CANBeacon name="host1" type="SocketCAN"'), xml[xml.index("<URL>"):]
     (True, '<URL>can://127.0.0.1:29536</URL><Bus name="vcan0"/></CANBeacon>')
     """
     return (

@@ -45,17 +45,21 @@ def test_stalled_client_is_dropped_while_another_keeps_its_rate(channel: str) ->
 
 
 def test_client_that_keeps_reading_loses_no_frame(channel: str) -> None:
-    with served(channel) as s, s.client() as a, s.client() as b:
-        with can.Bus(interface="virtual", channel=channel) as host:
-            for i in range(500):
-                host.send(
-                    can.Message(
-                        arbitration_id=0x300, data=i.to_bytes(2, "little"), is_extended_id=False
-                    )
+    with (
+        served(channel) as s,
+        s.client() as a,
+        s.client() as b,
+        can.Bus(interface="virtual", channel=channel) as host,
+    ):
+        for i in range(500):
+            host.send(
+                can.Message(
+                    arbitration_id=0x300, data=i.to_bytes(2, "little"), is_extended_id=False
                 )
-                if i % 50 == 0:
-                    time.sleep(0.01)
-            got = [collect(bus, 1.0) for bus in (a, b)]
+            )
+            if i % 50 == 0:
+                time.sleep(0.01)
+        got = [collect(bus, 1.0) for bus in (a, b)]
     for msgs in got:
         seq = [int.from_bytes(m.data, "little") for m in msgs if m.arbitration_id == 0x300]
         assert seq == list(range(500))

@@ -1,3 +1,4 @@
+# ruff: noqa: E501  (byte tables read best one row per line)
 """Byte tables of the socketcand protocol (linux-can/socketcand doc/protocol.md), both ways,
 and python-can's own client formatter and parser against ours."""
 
