@@ -2,10 +2,11 @@
 
 A :class:`Capture` reads its own bus on the emulator's channel (it sees the emulator's frames,
 the software's frames and the lockstep Sync frames) and stamps every frame with simulation
-time: in lockstep by counting the Sync frames it saw (each advances one feedback period, and
-every frame a Sync caused comes after it on the bus), in real time from the frame's wall
-timestamp and the time scale. Frames are read when the capture is asked and after every
-``advance``; nothing runs in the background.
+time. In lockstep, while a capture is open, ``advance`` sends one Sync at a time and reads the
+capture before and after it: the software's frames get the time they were sent at, a Sync the
+time it advanced from, the emulator's frames the time the Sync advanced to. In real time the
+stamp comes from the frame's wall timestamp and the time scale. Frames are read when the
+capture is asked and around every Sync; nothing runs in the background.
 """
 
 from __future__ import annotations
@@ -84,7 +85,6 @@ class Capture:
         self._emu = emulator
         self._bus: can.BusABC | None = None
         self._frames: list[CapturedFrame] = []
-        self._syncs = 0
         self._t0_s = 0.0
         self._wall0_s = 0.0
         self._sync_key: tuple[int, bool] | None = None
@@ -106,31 +106,38 @@ class Capture:
         """Read what is left and release the bus (idempotent)."""
         if self._bus is None:
             return
-        self.drain()
+        self.drain(settle_s=self._emu.settle_s)
         self._bus.shutdown()
         self._bus = None
         if self in self._emu._captures:
             self._emu._captures.remove(self)
 
-    def drain(self) -> None:
-        """Move the frames waiting on the capture's bus into the record."""
+    def drain(
+        self, t_s: float | None = None, sync_t_s: float | None = None, settle_s: float = 0.0
+    ) -> None:
+        """Move the frames waiting on the capture's bus into the record.
+
+        Lockstep: stamp them ``t_s`` (default: the emulator's time now), Syncs ``sync_t_s``.
+        With ``settle_s``, read until no frame came for that long (frames still on their
+        way, e.g. over TCP).
+        """
         bus = self._bus
         if bus is None:
             return
         emu = self._emu
-        period, lockstep = emu.feedback_period_s, emu.lockstep
+        stamp = emu.time_s if t_s is None else t_s
+        sync_stamp = stamp if sync_t_s is None else sync_t_s
         while True:
-            msg = bus.recv(timeout=0.0)
+            msg = bus.recv(timeout=settle_s)
             if msg is None:
                 return
-            if lockstep:
-                key = (msg.arbitration_id, bool(msg.is_extended_id))
-                if key == self._sync_key:
-                    self._syncs += 1
-                t_s = self._t0_s + self._syncs * period
+            if not emu.lockstep:
+                at = self._t0_s + (msg.timestamp - self._wall0_s) * emu.time_scale
+            elif (msg.arbitration_id, bool(msg.is_extended_id)) == self._sync_key:
+                at = sync_stamp
             else:
-                t_s = self._t0_s + (msg.timestamp - self._wall0_s) * emu.time_scale
-            self._frames.append(decode_message(emu.protocol, msg, round(t_s, 9)))
+                at = stamp
+            self._frames.append(decode_message(emu.protocol, msg, round(at, 9)))
 
     # -- reading ----------------------------------------------------------------------------
 
@@ -150,7 +157,7 @@ class Capture:
     ) -> list[CapturedFrame]:
         """The frames seen, oldest first, filtered by kind, node and simulation time
         (``after_s`` inclusive, ``before_s`` exclusive) and an optional predicate."""
-        self.drain()
+        self.drain(settle_s=self._emu.settle_s)
         want = as_kind(kind) if kind is not None else None
         return [
             f

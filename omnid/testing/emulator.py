@@ -30,6 +30,8 @@ if TYPE_CHECKING:
 
 #: Sync frames sent before waiting for the daemon: below its receive buffer (rx_queue_frames)
 SYNC_CHUNK = 200
+#: with a frame-drop fault: wall time without progress after which lost Syncs are resent
+_DROP_STALL_S = 0.1
 
 PROFILES = ("dbc",)
 
@@ -111,6 +113,10 @@ class Emulator(abc.ABC):
             self.protocol.encode(Sync(None)) if self.protocol.supports(FrameKind.SYNC) else None
         )
         self._captures: list[Capture] = []
+        #: wall time without a frame after which a bus is taken as read to the end: 0 when
+        #: frames are delivered at once (in-process virtual), more over TCP (socketcand)
+        self.settle_s = 0.0
+        self._frame_drop = False  #: a frame-drop fault is set: Syncs may be lost
         self._buses: list[can.BusABC] = []
         self._host: can.BusABC | None = None
         self._sync_msg: can.Message | None = None
@@ -146,8 +152,13 @@ class Emulator(abc.ABC):
         """Simulation time, s (the latest the test side knows)."""
 
     @abc.abstractmethod
-    def _wait_time(self, target_s: float) -> None:
-        """Return once the daemon's time reached ``target_s`` and its frames are on the bus."""
+    def _wait_time(
+        self, target_s: float, timeout_s: float | None = None, strict: bool = True
+    ) -> bool:
+        """Return once the daemon's time reached ``target_s`` and its frames are on the bus.
+
+        After ``timeout_s`` (default ``wait_timeout_s``) raise, or return False if not strict.
+        """
 
     def syncs_for(self, seconds: float) -> int:
         """How many Sync frames advance ``seconds``; a fraction of a period is refused."""
@@ -168,25 +179,47 @@ class Emulator(abc.ABC):
         self._check_open()
         if not self.lockstep:
             time.sleep(max(seconds, 0.0) / self.time_scale)
-            self._drain_captures()
+            self._drain_captures(settle_s=self.settle_s)
             return self.time_s
         n = self.syncs_for(seconds)
         assert self._host is not None and self._sync_msg is not None
         host, sync = self._host, self._sync_msg
-        # a capture stamps frames by counting Syncs: each Sync's frames before the next Sync
+        period, settle = self.feedback_period_s, self.settle_s
+        # a capture stamps a Sync's frames with the time it advanced to: one Sync at a time
         most = 1 if self._captures else SYNC_CHUNK
         target = self.time_s
         while n > 0:
             chunk = min(n, most)
+            before_s = self.time_s
+            self._drain_captures(before_s)  # the software's frames of this instant
             for _ in range(chunk):
                 host.send(sync)
             n -= chunk
-            target += chunk * self.feedback_period_s
-            self._wait_time(target)
-            while host.recv(timeout=0.0) is not None:  # the host bus hears everything: empty it
+            target += chunk * period
+            self._wait_for(target, host, sync)
+            while host.recv(timeout=settle) is not None:  # the host bus hears all: empty it
                 pass
-            self._drain_captures()
+            self._drain_captures(self.time_s, before_s, settle)
         return self.time_s
+
+    def _wait_for(self, target_s: float, host: can.BusABC, sync: can.Message) -> None:
+        """Wait for ``target_s``; with a frame-drop fault, resend the Syncs that were lost
+        (time stalled short of the target)."""
+        if not self._frame_drop:
+            self._wait_time(target_s)
+            return
+        deadline = time.monotonic() + self.options.wait_timeout_s
+        last = self.time_s
+        while not self._wait_time(target_s, _DROP_STALL_S, strict=False):
+            now = self.time_s
+            if now == last:  # nothing moved: the rest of the Syncs were dropped
+                for _ in range(round((target_s - now) / self.feedback_period_s)):
+                    host.send(sync)
+            last = now
+            if time.monotonic() > deadline:
+                raise EmulatorError(
+                    f"{self.describe()} did not reach t = {target_s:.4f} s (at {now:.4f} s)"
+                )
 
     def wait_until(
         self,
@@ -256,7 +289,10 @@ class Emulator(abc.ABC):
         payload = {"kind": kind, **params}
         if wheel is not None:
             payload["wheel"] = wheel
-        return self.control("fault", **payload)
+        change = self.control("fault", **payload)
+        if kind == "frame_drop":
+            self._frame_drop = bool(params.get("active", True)) and params.get("rate", 0) > 0
+        return change
 
     def clear_fault(self, kind: str, wheel: int | None = None) -> dict[str, Any]:
         """Remove a fault injected with :meth:`fault`."""
@@ -328,9 +364,11 @@ class Emulator(abc.ABC):
 
     # -- teardown -----------------------------------------------------------------------------
 
-    def _drain_captures(self) -> None:
+    def _drain_captures(
+        self, t_s: float | None = None, sync_t_s: float | None = None, settle_s: float = 0.0
+    ) -> None:
         for cap in self._captures:
-            cap.drain()
+            cap.drain(t_s, sync_t_s, settle_s)
 
     def _check_open(self) -> None:
         if self.closed:

@@ -33,8 +33,11 @@ _TIME_TOLERANCE_S = 1e-9
 
 
 def unique_channel() -> str:
-    """A virtual channel name no other emulator of this process (or another) uses."""
-    return f"omnid-test-{os.getpid()}-{next(_channel_ids)}"
+    """A virtual channel name no other emulator of this process (or another) uses.
+
+    At most 16 characters: socketcand refuses longer channel names.
+    """
+    return f"hil-{os.getpid()}-{next(_channel_ids)}"
 
 
 class Probe:
@@ -207,15 +210,20 @@ class InProcessEmulator(Emulator):
         """Simulation time after the latest tick."""
         return self.probe.t_s
 
-    def _wait_time(self, target_s: float) -> None:
+    def _wait_time(
+        self, target_s: float, timeout_s: float | None = None, strict: bool = True
+    ) -> bool:
+        wait_s = self.options.wait_timeout_s if timeout_s is None else timeout_s
         try:
-            self.probe.when(target_s).result(self.options.wait_timeout_s)
+            self.probe.when(target_s).result(wait_s)
         except concurrent.futures.TimeoutError:
+            if not strict:
+                return False
             raise EmulatorError(
                 f"emulator on {self.channel} did not reach t = {target_s:.4f} s within "
-                f"{self.options.wait_timeout_s:g} s (at t = {self.time_s:.4f} s; "
-                f"counters {self.counters()})"
+                f"{wait_s:g} s (at t = {self.time_s:.4f} s; counters {self.counters()})"
             ) from None
+        return True
 
     def ground_truth(self) -> GroundTruth:
         """Taken on the daemon's loop, right now (not the latest 100 Hz record)."""
