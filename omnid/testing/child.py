@@ -80,7 +80,8 @@ class ChildProcessEmulator(Emulator):
             self._start()
             self._open_host()
         except BaseException:
-            self.close()
+            with contextlib.suppress(EmulatorError):  # the start error says it better
+                self.close()
             raise
 
     # -- start --------------------------------------------------------------------------------
@@ -127,7 +128,7 @@ class ChildProcessEmulator(Emulator):
         for attempt in range(1, _START_ATTEMPTS + 1):
             self.zenoh_port = free_port()
             self.socketcand_port = free_port() if self.interface == "socketcand" else 0
-            self._log = tempfile.TemporaryFile()
+            self._log = tempfile.TemporaryFile()  # noqa: SIM115 (lives as long as the child)
             self._proc = subprocess.Popen(
                 self.argv(), stdout=self._log, stderr=subprocess.STDOUT, env=env
             )
@@ -135,8 +136,10 @@ class ChildProcessEmulator(Emulator):
                 self._t_s = float(self._get("info")["t_s"])
                 return
             output = self.output()
-            if "port" in output and attempt < _START_ATTEMPTS:  # taken meanwhile: new ports
+            taken = "already in use" in output.lower() or "hold the port" in output
+            if taken and attempt < _START_ATTEMPTS:  # a port was taken meanwhile: new ports
                 self._stop_child()
+                self._log.close()
                 continue
             raise EmulatorError(f"omnid run did not start:\n{output[-3000:]}")
 

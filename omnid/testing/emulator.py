@@ -31,7 +31,8 @@ if TYPE_CHECKING:
 #: Sync frames sent before waiting for the daemon: below its receive buffer (rx_queue_frames)
 SYNC_CHUNK = 200
 #: with a frame-drop fault: wall time without progress after which lost Syncs are resent
-_DROP_STALL_S = 0.1
+#: (in-process; over TCP 20 times the settle time)
+_DROP_STALL_S = 0.02
 
 PROFILES = ("dbc",)
 
@@ -191,7 +192,7 @@ class Emulator(abc.ABC):
         while n > 0:
             chunk = min(n, most)
             before_s = self.time_s
-            self._drain_captures(before_s)  # the software's frames of this instant
+            self._drain_captures(before_s, settle_s=settle)  # the software's, sent now
             for _ in range(chunk):
                 host.send(sync)
             n -= chunk
@@ -210,7 +211,8 @@ class Emulator(abc.ABC):
             return
         deadline = time.monotonic() + self.options.wait_timeout_s
         last = self.time_s
-        while not self._wait_time(target_s, _DROP_STALL_S, strict=False):
+        stall_s = max(_DROP_STALL_S, 20 * self.settle_s)
+        while not self._wait_time(target_s, stall_s, strict=False):
             now = self.time_s
             if now == last:  # nothing moved: the rest of the Syncs were dropped
                 for _ in range(round((target_s - now) / self.feedback_period_s)):

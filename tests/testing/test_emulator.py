@@ -7,7 +7,7 @@ import time
 
 import can
 import pytest
-from conftest import command, omnid_threads
+from hil_helpers import command, omnid_threads
 
 from omnid.protocol import Command, FrameKind, Mode, Status
 from omnid.telemetry.requests import ControlError
@@ -121,14 +121,14 @@ def test_faults_reach_the_firmware_and_the_bus(emu: Emulator) -> None:
     assert truth.wheels[2].state == "fault"
 
 
-def test_frame_drop_loses_frames(emu: Emulator) -> None:
+def test_frame_drop_loses_frames_and_advance_resends_lost_syncs(emu: Emulator) -> None:
     emu.fault("frame_drop", rate=0.5)
     with emu.capture() as cap:
-        emu.advance(0.2)
-    assert emu.time_s == pytest.approx(0.2)  # lost Syncs were sent again
+        emu.advance(0.1)
+    assert emu.time_s == pytest.approx(0.1)  # lost Syncs were sent again
     counters = emu.counters()
-    assert counters["syncs"] == 200 and counters["rx_fault_dropped"] > 50
-    assert 150 < cap.count("feedback") < 450  # 600 sent, each lost with probability 0.5
+    assert counters["syncs"] == 100 and counters["rx_fault_dropped"] > 20
+    assert 75 < cap.count("feedback") < 225  # 300 sent, each lost with probability 0.5
     emu.fault("frame_drop", active=False)
     with emu.capture() as cap:
         emu.advance(0.01)
