@@ -9,6 +9,8 @@ from __future__ import annotations
 import asyncio
 import logging
 
+import can
+
 from omnid.daemon.busio import BusSpec
 from omnid.daemon.service import ServiceContext, ServiceStartError
 from omnid.socketcand.params import SocketcandParams, is_loopback
@@ -35,6 +37,8 @@ class SocketcandService:
         """Bind and start serving; a taken port is a :class:`ServiceStartError`."""
         try:
             host, port = self.server.start()
+        except can.CanError as exc:
+            raise ServiceStartError(f"socketcand: cannot open its own bus: {exc}") from exc
         except OSError as exc:
             raise ServiceStartError(
                 f"socketcand: cannot listen on {self.params.listen!r} ({exc})\n  fix: another "

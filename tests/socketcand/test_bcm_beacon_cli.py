@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import os
 import re
 import signal
@@ -16,7 +17,11 @@ import pytest
 from can.interfaces.socketcand import socketcand as pycan
 from socketcand_harness import RawClient, collect, served
 
+from omnid.daemon.busio import BusSpec
+from omnid.daemon.service import ServiceStartError
 from omnid.socketcand import lines, params
+from omnid.socketcand.params import SocketcandParams
+from omnid.socketcand.service import SocketcandService
 
 
 def test_bcm_subscription_delivers_only_that_id_throttled(channel: str) -> None:
@@ -99,3 +104,15 @@ def test_python_can_client_sees_frames_of_a_plain_virtual_bus_user(channel: str)
             host.send(can.Message(arbitration_id=0x080, data=b"", is_extended_id=False))
         got = [m for m in collect(client, 0.5) if m.arbitration_id == 0x080]
     assert len(got) == 1 and bytes(got[0].data) == b""
+
+
+def test_taken_port_is_a_service_start_error(channel: str) -> None:
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        params = SocketcandParams(listen=f"127.0.0.1:{port}")
+        service = SocketcandService(params, BusSpec("virtual", channel))
+        with pytest.raises(ServiceStartError, match="cannot listen on '127.0.0.1:"):
+            asyncio.run(service.start(None))  # type: ignore[arg-type]
+        service.server.close()
