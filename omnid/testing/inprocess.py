@@ -121,6 +121,8 @@ class InProcessEmulator(Emulator):
             config.build(TelemetryParams), None, config.robot_params()
         )
         self.probe = Probe()
+        if self.interface != "virtual":  # kernel or network buses deliver a moment later
+            self.settle_s = 0.002
         self.setup = setup_from_config(
             config, services=[self.telemetry, self.probe], bus_kwargs=dict(options.bus_args)
         )

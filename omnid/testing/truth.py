@@ -67,7 +67,7 @@ class WheelTruth:
     @property
     def flags(self) -> list[str]:
         """Names of the error flags set (``current_limit``, ``command_timeout``, ...)."""
-        from omnid.protocol.frames import ErrorFlag
+        from omnid.protocol import ErrorFlag
 
         return [f.name.lower() for f in ErrorFlag if f.name and self.errors & f.value]
 

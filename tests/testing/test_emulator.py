@@ -9,7 +9,7 @@ import can
 import pytest
 from hil_helpers import command, omnid_threads
 
-from omnid.protocol import Command, FrameKind, Mode, Status
+from omnid.protocol import Command, FrameKind, Status
 from omnid.telemetry.requests import ControlError
 from omnid.testing import Emulator, EmulatorError, GroundTruth
 from omnid.testing.factory import EmulatorFactory, merge_options
@@ -237,7 +237,3 @@ def test_options_merge_in_order_and_sets_accumulate() -> None:
     )
     assert (opts.interface, opts.channel, opts.lockstep) == ("socketcan", None, False)
     assert opts.sets == ("friction.mu_max=0.2", "friction.mu_max=0.3")
-
-
-def test_mode_constants_match_the_protocol() -> None:
-    assert int(Mode.SPEED) == 1

@@ -1,0 +1,41 @@
+"""The worked HIL example (examples/drive) on a real vcan: the same tests, run by pytest with
+the plugin's options, once with the emulator in the test process on socketcan and once with
+``omnid run`` as a child process on vcan0 (lockstep, so the slow VM changes no result)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.vcan
+
+EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "drive"
+TIMEOUT_S = float(os.environ.get("OMNID_VCAN_HIL_TIMEOUT_S", "900"))
+
+
+@pytest.mark.parametrize("process", [False, True], ids=["in-process", "child-process"])
+def test_drive_example_passes_on_vcan(vcan0: str, process: bool, tmp_path: Path) -> None:
+    argv = [
+        sys.executable,
+        "-m",
+        "pytest",
+        "-q",
+        "-p",
+        "no:cacheprovider",
+        "--rootdir",
+        str(EXAMPLE.parents[1]),
+        "--omnid-interface",
+        "socketcan",
+        "--omnid-channel",
+        vcan0,
+        *(["--omnid-process"] if process else []),
+        str(EXAMPLE / "test_drive_hil.py"),
+    ]
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=TIMEOUT_S)
+    (tmp_path / "pytest.log").write_text(done.stdout + done.stderr)
+    assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-2000:]
+    assert "4 passed" in done.stdout
