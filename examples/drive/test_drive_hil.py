@@ -48,9 +48,7 @@ def test_drives_two_metres_and_stops(emu: Emulator, drive: DriveProgram) -> None
     assert truth.twist.speed_mps < 0.03
 
 
-def test_low_friction_carpet_odometry_over_reads(
-    emu: Emulator, drive: DriveProgram, record_property
-) -> None:
+def test_low_friction_carpet_odometry_over_reads(emu: Emulator, drive: DriveProgram) -> None:
     emu.friction(mu_max=0.1)
     drive.max_accel_mps2 = 3.0  # far more than 0.1 g of grip gives: the wheels spin
     drive.max_decel_mps2 = 0.3  # braking within the grip: no slip to cancel it out
@@ -59,7 +57,6 @@ def test_low_friction_carpet_odometry_over_reads(
     run(emu, drive, 0.5)
     truth = emu.ground_truth()
     over_read_m = drive.odometry.x_m - truth.pose.x_m
-    record_property("odometry_over_read_m", round(over_read_m, 4))
     print(f"mu_max 0.1: odometry {drive.odometry.x_m:.3f} m, true {truth.pose.x_m:.3f} m")
     assert drive.at_goal(), drive.report()
     # measured: the odometry reads 2.000 m, the robot went 1.897 m (10 cm, 5 %), and it
