@@ -14,6 +14,7 @@ from omnid.cli.options import (
     add_config_args,
     config_from_args,
 )
+from omnid.foxglove.offline import write_trace_mcap
 from omnid.offline.figure import PLOT_HINT, PlotUnavailable, trace_figure
 from omnid.offline.metrics import BodyCommand
 from omnid.offline.progress import Progress
@@ -63,6 +64,9 @@ def run(args: argparse.Namespace) -> int:
     with TraceWriter(trace_path) as writer:
         run_batch([params], command, sampling, writer.write, progress)
     print(f"wrote {trace_path} ({writer.rows_written} rows)")
+    mcap_path = write_trace_mcap(read_trace(trace_path), out / "trace.mcap", cfg, command)
+    if mcap_path is not None:  # None: the foxglove extra is not installed
+        print(f"wrote {mcap_path}")
     if args.no_figure:
         return 0
     figure_path = out / "figure.png"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from omnid.daemon.params import BusParams, DaemonParams
+from omnid.foxglove.params import FoxgloveParams
 from omnid.nodes.firmware_params import FirmwareParams
 from omnid.physics.robot_params import PHYSICS_SECTIONS
 from omnid.protocol.roles import ProtocolParams
@@ -19,4 +20,5 @@ SECTIONS: list[tuple[str, type]] = [
     ("protocol", ProtocolParams),
     ("telemetry", TelemetryParams),
     ("socketcand", SocketcandParams),
+    ("foxglove", FoxgloveParams),
 ]

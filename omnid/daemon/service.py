@@ -81,7 +81,11 @@ class ServiceProvider(Protocol):
 
 
 #: Modules whose ``PROVIDER`` plugs a service into ``omnid run``; a missing module is skipped.
-PROVIDER_MODULES: tuple[str, ...] = ("omnid.telemetry.provider", "omnid.socketcand.provider")
+PROVIDER_MODULES: tuple[str, ...] = (
+    "omnid.telemetry.provider",
+    "omnid.socketcand.provider",
+    "omnid.foxglove.provider",
+)
 
 
 def load_providers(modules: tuple[str, ...] = PROVIDER_MODULES) -> list[ServiceProvider]:

@@ -1,0 +1,71 @@
+"""Plugs the Foxglove bridge into ``omnid run``: ``--foxglove [HOST:PORT]``.
+
+Importing this module needs no Foxglove package; ``create`` says how to install it when the
+bridge is asked for and ``foxglove-sdk`` is missing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from typing import TYPE_CHECKING
+
+from omnid.daemon.busio import BusSpec
+from omnid.daemon.params import BusParams, parse_bus_args
+from omnid.daemon.service import Service, ServiceProvider
+from omnid.errors import OperationError
+from omnid.foxglove.params import DEFAULT_LISTEN, FoxgloveParams
+from omnid.telemetry.client import robot_name
+from omnid.telemetry.params import TelemetryParams
+
+if TYPE_CHECKING:
+    from omnid.config import Config
+    from omnid.physics import RobotParams
+
+INSTALL_HINT = "pip install 'omnid[foxglove]'"
+
+
+class FoxgloveUnavailable(OperationError, RuntimeError):
+    """The ``foxglove`` extra (foxglove-sdk) is not installed: exit 1 with the fix."""
+
+
+class FoxgloveProvider:
+    """The :class:`~omnid.daemon.service.ServiceProvider` of the Foxglove bridge."""
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        """Add ``--foxglove`` to the ``omnid run`` parser."""
+        group = parser.add_argument_group("Foxglove (live view)")
+        group.add_argument(
+            "--foxglove",
+            nargs="?",
+            const=DEFAULT_LISTEN,
+            default=None,
+            metavar="HOST:PORT",
+            help=f"serve a Foxglove WebSocket (default {DEFAULT_LISTEN} when given without a "
+            "value); loopback unless another address is given; no authentication",
+        )
+
+    def create(
+        self, args: argparse.Namespace, config: Config, robot_params: RobotParams
+    ) -> Service | None:
+        """The bridge, or None when ``foxglove.listen`` is empty and ``--foxglove`` not given."""
+        params: FoxgloveParams = config.build(FoxgloveParams)
+        if args.foxglove is not None:
+            params = dataclasses.replace(params, listen=args.foxglove)
+            params.validate()
+        if not params.listen:
+            return None
+        try:
+            from omnid.foxglove.bridge import FoxgloveService
+        except ImportError as exc:
+            raise FoxgloveUnavailable(
+                f"--foxglove needs the foxglove extra ({exc.name} is missing): {INSTALL_HINT}"
+            ) from None
+        bus: BusParams = config.build(BusParams)
+        extra = parse_bus_args(getattr(args, "bus_arg", []), "--bus-arg")
+        spec = BusSpec(bus.interface, bus.channel, {**bus.kwargs, **extra})
+        robot = robot_name(args, config.build(TelemetryParams))
+        return FoxgloveService(params, robot, robot_params, spec)
+
+
+PROVIDER: ServiceProvider = FoxgloveProvider()  # mypy checks it against the seam

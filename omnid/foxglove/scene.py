@@ -1,0 +1,192 @@
+"""Foxglove messages of a state record: pose, field -> robot transform, the 3D scene, logs.
+
+The robot entity is drawn in the robot's body frame (moved by the transform): a disc for the
+body, an arrow for its heading, a box per wheel at its polar angle, and per wheel an arrow for
+its traction force and one for its slip velocity, both along the wheel's drive direction.
+The field entity is the outline rectangle in the field frame.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, NamedTuple
+
+from foxglove.messages import (
+    ArrowPrimitive,
+    Color,
+    CubePrimitive,
+    CylinderPrimitive,
+    FrameTransform,
+    LinePrimitive,
+    LinePrimitiveLineType,
+    Log,
+    LogLevel,
+    Point3,
+    Pose,
+    PoseInFrame,
+    Quaternion,
+    SceneEntity,
+    SceneUpdate,
+    Timestamp,
+    Vector3,
+)
+
+from omnid.foxglove.signals import FIELD_FRAME, body_frame
+
+#: arrow length per newton of traction force, m/N
+FORCE_SCALE_M_PER_N = 0.01
+#: arrow length per m/s of slip velocity, m/(m/s)
+SLIP_SCALE_M_PER_MPS = 0.5
+_BODY = Color(r=0.25, g=0.45, b=0.85, a=0.8)
+_WHEEL = Color(r=0.15, g=0.15, b=0.15, a=1.0)
+_FORCE = Color(r=0.9, g=0.3, b=0.1, a=1.0)
+_SLIP = Color(r=0.6, g=0.1, b=0.8, a=1.0)
+_FIELD = Color(r=0.2, g=0.6, b=0.2, a=1.0)
+
+
+class RobotShape(NamedTuple):
+    """What the scene needs of the robot's geometry (``wheels`` section)."""
+
+    angles_rad: tuple[float, float, float]
+    distance_m: float
+    wheel_radius_m: float
+
+
+def timestamp(t_s: float) -> Timestamp:
+    """A Foxglove timestamp on the simulation time axis."""
+    ns = max(0, round(t_s * 1e9))
+    return Timestamp(ns // 1_000_000_000, ns % 1_000_000_000)
+
+
+def yaw(angle_rad: float) -> Quaternion:
+    """The rotation by ``angle_rad`` about z."""
+    return Quaternion(x=0.0, y=0.0, z=math.sin(angle_rad / 2), w=math.cos(angle_rad / 2))
+
+
+def _pose(x: float, y: float, z: float, angle_rad: float) -> Pose:
+    return Pose(position=Vector3(x=x, y=y, z=z), orientation=yaw(angle_rad))
+
+
+def _num(value: Any) -> float:
+    return float(value) if isinstance(value, (int, float)) and math.isfinite(value) else 0.0
+
+
+def pose_message(record: dict[str, Any]) -> PoseInFrame:
+    """The robot's pose in the field frame."""
+    p = record["pose"]
+    return PoseInFrame(
+        timestamp=timestamp(record["t_s"]),
+        frame_id=FIELD_FRAME,
+        pose=_pose(_num(p["x_m"]), _num(p["y_m"]), 0.0, _num(p["heading_rad"])),
+    )
+
+
+def transform_message(record: dict[str, Any], robot: str) -> FrameTransform:
+    """field -> ``<robot>/base``."""
+    p = record["pose"]
+    return FrameTransform(
+        timestamp=timestamp(record["t_s"]),
+        parent_frame_id=FIELD_FRAME,
+        child_frame_id=body_frame(robot),
+        translation=Vector3(x=_num(p["x_m"]), y=_num(p["y_m"]), z=0.0),
+        rotation=yaw(_num(p["heading_rad"])),
+    )
+
+
+def _arrow(x: float, y: float, direction_rad: float, length_m: float, colour: Color) -> Any:
+    """An arrow from (x, y) of signed length along ``direction_rad`` (None when ~0)."""
+    if abs(length_m) < 1e-4:
+        return None
+    angle = direction_rad if length_m > 0 else direction_rad + math.pi
+    length = abs(length_m)
+    head = min(0.06, 0.4 * length)
+    return ArrowPrimitive(
+        pose=_pose(x, y, 0.06, angle),
+        shaft_length=length - head,
+        shaft_diameter=0.015,
+        head_length=head,
+        head_diameter=0.04,
+        color=colour,
+    )
+
+
+def robot_entity(record: dict[str, Any], robot: str, shape: RobotShape) -> SceneEntity:
+    """The robot: body, heading, wheels, force and slip arrows, in its body frame."""
+    stamp = timestamp(record["t_s"])
+    r = shape.distance_m
+    arrows = [_arrow(0.0, 0.0, 0.0, 0.8 * r, _BODY)]
+    cubes = []
+    for angle, wheel in zip(shape.angles_rad, record.get("wheels", []), strict=False):
+        x, y = r * math.cos(angle), r * math.sin(angle)
+        drive = angle + math.pi / 2  # e_theta = k x e_r
+        cubes.append(
+            CubePrimitive(
+                pose=_pose(x, y, shape.wheel_radius_m, drive),
+                size=Vector3(x=2 * shape.wheel_radius_m, y=0.03, z=2 * shape.wheel_radius_m),
+                color=_WHEEL,
+            )
+        )
+        arrows.append(_arrow(x, y, drive, FORCE_SCALE_M_PER_N * _num(wheel.get("force_n")), _FORCE))
+        slip = SLIP_SCALE_M_PER_MPS * _num(wheel.get("slip_mps"))
+        arrows.append(_arrow(x, y, drive, slip, _SLIP))
+    body = CylinderPrimitive(
+        pose=_pose(0.0, 0.0, 0.03, 0.0),
+        size=Vector3(x=2 * r, y=2 * r, z=0.06),
+        bottom_scale=1.0,
+        top_scale=1.0,
+        color=_BODY,
+    )
+    return SceneEntity(
+        timestamp=stamp,
+        frame_id=body_frame(robot),
+        id=f"{robot}/robot",
+        frame_locked=True,
+        arrows=[a for a in arrows if a is not None],
+        cubes=cubes,
+        cylinders=[body],
+    )
+
+
+def field_entity(
+    t_s: float, lower_m: tuple[float, float], upper_m: tuple[float, float]
+) -> SceneEntity:
+    """The field outline (a rectangle in the field frame)."""
+    (x0, y0), (x1, y1) = lower_m, upper_m
+    corners = [Point3(x=x, y=y, z=0.0) for x, y in ((x0, y0), (x1, y0), (x1, y1), (x0, y1))]
+    line = LinePrimitive(
+        type=LinePrimitiveLineType.LineLoop, thickness=0.03, points=corners, color=_FIELD
+    )
+    return SceneEntity(timestamp=timestamp(t_s), frame_id=FIELD_FRAME, id="field", lines=[line])
+
+
+def scene_message(
+    record: dict[str, Any],
+    robot: str,
+    shape: RobotShape,
+    field: tuple[tuple[float, float], tuple[float, float]],
+) -> SceneUpdate:
+    """One scene update: the robot and the field outline."""
+    return SceneUpdate(
+        entities=[robot_entity(record, robot, shape), field_entity(record["t_s"], *field)]
+    )
+
+
+_LEVELS = {
+    "fault": LogLevel.Error,
+    "bus_down": LogLevel.Warning,
+    "overrun": LogLevel.Warning,
+    "flag": LogLevel.Warning,
+}
+
+
+def log_message(event: dict[str, Any], robot: str) -> Log:
+    """A firmware or daemon event as a Foxglove log line (faults are errors)."""
+    kind = str(event.get("kind", "event"))
+    node = event.get("node")
+    rest = " ".join(f"{k}={v}" for k, v in event.items() if k not in ("t_s", "kind", "source"))
+    return Log(
+        timestamp=timestamp(float(event.get("t_s", 0.0))),
+        level=_LEVELS.get(kind, LogLevel.Info),
+        message=f"{kind}: {rest}" if rest else kind,
+        name=f"omnid.{robot}" + (f".node{node}" if node is not None else ""),
+    )
