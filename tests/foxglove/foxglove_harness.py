@@ -102,14 +102,15 @@ async def until(predicate: Callable[[], Any], timeout_s: float = 5.0) -> None:
 
 
 @contextlib.asynccontextmanager
-async def running(**changes: Any) -> AsyncIterator[Harness]:
-    """A lockstep daemon with the bridge (``FoxgloveParams`` changes) on a free port."""
+async def running(extra: list[Service] | None = None, **changes: Any) -> AsyncIterator[Harness]:
+    """A lockstep daemon with the bridge (``FoxgloveParams`` changes) on a free port, and the
+    ``extra`` services (e.g. zenoh telemetry)."""
     channel = f"omnid-foxglove-{next(_ids)}"
     params = replace(FoxgloveParams(listen="127.0.0.1:0"), **changes)
     params.validate()
     bridge = FoxgloveService(params, "robot1", RobotParams(), BusSpec("virtual", channel))
     truth = TruthService()
-    services: list[Service] = [truth, bridge]
+    services: list[Service] = [truth, bridge, *(extra or [])]
     setup = DaemonSetup(
         bus=BusParams(interface="virtual", channel=channel),
         daemon=DaemonParams(lockstep=True),

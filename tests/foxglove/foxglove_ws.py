@@ -91,11 +91,16 @@ def _decoder(channel: dict[str, Any]) -> Any:
     if channel["encoding"] == "json":
         return lambda payload: json.loads(payload)
     assert channel["encoding"] == "protobuf" and channel["schemaEncoding"] == "protobuf"
-    files = descriptor_pb2.FileDescriptorSet.FromString(b64decode(channel["schema"]))
+    return protobuf_decoder(channel["schemaName"], b64decode(channel["schema"]))
+
+
+def protobuf_decoder(schema_name: str, file_descriptor_set: bytes) -> Any:
+    """payload -> dict, for the message ``schema_name`` of a serialized FileDescriptorSet."""
+    files = descriptor_pb2.FileDescriptorSet.FromString(file_descriptor_set)
     pool = descriptor_pool.DescriptorPool()
     for f in files.file:
         pool.Add(f)
-    cls = message_factory.GetMessageClass(pool.FindMessageTypeByName(channel["schemaName"]))
+    cls = message_factory.GetMessageClass(pool.FindMessageTypeByName(schema_name))
     return lambda payload: json_format.MessageToDict(
         cls.FromString(payload), preserving_proto_field_name=True
     )
