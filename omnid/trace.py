@@ -43,10 +43,22 @@ TRACE_COLUMNS: tuple[str, ...] = (
 #: Column name -> index in a trace row.
 COLUMN_INDEX: Mapping[str, int] = {name: k for k, name in enumerate(TRACE_COLUMNS)}
 _FORMAT = "%.9g"
+_ROW_FORMAT = ",".join([_FORMAT] * len(TRACE_COLUMNS)) + "\n"
+#: rows formatted per string operation when writing (bounds the text held at once)
+_WRITE_BLOCK_ROWS = 2048
 
 
 class TraceFormatError(UsageError):
     """A file is not a trace: names the file and what is wrong."""
+
+
+def state_columns() -> np.ndarray:
+    """The ``Robots`` state columns of trace columns 1.. (every column but ``t_s``), in order."""
+    from omnid.physics import Robots
+
+    body = [Robots.state_column(attr) for _, attr in BODY_COLUMNS]
+    wheels = [Robots.state_column(attr, w) for w in range(3) for _, attr in WHEEL_COLUMNS]
+    return np.array(body + wheels, dtype=np.intp)
 
 
 def sample_rows(robots: Any) -> np.ndarray:
@@ -65,6 +77,11 @@ def sample_rows(robots: Any) -> np.ndarray:
     return rows
 
 
+def format_rows(block: np.ndarray) -> str:
+    """Trace rows as CSV text, ``%.9g`` like ``numpy.savetxt``, one string operation per block."""
+    return (_ROW_FORMAT * block.shape[0]) % tuple(block.ravel().tolist())
+
+
 class TraceWriter:
     """Writes the header, then rows as they come; usable as a context manager."""
 
@@ -79,11 +96,14 @@ class TraceWriter:
         self.rows_written = 0
 
     def write(self, rows: np.ndarray) -> None:
-        """Append rows, shape (k, len(TRACE_COLUMNS)), or one row."""
+        """Append rows, shape (k, len(TRACE_COLUMNS)), one row, or a block of samples
+        (B, N, len(TRACE_COLUMNS)) as ``run_batch`` gives them (rows in that order)."""
         block = np.atleast_2d(np.asarray(rows, dtype=float))
-        if block.shape[1] != len(TRACE_COLUMNS):
-            raise ValueError(f"trace rows need {len(TRACE_COLUMNS)} columns, got {block.shape[1]}")
-        np.savetxt(self._file, block, delimiter=",", fmt=_FORMAT)
+        if block.shape[-1] != len(TRACE_COLUMNS):
+            raise ValueError(f"trace rows need {len(TRACE_COLUMNS)} columns, got {block.shape[-1]}")
+        block = block.reshape(-1, len(TRACE_COLUMNS))
+        for start in range(0, block.shape[0], _WRITE_BLOCK_ROWS):
+            self._file.write(format_rows(block[start : start + _WRITE_BLOCK_ROWS]))
         self.rows_written += block.shape[0]
 
     def close(self) -> None:

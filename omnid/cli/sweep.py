@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import shlex
 import sys
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from omnid.cli.options import (
     UsageError,
@@ -17,12 +20,28 @@ from omnid.cli.options import (
     config_from_args,
 )
 from omnid.config import Config
+from omnid.offline.chunks import (
+    DEFAULT_CHUNK,
+    ChunkFailed,
+    ChunkResult,
+    chunk_jobs,
+    run_local,
+)
+from omnid.offline.dask_run import dask_client, run_dask, worker_threads
 from omnid.offline.figure import PLOT_HINT, PlotUnavailable, sweep_figure
-from omnid.offline.grid import Axis, grid, split_sets, typed_axis
-from omnid.offline.metrics import METRIC_COLUMNS, MetricsAccumulator
+from omnid.offline.grid import Axis, parse_axis, split_sets, typed_axis
+from omnid.offline.metrics import METRIC_COLUMNS, BodyCommand
 from omnid.offline.progress import Progress
-from omnid.offline.run import common_rate_hz, parse_command, plan_sampling, run_batch
-from omnid.offline.sweep_csv import write_sweep_csv
+from omnid.offline.run import Sampling, parse_command, plan_sampling
+from omnid.offline.sweep_csv import SweepCsvWriter
+from omnid.offline.variants import (
+    SweepPlan,
+    check_plan,
+    grid_plan,
+    parse_sampler,
+    parse_span,
+    sampled_plan,
+)
 
 
 def add_parser(subparsers: Any) -> None:
@@ -43,6 +62,28 @@ def add_parser(subparsers: Any) -> None:
     add_command_args(parser)
     parser.add_argument("--out", metavar="DIR", required=True, type=Path, help="output folder")
     parser.add_argument("--no-figure", action="store_true", help="write only the CSV")
+    parser.add_argument(
+        "--sample",
+        metavar="KIND:N",
+        help="instead of the full grid, N variants in the box of --set key=START:STOP ranges: "
+        "lhs (Latin hypercube) or random (uniform)",
+    )
+    parser.add_argument(
+        "--sample-seed", metavar="SEED", type=int, default=0, help="seed of --sample (default 0)"
+    )
+    parser.add_argument(
+        "--dask",
+        metavar="ADDRESS",
+        help="run the chunks on a Dask cluster: a scheduler address (tcp://host:8786), or "
+        "local[:WORKERS] for a local cluster (needs the omnid[dask] extra)",
+    )
+    parser.add_argument(
+        "--chunk-size",
+        metavar="N",
+        type=int,
+        help=f"variants per chunk (one batch each; default {DEFAULT_CHUNK}, with --dask "
+        "about four chunks per worker, at most that)",
+    )
     parser.set_defaults(handler=run)
 
 
@@ -73,39 +114,134 @@ def _axes(cfg: Config, raw_axes: list[Axis]) -> list[Axis]:
     return axes
 
 
+def _plan(args: argparse.Namespace, cfg: Config) -> SweepPlan:
+    """The sweep's variants: the grid of the range items, or --sample over START:STOP spans."""
+    try:
+        if args.sample is None:
+            raw_axes, fixed = split_sets(args.set)
+            for item in fixed:
+                if parse_span(item) is not None:
+                    raise ValueError(f"--set {item}: a range needs :COUNT (or use --sample)")
+            axes = _axes(cfg, raw_axes)
+            return grid_plan(axes, [_is_int(cfg, a.key) for a in axes])
+        sampler = parse_sampler(args.sample)
+        spans = _spans(args.set)
+        typed = _axes(cfg, spans)
+        return sampled_plan(typed, [_is_int(cfg, a.key) for a in typed], sampler, args.sample_seed)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _spans(sets: list[str]) -> list[Axis]:
+    spans = []
+    for item in sets:
+        if parse_axis(item) is not None:
+            raise ValueError(f"--set {item}: with --sample give key=START:STOP (no COUNT)")
+        span = parse_span(item)
+        if span is not None:
+            spans.append(span)
+    return spans
+
+
+def _fixed_sets(args: argparse.Namespace) -> list[str]:
+    """The --set items that are ordinary overrides (not ranges)."""
+    return [s for s in args.set if parse_axis(s) is None and parse_span(s) is None]
+
+
+def _is_int(cfg: Config, key: str) -> bool:
+    default = cfg.index.keys[key].default
+    return isinstance(default, int) and not isinstance(default, bool)
+
+
 def run(args: argparse.Namespace) -> int:
     try:
-        raw_axes, fixed = split_sets(args.set)
         command = parse_command(args.command)
+        fixed = _fixed_sets(args)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
-    if not raw_axes:
-        raise UsageError("give at least one --set section.key=START:STOP:COUNT to vary")
     cfg = config_from_args(argparse.Namespace(**{**vars(args), "set": fixed}))
-    axes = _axes(cfg, raw_axes)
+    plan = _plan(args, cfg)
+    if not plan.keys:
+        raise UsageError("give at least one --set section.key=START:STOP:COUNT to vary")
+    base = cfg.robot_params()
     try:
-        variants = grid(axes)
+        check_plan(base, plan)
+        sampling = plan_sampling(base.controller.rate_hz, args.duration, args.sample_period)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
-    params = [cfg.override(v, "sweep").robot_params() for v in variants]
-    try:
-        sampling = plan_sampling(common_rate_hz(params), args.duration, args.sample_period)
-    except ValueError as exc:
-        raise UsageError(str(exc)) from None
-    metrics = MetricsAccumulator(command, len(params))
-    label = f"sweep of {len(params)} variants"
-    run_batch(params, command, sampling, metrics.update, Progress(label, args.duration))
+    if args.chunk_size is not None and args.chunk_size < 1:
+        raise UsageError(f"--chunk-size {args.chunk_size}: at least 1")
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "sweep.csv"
-    keys = [a.key for a in axes]
-    write_sweep_csv(csv_path, keys, variants, metrics.result())
-    print(f"wrote {csv_path} ({len(variants)} variants)")
-    if args.no_figure or len(keys) > 2:
+    failed = _execute(args, base, plan, command, sampling, csv_path)
+    if failed:
+        return _report_failures(failed, plan.keys, out / "sweep_failed.csv")
+    keys = list(plan.keys)
+    if args.no_figure or len(keys) > 2 or args.sample is not None:
         if len(keys) > 2:
             print("no sweep.png: a plot is drawn when one or two keys vary", file=sys.stderr)
+        elif args.sample is not None and not args.no_figure:
+            print("no sweep.png: sampled variants are not on a grid", file=sys.stderr)
         return 0
     return _plot(csv_path, out / "sweep.png", _command_line(args))
+
+
+def _execute(
+    args: argparse.Namespace,
+    base: Any,
+    plan: SweepPlan,
+    command: BodyCommand,
+    sampling: Sampling,
+    csv_path: Path,
+) -> list[ChunkFailed]:
+    """Run every chunk (here or on Dask), streaming rows to ``csv_path``; the failed chunks."""
+    failed: list[ChunkFailed] = []
+    total = len(plan)
+    with SweepCsvWriter(csv_path, plan.keys, METRIC_COLUMNS) as writer:
+        progress = Progress(f"sweep of {total} variants", total, unit="variants")
+        done = [0]
+
+        def on_result(result: ChunkResult) -> None:
+            writer.add(result.start, result.values, result.metrics)
+            done[0] += result.values.shape[0]
+            progress.update(done[0])
+
+        def on_failure(failure: ChunkFailed) -> None:
+            failed.append(failure)
+            writer.skip(failure.job.start, failure.job.values.shape[0])
+            done[0] += failure.job.values.shape[0]
+            progress.update(done[0])
+
+        try:
+            if args.dask is None:
+                jobs = chunk_jobs(base, plan, command, sampling, args.chunk_size or DEFAULT_CHUNK)
+                run_local(jobs, on_result, on_failure)
+            else:
+                with dask_client(args.dask) as client:
+                    threads = worker_threads(client)
+                    chunk = args.chunk_size or max(
+                        1, min(DEFAULT_CHUNK, -(-total // (4 * threads)))
+                    )
+                    per_thread = max(1, (os.cpu_count() or 1) // threads)
+                    jobs = chunk_jobs(base, plan, command, sampling, chunk, per_thread)
+                    run_dask(client, jobs, on_result, on_failure)
+        finally:
+            progress.close()
+    print(f"wrote {csv_path} ({writer.rows_written} of {total} variants)")
+    return failed
+
+
+def _report_failures(failed: list[ChunkFailed], keys: tuple[str, ...], path: Path) -> int:
+    """Name each failed chunk and write its parameter rows to ``path``; exit status 1."""
+    with SweepCsvWriter(path, keys, (), ordered=False) as writer:
+        for failure in failed:
+            print(f"omnid sweep: chunk failed twice: {failure}", file=sys.stderr)
+            writer.add(
+                failure.job.start, failure.job.values, np.empty((len(failure.job.values), 0))
+            )
+    print(f"omnid sweep: parameters of the failed variants: {path}", file=sys.stderr)
+    return 1
 
 
 def _command_line(args: argparse.Namespace) -> str:

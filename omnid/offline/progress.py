@@ -10,8 +10,16 @@ from typing import TextIO
 class Progress:
     """``label: 42% (2.1/5.0 s simulated, 3 s elapsed)``, redrawn at most every 0.25 s."""
 
-    def __init__(self, label: str, total_s: float, stream: TextIO | None = None) -> None:
+    def __init__(
+        self,
+        label: str,
+        total_s: float,
+        stream: TextIO | None = None,
+        unit: str = "s simulated",
+    ) -> None:
+        """``unit`` names what ``update`` counts (seconds simulated, or e.g. variants done)."""
         self.label = label
+        self.unit = unit
         self.total_s = total_s
         self.stream = sys.stderr if stream is None else stream
         self.enabled = bool(getattr(self.stream, "isatty", lambda: False)())
@@ -29,7 +37,7 @@ class Progress:
         self._last_draw = now
         pct = 100.0 * done_s / self.total_s if self.total_s > 0 else 100.0
         self.stream.write(
-            f"\r{self.label}: {pct:5.1f}% ({done_s:.2f}/{self.total_s:.2f} s simulated, "
+            f"\r{self.label}: {pct:5.1f}% ({done_s:.2f}/{self.total_s:.2f} {self.unit}, "
             f"{now - self._start:.0f} s elapsed)"
         )
         self.stream.flush()

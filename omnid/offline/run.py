@@ -11,7 +11,7 @@ import numpy as np
 
 from omnid.offline.metrics import BodyCommand
 from omnid.offline.progress import Progress
-from omnid.trace import sample_rows
+from omnid.trace import TRACE_COLUMNS, sample_rows, state_columns
 
 
 @dataclass(frozen=True)
@@ -48,30 +48,63 @@ def common_rate_hz(params: Sequence[Any]) -> float:
     return float(rates.pop())
 
 
+#: trace values recorded per block (samples x robots x columns): bounds a block to 8 MB
+BLOCK_VALUES = 1 << 20
+
+
+def set_speeds(params: Sequence[Any], command: BodyCommand) -> np.ndarray:
+    """Motor set speeds (N, 3) of ``command``; computed once per distinct geometry."""
+    from omnid.physics import body_to_motor_radps
+
+    memo: dict[tuple[Any, Any], np.ndarray] = {}
+    out = np.empty((len(params), 3))
+    for k, p in enumerate(params):
+        key = (p.wheels, p.drivetrain)
+        speeds = memo.get(key)
+        if speeds is None:
+            speeds = body_to_motor_radps(p, command.vx_mps, command.vy_mps, command.omega_radps)
+            memo[key] = speeds
+        out[k] = speeds
+    return out
+
+
 def run_batch(
     params: Sequence[Any],
     command: BodyCommand,
     sampling: Sampling,
-    on_rows: Callable[[np.ndarray], None],
+    on_block: Callable[[np.ndarray], None],
     progress: Progress | None = None,
+    *,
+    validated: bool = False,
 ) -> None:
-    """Simulate ``params`` (one robot each) from rest; call ``on_rows`` with each (N, C) sample."""
-    from omnid.physics import MODE_SPEED, Robots, body_to_motor_radps
+    """Simulate ``params`` (one robot each) from rest; call ``on_block`` with trace samples.
 
-    robots = Robots(list(params))
+    Each call gets a block (B, N, len(TRACE_COLUMNS)) of consecutive samples in time order,
+    the first a single sample at t = 0; the kernel records the samples of a block itself
+    (``Robots.tick_recorded``), so no Python runs per sample. ``validated=True`` skips the
+    per-robot parameter checks when the caller made them (a sweep checks once per axis).
+    """
+    from omnid.physics import MODE_SPEED, Robots
+
+    robots = Robots(list(params), validate=not validated)
     robots.mode[:] = MODE_SPEED
-    robots.target_motor_radps[:] = np.stack(
-        [
-            body_to_motor_radps(p, command.vx_mps, command.vy_mps, command.omega_radps)
-            for p in params
-        ]
-    )
-    on_rows(sample_rows(robots))
-    for k in range(sampling.samples):
-        robots.tick(count=sampling.ticks_per_sample)
-        on_rows(sample_rows(robots))
+    robots.target_motor_radps[:] = set_speeds(params, command)
+    on_block(sample_rows(robots)[np.newaxis])
+    columns = state_columns()
+    per_block = max(1, BLOCK_VALUES // (robots.n * len(TRACE_COLUMNS)))
+    rate_hz = robots.rate_hz
+    done = 0
+    while done < sampling.samples:
+        count = min(per_block, sampling.samples - done)
+        tick0 = robots.ticks
+        block = np.empty((count, robots.n, len(TRACE_COLUMNS)))
+        block[:, :, 1:] = robots.tick_recorded(sampling.ticks_per_sample, count, columns)
+        ticks = [tick0 + (k + 1) * sampling.ticks_per_sample for k in range(count)]
+        block[:, :, 0] = np.array([t / rate_hz for t in ticks])[:, np.newaxis]
+        on_block(block)
+        done += count
         if progress is not None:
-            progress.update((k + 1) * sampling.period_s)
+            progress.update(done * sampling.period_s)
     if progress is not None:
         progress.close()
 

@@ -6,11 +6,28 @@ from collections.abc import Sequence
 from typing import Any, overload
 
 import numpy as np
+from numba import get_num_threads
 from numpy.typing import ArrayLike, NDArray
 
 from omnid.physics import layout as L
-from omnid.physics.kernel import NWK, advance
+from omnid.physics.kernel import (
+    NWK,
+    advance,
+    advance_parallel,
+    advance_recorded,
+    advance_recorded_parallel,
+)
 from omnid.physics.robot_params import RobotParams
+
+#: smallest batch, and smallest robot-periods per ``tick()`` call, that run on numba's threads:
+#: below them starting the threads costs more than they give (measured, docs/physics.md)
+PARALLEL_MIN_ROBOTS = 2
+PARALLEL_MIN_WORK = 8
+
+
+def runs_parallel(n: int, count: int) -> bool:
+    """Whether ``tick(count)`` of ``n`` robots takes the threaded kernel (bit-identical)."""
+    return n >= PARALLEL_MIN_ROBOTS and n * count >= PARALLEL_MIN_WORK and get_num_threads() > 1
 
 
 class _Column:
@@ -83,14 +100,18 @@ class Robots:
     integrator_v = _wheel(L.W_INTEG, "PID integrator state, V")
     voltage_command_v = _wheel(L.W_UCMD, "PID output voltage held over the period, V")
 
-    def __init__(self, params: RobotParams | Sequence[RobotParams]) -> None:
+    def __init__(
+        self, params: RobotParams | Sequence[RobotParams], *, validate: bool = True
+    ) -> None:
+        """``validate=False`` trusts the caller's checks (a sweep validates once per axis)."""
         plist = [params] if isinstance(params, RobotParams) else list(params)
         if not plist:
             raise ValueError("Robots needs at least one RobotParams")
         for p in plist:
             if not isinstance(p, RobotParams):
                 raise TypeError(f"expected RobotParams, got {type(p).__name__}")
-            p.validate()
+            if validate:
+                p.validate()
         self._rate_hz = plist[0].controller.rate_hz
         for p in plist:
             self._check_rate(p)
@@ -126,6 +147,11 @@ class Robots:
         return self.n
 
     @property
+    def rate_hz(self) -> float:
+        """Controller rate shared by the batch, Hz (``t_s = ticks / rate_hz``)."""
+        return float(self._rate_hz)
+
+    @property
     def period_s(self) -> float:
         """Controller period, s: the time one ``tick()`` advances."""
         return 1.0 / self._rate_hz
@@ -144,13 +170,20 @@ class Robots:
         """The parameters robot ``index`` currently runs with."""
         return self._params[index]
 
-    def tick(self, count: int = 1) -> None:
-        """Advance every robot by ``count`` controller periods."""
+    @classmethod
+    def state_column(cls, attr: str, wheel: int | None = None) -> int:
+        """Column of state attribute ``attr`` (of wheel 0..2 for per-wheel ones) in samples."""
+        column = cls.__dict__.get(attr)
+        if not isinstance(column, _Column):
+            raise KeyError(f"not a state attribute of Robots: {attr!r}")
+        if (column.width == 1) != (wheel is None) or (wheel is not None and not 0 <= wheel < 3):
+            raise KeyError(f"{attr}: wheel {wheel!r} does not fit a {column.width}-wide column")
+        return column.start + (wheel or 0)
+
+    def _kernel_args(self, count: int) -> tuple[Any, ...]:
         if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 0:
             raise ValueError(f"tick count must be an integer >= 0, got {count!r}")
-        if count == 0:
-            return
-        advance(
+        return (
             self._P,
             self._S,
             self.mode,
@@ -162,9 +195,54 @@ class Robots:
             self.rejected_inputs,
             int(count),
             self._tick,
-            self._wk,
         )
-        self._tick += int(count)
+
+    def tick(self, count: int = 1) -> None:
+        """Advance every robot by ``count`` controller periods."""
+        if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 0:
+            raise ValueError(f"tick count must be an integer >= 0, got {count!r}")
+        if count == 0:
+            return
+        count = int(count)
+        if self._S.shape[0] >= PARALLEL_MIN_ROBOTS and runs_parallel(self._S.shape[0], count):
+            advance_parallel(*self._kernel_args(count))
+        else:  # the daemon's single robot: the direct call, no thread start
+            advance(
+                self._P,
+                self._S,
+                self.mode,
+                self.open_circuit,
+                self.encoder_stuck,
+                self.current_limited,
+                self.voltage_saturated,
+                self.encoder_count,
+                self.rejected_inputs,
+                count,
+                self._tick,
+                self._wk,
+            )
+        self._tick += count
+
+    def tick_recorded(
+        self, count: int, samples: int, columns: NDArray[np.intp]
+    ) -> NDArray[np.float64]:
+        """``samples`` times ``tick(count)``, returning the state ``columns`` after each one,
+        shape (samples, N, len(columns)); the same bits as ticking and reading in Python."""
+        args = self._kernel_args(count)
+        if count == 0 or isinstance(samples, bool) or samples < 0:
+            raise ValueError(
+                f"tick_recorded needs count >= 1 and samples >= 0, got {count, samples}"
+            )
+        cols = np.ascontiguousarray(columns, dtype=np.intp)
+        if cols.ndim != 1 or np.any((cols < 0) | (cols >= self._S.shape[1])):
+            raise ValueError("tick_recorded: columns must be state columns (Robots.state_column)")
+        out = np.empty((int(samples), self.n, cols.size))
+        if runs_parallel(self.n, int(count) * int(samples)):
+            advance_recorded_parallel(*args, cols, out)
+        else:
+            advance_recorded(*args, self._wk, cols, out)
+        self._tick += int(count) * int(samples)
+        return out
 
     def set_pose(self, index: int, x_m: float, y_m: float, heading_rad: float) -> None:
         """Place robot ``index`` in the field (its velocities are kept)."""

@@ -1,0 +1,127 @@
+"""A sweep split into chunks: each chunk one batch, run here or on a Dask worker, rows streamed.
+
+What travels to a worker is a :class:`ChunkJob` (the base parameters, the chunk's varied values,
+the command and the sampling: a few kB), and what comes back is the chunk's metric rows; traces
+never leave the worker. Every robot of a batch runs the same bits as alone, so the rows do not
+depend on how the grid is chunked or where a chunk runs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from omnid.errors import OperationError
+from omnid.offline.metrics import METRIC_COLUMNS, BodyCommand, MetricsAccumulator
+from omnid.offline.run import Sampling, run_batch
+from omnid.offline.variants import SweepPlan, chunk_params
+
+#: variants per chunk when not given: a batch this large already fills every core
+DEFAULT_CHUNK = 20_000
+
+
+@dataclass(frozen=True)
+class ChunkJob:
+    """One chunk: variants ``start..start+len(values)-1`` of a sweep, self-contained."""
+
+    base: Any
+    keys: tuple[str, ...]
+    integer: tuple[bool, ...]
+    values: np.ndarray
+    command: BodyCommand
+    sampling: Sampling
+    start: int
+    threads: int = 0
+
+    @property
+    def stop(self) -> int:
+        return self.start + int(self.values.shape[0])
+
+
+@dataclass(frozen=True)
+class ChunkResult:
+    """Metric rows (n, len(METRIC_COLUMNS)) of a chunk."""
+
+    start: int
+    values: np.ndarray
+    metrics: np.ndarray
+
+
+def run_chunk(job: ChunkJob) -> ChunkResult:
+    """Simulate one chunk as one batch and return its metric rows (runs on a worker)."""
+    if job.threads > 0:
+        import numba
+
+        numba.set_num_threads(min(job.threads, numba.config.NUMBA_NUM_THREADS))  # type: ignore[attr-defined]
+    params = chunk_params(job.base, job.keys, job.integer, job.values)
+    acc = MetricsAccumulator(job.command, len(params))
+
+    def on_block(block: np.ndarray) -> None:
+        for sample in block:
+            acc.update(sample)
+
+    run_batch(params, job.command, job.sampling, on_block, validated=True)
+    result = acc.result()
+    metrics = np.column_stack([result[name] for name in METRIC_COLUMNS])
+    return ChunkResult(job.start, job.values, metrics)
+
+
+def chunk_jobs(
+    base: Any,
+    plan: SweepPlan,
+    command: BodyCommand,
+    sampling: Sampling,
+    chunk: int,
+    threads: int = 0,
+) -> Iterator[ChunkJob]:
+    """The plan cut into jobs of at most ``chunk`` variants, in variant order (lazily)."""
+    total = len(plan)
+    for start in range(0, total, chunk):
+        stop = min(start + chunk, total)
+        yield ChunkJob(
+            base,
+            plan.keys,
+            plan.integer,
+            plan.values(start, stop),
+            command,
+            sampling,
+            start,
+            threads,
+        )
+
+
+class ChunkFailed(OperationError, RuntimeError):
+    """A chunk failed twice; carries the job (its variants) and the last error."""
+
+    def __init__(self, job: ChunkJob, error: BaseException) -> None:
+        super().__init__(f"variants {job.start}..{job.stop - 1}: {error!r}")
+        self.job = job
+        self.error = error
+
+
+def run_local(
+    jobs: Iterator[ChunkJob],
+    on_result: Callable[[ChunkResult], None],
+    on_failure: Callable[[ChunkFailed], None],
+) -> None:
+    """Run the chunks one after the other in this process (each one threaded batch)."""
+    for job in jobs:
+        try:
+            result = _with_retry(job)
+        except ChunkFailed as failed:
+            on_failure(failed)
+            continue
+        on_result(result)
+
+
+def _with_retry(job: ChunkJob) -> ChunkResult:
+    try:
+        return run_chunk(job)
+    except Exception:  # noqa: BLE001 - a chunk's failure is retried once, then reported
+        try:
+            return run_chunk(job)
+        except Exception as error:  # noqa: BLE001
+            raise ChunkFailed(job, error) from error
