@@ -110,6 +110,7 @@ class _Feed:
         self.received_at = 0.0
         self.events: deque[dict[str, Any]] = deque(maxlen=20)
         self.alive: bool | None = None
+        self.trail: deque[tuple[float, float]] = deque(maxlen=400)
 
     def drain(self) -> list[dict[str, Any]]:
         """New state records since the last call (the latest is kept in ``record``)."""
@@ -123,6 +124,9 @@ class _Feed:
                 records.append(value)
         if records:
             self.record, self.received_at = records[-1], time.monotonic()
+            pose = self.record.get("pose", {})
+            if isinstance(pose.get("x_m"), float) and isinstance(pose.get("y_m"), float):
+                self.trail.append((pose["x_m"], pose["y_m"]))
         while (sample := self.events_sub.try_recv()) is not None:
             value = decode_value(sample)
             if isinstance(value, dict):
@@ -174,7 +178,8 @@ def _loop(feed: _Feed, robot: str, target: tuple[str, int] | None, duration: flo
                     print(f"\r{sent} records sent to {target[0]}:{target[1]}", end="", flush=True)
             else:
                 age = time.monotonic() - feed.received_at if feed.record else None
-                print(_CLEAR + render(robot, feed.record, feed.events, feed.alive, age), flush=True)
+                screen = render(robot, feed.record, feed.events, feed.alive, age, feed.trail)
+                print(_CLEAR + screen, flush=True)
             next_s += period_s
             time.sleep(max(0.0, next_s - time.monotonic()))
     finally:

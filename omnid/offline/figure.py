@@ -40,9 +40,16 @@ def _path(ax: Any, data: Mapping[str, np.ndarray]) -> None:
     ax.plot(x, y, color="tab:purple", lw=1.5)
     ax.plot(x[:1], y[:1], "o", color="k", ms=4, label="start")
     ax.plot(x[-1:], y[-1:], "s", color="k", ms=4, label="end")
+    if all(f"force{i}_n" in data for i in (1, 2, 3)):
+        from omnid.offline.field_view import draw_robots
+
+        draw_robots(ax, data, count=4)
+        ax.autoscale_view()
     # one metre is as long on both axes, so the curve's angles are the real ones
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_title("(e) path in the field (equal scales)", loc="left", fontsize=10)
+    ax.set_title(
+        "(e) path in the field, robot and wheel forces (equal scales)", loc="left", fontsize=10
+    )
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.legend(loc="best", fontsize=8)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from typing import Any
 
 from omnid.telemetry.record import flag_names
@@ -26,8 +26,9 @@ def render(
     events: Iterable[dict[str, Any]] = (),
     alive: bool | None = None,
     age_s: float | None = None,
+    trail: Sequence[tuple[float, float]] = (),
 ) -> str:
-    """The monitor screen: header, pose and twist, per-wheel table, last events."""
+    """The monitor screen: header, pose and twist, the field, per-wheel table, last events."""
     status = {True: "alive", False: "not seen", None: "?"}[alive]
     lines = [
         f"omnid monitor  robot {robot}  daemon {status}"
@@ -36,7 +37,7 @@ def render(
     if record is None:
         lines.append(f"waiting for omnid/{robot}/state ...")
     else:
-        lines += _state_lines(record)
+        lines += _state_lines(record, trail)
     recent = list(events)[-5:]
     if recent:
         lines.append("")
@@ -45,7 +46,7 @@ def render(
     return "\n".join(lines)
 
 
-def _state_lines(record: dict[str, Any]) -> list[str]:
+def _state_lines(record: dict[str, Any], trail: Sequence[tuple[float, float]]) -> list[str]:
     pose, twist = record.get("pose", {}), record.get("twist", {})
     heading = pose.get("heading_rad")
     heading_deg = math.degrees(heading) if isinstance(heading, (int, float)) else None
@@ -55,6 +56,8 @@ def _state_lines(record: dict[str, Any]) -> list[str]:
         f"heading {_num(heading_deg, 7, 1)} deg",
         f"twist vx {_num(twist.get('vx_mps'), 8, 3)} m/s vy {_num(twist.get('vy_mps'), 8, 3)} m/s "
         f"omega {_num(twist.get('omega_radps'), 7, 3)} rad/s",
+        "",
+        *field_lines(record, trail),
         "",
         _HEADER,
     ]
@@ -78,3 +81,58 @@ def _event_text(event: dict[str, Any], width: int = 110) -> str:
         rest.update({k: v for k, v in change.items() if k not in ("control", "active_faults")})
     body = " ".join(f"{k}={v}" for k, v in rest.items())
     return f"{_num(t, 9, 3)} s  {event.get('kind', '?')}  {body}"[:width]
+
+
+_ARROWS = "→↗↑↖←↙↓↘"
+
+
+def field_lines(
+    record: dict[str, Any],
+    trail: Sequence[tuple[float, float]] = (),
+    width: int = 41,
+    height: int = 11,
+) -> list[str]:
+    """A small text drawing of the field: the origin ``o``, the trail ``.``, the robot as an
+    arrow along its heading; the box spans the origin, the trail and the robot (equal scales:
+    a character cell is about twice as high as wide).
+
+    >>> print("\\n".join(field_lines({"pose": {"x_m": 1.0, "y_m": 0.0, "heading_rad": 0.0}},
+    ...                               width=11, height=3)))
+    field  x -0.3 .. 1.3 m  y -0.3 .. 0.3 m
+    +-----------+
+    |           |
+    |  o     →  |
+    |           |
+    +-----------+
+    """
+    pose = record.get("pose", {})
+    x, y, h = (pose.get(k) for k in ("x_m", "y_m", "heading_rad"))
+    if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in (x, y, h)):
+        return ["field  (no pose)"]
+    xs = [0.0, float(x), *(p[0] for p in trail)]
+    ys = [0.0, float(y), *(p[1] for p in trail)]
+    cx, cy = (max(xs) + min(xs)) / 2, (max(ys) + min(ys)) / 2
+    # metres per column; a row is two columns high
+    scale = max((max(xs) - min(xs)) / (width - 3), (max(ys) - min(ys)) / (2 * (height - 1)), 0.05)
+    scale *= 1.25
+
+    def cell(px: float, py: float) -> tuple[int, int]:
+        col = round((px - cx) / scale + (width - 1) / 2)
+        row = round((height - 1) / 2 - (py - cy) / (2 * scale))
+        return min(max(row, 0), height - 1), min(max(col, 0), width - 1)
+
+    grid = [[" "] * width for _ in range(height)]
+    for px, py in trail:
+        r, c = cell(px, py)
+        grid[r][c] = "."
+    r, c = cell(0.0, 0.0)
+    grid[r][c] = "o"
+    r, c = cell(float(x), float(y))
+    grid[r][c] = _ARROWS[round(float(h) / (math.pi / 4)) % 8]
+    half_w, half_h = (width - 1) / 2 * scale, (height - 1) * scale
+    head = (
+        f"field  x {cx - half_w:.1f} .. {cx + half_w:.1f} m  "
+        f"y {cy - half_h:.1f} .. {cy + half_h:.1f} m"
+    )
+    border = "+" + "-" * width + "+"
+    return [head, border, *("|" + "".join(row) + "|" for row in grid), border]
