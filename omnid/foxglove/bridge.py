@@ -24,6 +24,7 @@ from omnid.foxglove.channels import RobotChannels, robot_shape
 from omnid.foxglove.params import FoxgloveParams
 from omnid.foxglove.signals import Decimator
 from omnid.physics import motor_to_body
+from omnid.protocol import Protocol
 from omnid.socketcand.params import is_loopback
 from omnid.telemetry.events import event_record
 from omnid.telemetry.publisher import QueuedPublisher
@@ -38,7 +39,11 @@ _RECV_TIMEOUT_S = 0.1
 
 
 class FoxgloveService:
-    """Serves robot ``index`` of the daemon to Foxglove clients at ``params.listen``."""
+    """Serves robot ``index`` of the daemon to Foxglove clients at ``params.listen``.
+
+    ``spec`` is the daemon's bus, opened a second time for the raw frames (None: no frames);
+    ``protocol`` decodes them (None: raw frames only).
+    """
 
     name = "foxglove"
 
@@ -48,10 +53,11 @@ class FoxgloveService:
         robot: str,
         robot_params: RobotParams,
         spec: BusSpec | None = None,
+        protocol: Protocol | None = None,
         index: int = 0,
     ) -> None:
         self.params, self.robot, self.robot_params = params, robot, robot_params
-        self.spec, self.index = spec, index
+        self.spec, self.protocol, self.index = spec, protocol, index
         self.context = foxglove.Context()
         field = (params.field_min_m, params.field_max_m)
         self.channels = RobotChannels(self.context, robot, robot_shape(robot_params), field)
@@ -153,11 +159,11 @@ class FoxgloveService:
         self.channels.log_event(record)
 
     def _send_frame(self, item: tuple[can.Message, float]) -> None:
-        if not self.channels.can.has_sinks() or self._ctx is None:
+        if not self.channels.can.has_sinks():
             self.skipped += 1
             return
         msg, t_s = item
-        self.channels.log_frame(frame_message(from_message(msg), self._ctx.bank.protocol, t_s))
+        self.channels.log_frame(frame_message(from_message(msg), self.protocol, t_s))
 
     def _read_bus(self) -> None:
         """CAN reader thread: every frame with its time on the simulation axis (within a tick)."""

@@ -15,12 +15,13 @@ HOST_TO_NODE = frozenset(
 )
 
 
-def frame_message(frame: CanFrame, protocol: Protocol, t_s: float) -> dict[str, Any]:
+def frame_message(frame: CanFrame, protocol: Protocol | None, t_s: float) -> dict[str, Any]:
     """The JSON message of one frame seen on the bus at simulation time ``t_s``.
 
     ``direction`` follows from the message kind (``host->node`` for commands, requests and
     Syncs, ``node->host`` for what the controllers send), ``"?"`` for a frame the protocol
-    does not know; ``fields`` are the typed frame's values (empty when rejected).
+    does not know; ``fields`` are the typed frame's values (the reason when rejected, empty
+    without a protocol).
 
     >>> from omnid.protocol import load_default_protocol
     >>> msg = frame_message(CanFrame(0x201, bytes.fromhex("1027000001260000")),
@@ -28,7 +29,7 @@ def frame_message(frame: CanFrame, protocol: Protocol, t_s: float) -> dict[str, 
     >>> msg["direction"], msg["kind"], msg["node"], msg["fields"]["target_motor_rpm"]
     ('host->node', 'command', 1, 1000.0)
     """
-    decoded = protocol.decode(frame)
+    decoded = protocol.decode(frame) if protocol is not None else None
     out: dict[str, Any] = {
         "t_s": t_s,
         "id": frame.can_id,
@@ -39,7 +40,10 @@ def frame_message(frame: CanFrame, protocol: Protocol, t_s: float) -> dict[str, 
         "dlc": len(frame.data),
         "data": bytes(frame.data).hex(),
     }
-    if isinstance(decoded, Rejected):
+    kind: FrameKind | None
+    if decoded is None:
+        kind, out["fields"], out["node"] = None, {}, None
+    elif isinstance(decoded, Rejected):
         kind = decoded.kind
         out["fields"] = {"rejected": decoded.reason.value}
         out["node"] = decoded.node

@@ -15,6 +15,7 @@ from omnid.daemon.params import BusParams, parse_bus_args
 from omnid.daemon.service import Service, ServiceProvider
 from omnid.errors import OperationError
 from omnid.foxglove.params import DEFAULT_LISTEN, FoxgloveParams
+from omnid.protocol import ProtocolParams, load_protocol
 from omnid.telemetry.client import robot_name
 from omnid.telemetry.params import TelemetryParams
 
@@ -65,7 +66,8 @@ class FoxgloveProvider:
         extra = parse_bus_args(getattr(args, "bus_arg", []), "--bus-arg")
         spec = BusSpec(bus.interface, bus.channel, {**bus.kwargs, **extra})
         robot = robot_name(args, config.build(TelemetryParams))
-        return FoxgloveService(params, robot, robot_params, spec)
+        protocol = load_protocol(config.build(ProtocolParams))
+        return FoxgloveService(params, robot, robot_params, spec, protocol)
 
 
 PROVIDER: ServiceProvider = FoxgloveProvider()  # mypy checks it against the seam

@@ -108,7 +108,8 @@ async def running(extra: list[Service] | None = None, **changes: Any) -> AsyncIt
     channel = f"omnid-foxglove-{next(_ids)}"
     params = replace(FoxgloveParams(listen="127.0.0.1:0"), **changes)
     params.validate()
-    bridge = FoxgloveService(params, "robot1", RobotParams(), BusSpec("virtual", channel))
+    spec, protocol = BusSpec("virtual", channel), load_default_protocol()
+    bridge = FoxgloveService(params, "robot1", RobotParams(), spec, protocol)
     truth = TruthService()
     services: list[Service] = [truth, bridge, *(extra or [])]
     setup = DaemonSetup(

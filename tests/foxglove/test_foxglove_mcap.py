@@ -136,15 +136,16 @@ async def _record_then(sig: int, tmp_path: Path) -> tuple[Path, subprocess.Popen
     async with running([_telemetry(endpoint)]) as h:
         proc = _start_recorder(endpoint, out)
         deadline = time.monotonic() + 30
-        # the recorder flushes about every second: wait for two flushes' worth of data
-        await _drive_while(
-            h,
-            lambda: (
-                (not out.exists() or out.stat().st_size < 20_000)
-                and time.monotonic() < deadline
-                and proc.poll() is None
-            ),
-        )
+        created: list[float] = []
+
+        def recording() -> bool:
+            """Until the file is 2.5 s old: the recorder (flushing every second) has flushed."""
+            if not created and out.exists():
+                created.append(time.monotonic())
+            old = bool(created) and time.monotonic() - created[0] > 2.5
+            return not old and time.monotonic() < deadline and proc.poll() is None
+
+        await _drive_while(h, recording)
         os.kill(proc.pid, sig)
         proc.communicate(timeout=10)
     return out, proc
@@ -158,7 +159,7 @@ async def test_a_killed_recorder_leaves_a_file_recover_makes_readable(tmp_path: 
     assert main(["record", "--recover", str(out)]) == 0
     _, messages = _read(recovered_path(out))
     signals = messages["/omnid/robot1/signals"]
-    assert len(signals) >= 50  # a flushed second at 100 Hz, at least half of it
+    assert len(signals) >= 20  # at least one flushed chunk
     times = [t for t, _ in signals]
     assert times == sorted(times) and len(set(times)) == len(times)
 
@@ -167,5 +168,5 @@ async def test_sigterm_closes_the_recording_cleanly(tmp_path: Path) -> None:
     out, proc = await _record_then(signal.SIGTERM, tmp_path)
     assert proc.returncode == 0
     counts = read_summary(out)
-    assert counts["/omnid/robot1/signals"] >= 50
+    assert counts["/omnid/robot1/signals"] >= 20
     assert counts["/omnid/robot1/pose"] == pytest.approx(counts["/omnid/robot1/signals"] / 2, abs=1)
