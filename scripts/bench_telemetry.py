@@ -1,14 +1,20 @@
 #!/usr/bin/env python3
-"""Feedback jitter of ``omnid run`` with telemetry at 1 kHz against telemetry off, side by side.
+"""Feedback jitter of ``omnid run`` with telemetry at 1 kHz, and with the Foxglove bridge and a
+client connected, against both off, side by side.
 
 Runs the real daemon (realtime, python-can ``virtual`` bus, default 1 kHz controller and
-feedback) in alternating rounds: without any service, then with the telemetry service
-publishing a state record every tick to a zenoh subscriber in another process (the
-daemon connects to it). A first 1 s round without telemetry warms up (JIT) and is discarded.
-The daemon's own feedback jitter statistics (deviation of feedback frame times from the
-1 ms period) are printed per round and pooled per mode, with the added p99.
+feedback) in alternating rounds: without any service ("off"); with the telemetry service
+publishing a state record every tick to a zenoh subscriber in another process (the daemon
+connects to it) ("on"); and with the Foxglove bridge (default rates: pose and scene 50 Hz,
+signals 100 Hz; with --foxglove-frames also the raw CAN frames) serving a Foxglove WebSocket
+client in another process subscribed to every channel ("foxglove"; only the jitter after it
+has subscribed counts).
+A first 1 s round without telemetry warms up (JIT) and is discarded. The daemon's own
+feedback jitter statistics (deviation of feedback frame times from the 1 ms period) are printed
+per round and pooled per mode, with the added p99.
 
     .venv/bin/python scripts/bench_telemetry.py [--seconds 3] [--rounds 3] [--encoding json]
+                                                [--no-foxglove] [--foxglove-frames]
 """
 
 from __future__ import annotations
@@ -21,7 +27,9 @@ import subprocess
 import sys
 import textwrap
 import time
+from collections.abc import Callable
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
@@ -46,6 +54,35 @@ _SUBSCRIBER = textwrap.dedent("""
         sys.stdin.readline()
         print(count[0], flush=True)
 """)
+# a Foxglove WebSocket client: (re)connects, subscribes to every channel, counts messages
+_FOXGLOVE_CLIENT = textwrap.dedent("""
+    import asyncio, json, sys, websockets
+    count = [0]
+    async def session(port):
+        async with websockets.connect(f"ws://127.0.0.1:{port}",
+                                      subprotocols=["foxglove.sdk.v1"]) as ws:
+            subscribed = set()
+            async for raw in ws:
+                if isinstance(raw, bytes):
+                    count[0] += 1
+                    continue
+                msg = json.loads(raw)
+                if msg["op"] == "advertise":
+                    new = [c["id"] for c in msg["channels"] if c["id"] not in subscribed]
+                    subscribed.update(new)
+                    subs = [{"id": i, "channelId": i} for i in new]
+                    await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+    async def main(port):
+        stop = asyncio.ensure_future(asyncio.to_thread(sys.stdin.readline))
+        print("ready", flush=True)
+        while not stop.done():
+            try:
+                await asyncio.wait_for(session(port), 60)
+            except (OSError, websockets.ConnectionClosed, asyncio.TimeoutError):
+                await asyncio.sleep(0.05)
+        print(count[0], flush=True)
+    asyncio.run(main(int(sys.argv[1])))
+""")
 _ids = itertools.count()
 
 
@@ -55,22 +92,48 @@ def free_endpoint() -> str:
         return f"tcp/127.0.0.1:{s.getsockname()[1]}"
 
 
-async def one_round(seconds: float, telemetry: TelemetryService | None) -> Daemon:
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def foxglove_service(channel: str, port: int, frames: bool) -> Any:
+    """The bridge at default rates, serving the raw frames of ``channel`` too (if ``frames``)."""
+    from omnid.daemon.busio import BusSpec
+    from omnid.foxglove.bridge import FoxgloveService
+    from omnid.foxglove.params import FoxgloveParams
+
+    params = FoxgloveParams(listen=f"127.0.0.1:{port}", can_frames=frames)
+    spec = BusSpec("virtual", channel)
+    return FoxgloveService(params, "bench", RobotParams(), spec, load_default_protocol())
+
+
+async def one_round(
+    seconds: float, make_service: Callable[[str], Any] | None = None
+) -> tuple[Daemon, Any]:
+    channel = f"bench-{next(_ids)}"
+    service = make_service(channel) if make_service else None
     setup = DaemonSetup(
-        bus=BusParams(interface="virtual", channel=f"bench-{next(_ids)}"),
+        bus=BusParams(interface="virtual", channel=channel),
         daemon=DaemonParams(jitter_window=100_000),
         robot=RobotParams(),
         firmware=FirmwareParams(),
         protocol=load_default_protocol(),
-        services=[telemetry] if telemetry else [],
+        services=[service] if service else [],
     )
     daemon = Daemon(setup)
     stop = asyncio.Event()
     task = asyncio.create_task(daemon.run(stop))
+    if service is not None and service.name == "foxglove":
+        deadline = time.monotonic() + 10
+        while not service.channels.signals.has_sinks() and time.monotonic() < deadline:
+            await asyncio.sleep(0.01)  # the client process (re)connects and subscribes
+        daemon.first_sample = daemon.jitter.samples  # type: ignore[attr-defined]
     await asyncio.sleep(seconds)
     stop.set()
     await task
-    return daemon
+    return daemon, service
 
 
 def samples_us(daemon: Daemon) -> np.ndarray:
@@ -78,7 +141,8 @@ def samples_us(daemon: Daemon) -> np.ndarray:
     read from the private ring so that rounds can be pooled)."""
     jitter = daemon.jitter
     count = min(jitter.samples, jitter._ring.shape[0])
-    return np.asarray(jitter._ring[:count], dtype=float) * 1e6
+    first = getattr(daemon, "first_sample", 0)
+    return np.asarray(jitter._ring[first:count], dtype=float) * 1e6
 
 
 def after_tick_cost_us(params: TelemetryParams, calls: int = 20_000) -> tuple[float, float]:
@@ -116,11 +180,69 @@ def after_tick_cost_us(params: TelemetryParams, calls: int = 20_000) -> tuple[fl
     return float(np.median(times) * 1e6), float(np.percentile(times, 99) * 1e6)
 
 
+def foxglove_after_tick_cost_us(calls: int = 20_000) -> tuple[float, float]:
+    """Median and p99 wall time of the bridge's ``after_tick`` (no client), us."""
+    from omnid.daemon.events import EventSink
+    from omnid.daemon.faults import FaultKnobs
+    from omnid.daemon.service import ServiceContext
+    from omnid.daemon.stats import Counters
+    from omnid.foxglove.bridge import FoxgloveService
+    from omnid.foxglove.params import FoxgloveParams
+    from omnid.nodes import DriveView, NodeBank
+    from omnid.physics import Robots
+
+    robot = RobotParams()
+    robots = Robots(robot)
+    bank = NodeBank(
+        load_default_protocol(), DriveView(robots, 0), FirmwareParams(), robot.controller
+    )
+    bank.boot(0.0)
+    loop = asyncio.new_event_loop()
+    service = FoxgloveService(FoxgloveParams(listen="127.0.0.1:0"), "bench", robot)
+    ctx = ServiceContext(
+        loop, None, robots, bank, EventSink(Counters()), FaultKnobs(0), dict, False
+    )
+    loop.run_until_complete(service.start(ctx))
+    times = np.empty(calls)
+    for i in range(calls):
+        t = (i + 1) * 1e-3
+        t0 = time.perf_counter()
+        service.after_tick(t)
+        times[i] = time.perf_counter() - t0
+    loop.run_until_complete(service.close())
+    loop.close()
+    return float(np.median(times) * 1e6), float(np.percentile(times, 99) * 1e6)
+
+
+def _helper(code: str, arg: str) -> subprocess.Popen[str]:
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code, arg], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+    )
+    assert proc.stdout is not None
+    proc.stdout.readline()  # "ready"
+    return proc
+
+
+def _stop_helper(proc: subprocess.Popen[str]) -> int:
+    assert proc.stdin is not None and proc.stdout is not None
+    proc.stdin.write("\n")
+    proc.stdin.flush()
+    count = int(proc.stdout.readline() or 0)
+    proc.wait(5)
+    return count
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=3.0, help="seconds per round")
     ap.add_argument("--rounds", type=int, default=3, help="rounds per mode (alternating)")
     ap.add_argument("--encoding", choices=("json", "binary"), default="json")
+    ap.add_argument("--no-foxglove", action="store_true", help="skip the Foxglove rounds")
+    ap.add_argument(
+        "--foxglove-frames",
+        action="store_true",
+        help="Foxglove rounds with the raw CAN frame channel (foxglove.can_frames = true)",
+    )
     args = ap.parse_args()
     endpoint = free_endpoint()
     params = replace(
@@ -131,64 +253,83 @@ def main() -> None:
         connect=endpoint,
         encoding=args.encoding,
     )
-    sub = subprocess.Popen(
-        [sys.executable, "-c", _SUBSCRIBER, endpoint],
-        stdin=subprocess.PIPE,
-        stdout=subprocess.PIPE,
-        text=True,
-    )
-    assert sub.stdout is not None and sub.stdin is not None
-    sub.stdout.readline()
+    modes = ("off", "on") if args.no_foxglove else ("off", "on", "foxglove")
+    port = free_port()
+    sub = _helper(_SUBSCRIBER, endpoint)
+    client = None if args.no_foxglove else _helper(_FOXGLOVE_CLIENT, str(port))
+    makers: dict[str, Callable[[str], Any] | None] = {
+        "off": None,
+        "on": lambda _ch: TelemetryService(params, SessionSpec(connect=(endpoint,)), RobotParams()),
+        "foxglove": lambda ch: foxglove_service(ch, port, args.foxglove_frames),
+    }
     loop = new_event_loop(precise=True)
-    pooled: dict[str, list[np.ndarray]] = {"off": [], "on": []}
-    published = 0
+    pooled: dict[str, list[np.ndarray]] = {m: [] for m in modes}
+    published = logged = 0
     print(
         f"feedback jitter, {args.seconds:g} s rounds, telemetry 1 kHz {args.encoding} "
-        "to a subscriber process"
+        "to a subscriber process; Foxglove bridge at default rates to a client process"
     )
     print(
-        f"{'round':>5} {'telemetry':>9} {'p50 us':>8} {'p99 us':>8} {'max us':>8} "
+        f"{'round':>5} {'mode':>9} {'p50 us':>8} {'p99 us':>8} {'max us':>8} "
         f"{'frames':>7} {'records':>8} {'dropped':>7}"
     )
     try:
-        loop.run_until_complete(one_round(1.0, None))  # warm-up: JIT compilation, caches
+        loop.run_until_complete(one_round(1.0))  # warm-up: JIT compilation, caches
         for r in range(args.rounds):
-            for mode in ("off", "on"):
-                service = (
-                    TelemetryService(params, SessionSpec(connect=(endpoint,)), RobotParams())
-                    if mode == "on"
-                    else None
-                )
-                daemon = loop.run_until_complete(one_round(args.seconds, service))
+            for mode in modes:
+                daemon, service = loop.run_until_complete(one_round(args.seconds, makers[mode]))
                 s = samples_us(daemon)
                 pooled[mode].append(s)
-                counts = service.telemetry_counters() if service else {}
-                published += counts.get("state_sent", 0)
+                if mode == "foxglove":
+                    counts = service.counters()
+                    # pose, /tf and scene go together
+                    sent = 3 * counts["pose"] + sum(counts[k] for k in ("signals", "log", "can"))
+                    dropped = sum(v for k, v in counts.items() if k.endswith("_dropped"))
+                    logged += sent
+                else:
+                    counts = service.telemetry_counters() if service else {}
+                    sent, dropped = counts.get("state_sent", 0), counts.get("state_dropped", 0)
+                    published += sent
                 print(
                     f"{r + 1:>5} {mode:>9} {np.percentile(s, 50):8.1f} "
                     f"{np.percentile(s, 99):8.1f} {s.max():8.1f} {len(s):7d} "
-                    f"{counts.get('state_sent', 0):8d} {counts.get('state_dropped', 0):7d}"
+                    f"{sent:8d} {dropped:7d}"
                 )
                 time.sleep(0.2)
     finally:
         loop.close()
-        sub.stdin.write("\n")
-        sub.stdin.flush()
-        received = int(sub.stdout.readline() or 0)
-        sub.wait(5)
-    off, on = np.concatenate(pooled["off"]), np.concatenate(pooled["on"])
-    p99_off, p99_on = np.percentile(off, 99), np.percentile(on, 99)
-    print(f"pooled  off: p50 {np.percentile(off, 50):.1f} us  p99 {p99_off:.1f} us")
-    print(f"pooled   on: p50 {np.percentile(on, 50):.1f} us  p99 {p99_on:.1f} us")
+        received = _stop_helper(sub)
+        seen = _stop_helper(client) if client is not None else 0
+    off = np.concatenate(pooled["off"])
+    p99_off = np.percentile(off, 99)
+    for mode in modes:
+        pool = np.concatenate(pooled[mode])
+        print(
+            f"pooled {mode:>8}: p50 {np.percentile(pool, 50):.1f} us  "
+            f"p99 {np.percentile(pool, 99):.1f} us"
+        )
+    on = np.concatenate(pooled["on"])
     print(
-        f"added p99: {p99_on - p99_off:+.1f} us (target < 50 us); "
+        f"added p99, zenoh: {np.percentile(on, 99) - p99_off:+.1f} us (target < 50 us); "
         f"records published {published}, received by the subscriber {received}"
     )
+    if client is not None:
+        fox = np.concatenate(pooled["foxglove"])
+        print(
+            f"added p99, Foxglove: {np.percentile(fox, 99) - p99_off:+.1f} us (target < 50 us); "
+            f"messages logged {logged} (CAN frames included), received by the client {seen}"
+        )
     med, p99 = after_tick_cost_us(replace(params, connect=""))
     print(
         f"after_tick on the loop (snapshot + hand-off to the zenoh thread, no peer): "
         f"median {med:.1f} us, p99 {p99:.1f} us"
     )
+    if client is not None:
+        med, p99 = foxglove_after_tick_cost_us()
+        print(
+            f"after_tick of the Foxglove bridge (decimation, snapshot at 100 Hz, hand-off): "
+            f"median {med:.2f} us, p99 {p99:.1f} us"
+        )
 
 
 if __name__ == "__main__":

@@ -106,7 +106,7 @@ async def running(extra: list[Service] | None = None, **changes: Any) -> AsyncIt
     """A lockstep daemon with the bridge (``FoxgloveParams`` changes) on a free port, and the
     ``extra`` services (e.g. zenoh telemetry)."""
     channel = f"omnid-foxglove-{next(_ids)}"
-    params = replace(FoxgloveParams(listen="127.0.0.1:0"), **changes)
+    params = replace(FoxgloveParams(listen="127.0.0.1:0", can_frames=True), **changes)
     params.validate()
     spec, protocol = BusSpec("virtual", channel), load_default_protocol()
     bridge = FoxgloveService(params, "robot1", RobotParams(), spec, protocol)
