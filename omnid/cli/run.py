@@ -19,6 +19,7 @@ _EXAMPLES = [
     "omnid run --channel can1 --bus-arg bitrate=1000000 --config /etc/omnid/can1.toml",
     "omnid run --lockstep                        # one feedback period per received Sync",
     "omnid run --time-scale 0.1 -v               # slow motion for a loaded CI machine",
+    "omnid run --profile cia402 --lockstep       # CANopen CiA 402 drives; 1 ms per SYNC",
 ]
 
 
@@ -63,6 +64,11 @@ def add_parser(subparsers: Any) -> None:
         default=None,
         help="advance time only on received Sync frames",
     )
+    parser.add_argument(
+        "--profile",
+        choices=("dbc", "cia402"),
+        help="protocol family (override protocol.profile): dbc, or cia402 for CANopen drives",
+    )
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
     for provider in _providers():
         provider.add_arguments(parser)
@@ -75,6 +81,7 @@ def _overrides(args: argparse.Namespace) -> dict[str, object]:
         "bus.channel": args.channel,
         "daemon.time_scale": args.time_scale,
         "daemon.lockstep": args.lockstep,
+        "protocol.profile": args.profile,
     }
     return {k: v for k, v in pairs.items() if v is not None}
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from omnid.daemon.params import BusParams, DaemonParams
 from omnid.foxglove.params import FoxgloveParams
+from omnid.nodes.cia402.params import Cia402Params
 from omnid.nodes.firmware_params import FirmwareParams
 from omnid.physics.robot_params import PHYSICS_SECTIONS
 from omnid.protocol.roles import ProtocolParams
@@ -20,5 +21,6 @@ SECTIONS: list[tuple[str, type]] = [
     ("protocol", ProtocolParams),
     ("telemetry", TelemetryParams),
     ("socketcand", SocketcandParams),
+    ("cia402", Cia402Params),
     ("foxglove", FoxgloveParams),
 ]

@@ -31,6 +31,7 @@ from omnid.daemon.service import Service, ServiceContext
 from omnid.daemon.stats import Counters, JitterStats, LateTicks
 from omnid.daemon.transport import BusSpec, BusTransport
 from omnid.nodes import DriveView, FirmwareParams, NodeBank
+from omnid.nodes.seam import DriveBank
 from omnid.physics import RobotParams, Robots
 from omnid.protocol import CanFrame, Feedback, FrameKind, Protocol, Sync
 from omnid.schema import ParameterError
@@ -38,6 +39,7 @@ from omnid.sdnotify import SdNotifier
 
 if TYPE_CHECKING:
     from omnid.config import Config
+    from omnid.nodes.cia402 import Cia402Bank, Cia402Params
 
 log = logging.getLogger("omnid.daemon")
 
@@ -72,6 +74,8 @@ class DaemonSetup:
     services: Sequence[Service] = ()
     notifier: Notifier | None = None
     bus_factory: Callable[[], can.BusABC] | None = None  #: instead of ``can.Bus(...)``
+    profile: str = "dbc"  #: ``protocol.profile``: "dbc" or "cia402"
+    cia402: Cia402Params | None = None  #: the ``[cia402]`` section (profile "cia402")
 
     @property
     def spec(self) -> BusSpec:
@@ -81,6 +85,15 @@ class DaemonSetup:
 
 def _frame_key(frame: CanFrame) -> tuple[int, bool]:
     return frame.can_id, frame.is_extended
+
+
+def _cia402_bank(setup: DaemonSetup, view: DriveView) -> Cia402Bank:
+    """The CANopen bank of ``setup`` (profile "cia402"), on the shipped EDS."""
+    from omnid.nodes.cia402 import Cia402Bank, Cia402Params
+    from omnid.protocol.files import cia402_eds_text
+
+    params = setup.cia402 or Cia402Params()
+    return Cia402Bank(params, view, setup.firmware, setup.robot.controller, cia402_eds_text())
 
 
 class Daemon:
@@ -93,24 +106,33 @@ class Daemon:
         self.faults = FaultKnobs(p.fault_seed)
         self.events = EventSink(self.counters)
         self.robots = Robots(setup.robot)
-        self.bank = NodeBank(
-            setup.protocol, DriveView(self.robots, 0), setup.firmware, setup.robot.controller
-        )
         self.rate_hz = float(setup.robot.controller.rate_hz)
         self.wall_tick_s = 1.0 / (self.rate_hz * p.time_scale)
         self.ticks_per_sync = ticks_per_period(setup.firmware.feedback_period_s, self.rate_hz)
-        proto = setup.protocol
-        self.feedback_keys = (
-            frozenset(_frame_key(proto.encode(Feedback(n, 0, 0.0, 0.0))) for n in self.bank.nodes)
-            if proto.supports(FrameKind.FEEDBACK)
-            else frozenset()
-        )
-        self.sync_key = (
-            _frame_key(proto.encode(Sync(None))) if proto.supports(FrameKind.SYNC) else None
-        )
+        jitter_period_s = setup.firmware.feedback_period_s
+        self.canopen: Cia402Bank | None = None
+        self.bank: DriveBank
+        if setup.profile == "cia402":
+            self.bank = self.canopen = _cia402_bank(setup, DriveView(self.robots, 0))
+            self.feedback_keys = self.canopen.feedback_keys  # heartbeats: TPDOs need a SYNC
+            self.sync_key: tuple[int, bool] | None = (self.canopen.sync_cob_id(), False)
+            jitter_period_s = self.canopen.heartbeat_period_s()
+        else:
+            bank = NodeBank(
+                setup.protocol, DriveView(self.robots, 0), setup.firmware, setup.robot.controller
+            )
+            self.bank, proto = bank, setup.protocol
+            self.feedback_keys = (
+                frozenset(_frame_key(proto.encode(Feedback(n, 0, 0.0, 0.0))) for n in bank.nodes)
+                if proto.supports(FrameKind.FEEDBACK)
+                else frozenset()
+            )
+            self.sync_key = (
+                _frame_key(proto.encode(Sync(None))) if proto.supports(FrameKind.SYNC) else None
+            )
         if p.lockstep and self.sync_key is None:
             raise ParameterError("daemon.lockstep", True, "false: the protocol maps no Sync frame")
-        self.jitter = JitterStats(setup.firmware.feedback_period_s / p.time_scale, p.jitter_window)
+        self.jitter = JitterStats(jitter_period_s / p.time_scale, p.jitter_window)
         # realtime: a virtual bus is read once per tick (see BusTransport.poll), not by a thread
         self.transport = BusTransport(
             setup.spec,
@@ -214,12 +236,19 @@ class Daemon:
     def start_line(self) -> str:
         """The one start line: bus, nodes, protocol and rates."""
         fw, p = self.setup.firmware, self.params
-        nodes = ",".join(str(n) for n in self.bank.nodes)
         mode = (
-            f"lockstep ({self.ticks_per_sync} tick(s) per Sync)"
+            f"lockstep ({self._ticks_per_sync()} tick(s) per Sync)"
             if p.lockstep
             else f"realtime x{p.time_scale:g}"
         )
+        if self.canopen is not None:
+            ids = ",".join(str(n.node_id) for n in self.canopen.nodes.values())
+            return (
+                f"omnid run: bus {self.transport.spec.describe()}, CANopen CiA 402 drives, node "
+                f"IDs {ids}, object dictionary cia402.eds, controller {self.rate_hz:g} Hz, "
+                f"{mode}"
+            )
+        nodes = ",".join(str(n) for n in self.setup_nodes())
         return (
             f"omnid run: bus {self.transport.spec.describe()}, nodes {nodes}, protocol "
             f"{self.setup.protocol_name}, controller {self.rate_hz:g} Hz, feedback "
@@ -341,8 +370,25 @@ class Daemon:
                 await asyncio.wait_for(stop.wait(), interval / 2.0)
             self.notifier.watchdog_if_due(loop.time())
 
+    def setup_nodes(self) -> list[int]:
+        """The node numbers of the bank (1..3)."""
+        return sorted(self.bank.states())
+
+    def _ticks_per_sync(self) -> int:
+        """Lockstep ticks per Sync: one feedback period, or CANopen's cycle period 0x1006."""
+        if self.canopen is not None:
+            return self.canopen.ticks_per_sync(self.rate_hz)
+        return self.ticks_per_sync
+
+    def _is_sync(self, frame: CanFrame) -> bool:
+        if self.canopen is not None:
+            return self.canopen.is_sync(frame)
+        return _frame_key(frame) == self.sync_key and isinstance(
+            self.setup.protocol.decode(frame), Sync
+        )
+
     def _advance_lockstep(self) -> None:
-        for _ in range(self.ticks_per_sync):
+        for _ in range(self._ticks_per_sync()):
             self.robots.tick()
             self._after_tick(self.bank.on_tick(self.robots.t_s))
             self.counters.inc("ticks")
@@ -381,11 +427,7 @@ class Daemon:
     def _on_frame(self, frame: CanFrame) -> None:
         for out in self.bank.handle(frame, self.robots.t_s):
             self.transport.send(out)
-        if (
-            self.params.lockstep
-            and _frame_key(frame) == self.sync_key
-            and isinstance(self.setup.protocol.decode(frame), Sync)
-        ):
+        if self.params.lockstep and self._is_sync(frame):
             self.counters.inc("syncs")
             self._advance_lockstep()
 

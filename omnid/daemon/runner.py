@@ -79,6 +79,11 @@ def setup_from_config(config: Config, **extra: Any) -> DaemonSetup:
     params = config.build(ProtocolParams)
     protocol = load_protocol(params)
     name = params.dbc or "omnid.dbc"
+    if params.profile == "cia402":
+        from omnid.nodes.cia402 import Cia402Params
+
+        extra = {"profile": "cia402", "cia402": config.build(Cia402Params), **extra}
+        name = "cia402.eds"
     return DaemonSetup(
         bus=config.build(BusParams),
         daemon=config.build(DaemonParams),

@@ -22,7 +22,7 @@ from omnid.errors import OperationError
 
 if TYPE_CHECKING:
     from omnid.config import Config
-    from omnid.nodes import NodeBank
+    from omnid.nodes.seam import DriveBank
     from omnid.physics import RobotParams, Robots
 
 log = logging.getLogger(__name__)
@@ -39,7 +39,7 @@ class ServiceContext:
     loop: asyncio.AbstractEventLoop
     config: Config | None  #: the loaded config, None when the setup was built directly
     robots: Robots
-    bank: NodeBank
+    bank: DriveBank
     events: EventSink
     faults: FaultKnobs
     counters: Callable[[], dict[str, float]]  #: snapshot of the daemon's counters

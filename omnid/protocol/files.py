@@ -9,6 +9,12 @@ from omnid.protocol.codec import Protocol
 from omnid.protocol.roles import ProtocolParams, RoleError
 
 DEFAULT_DBC_NAME = "omnid.dbc"
+CIA402_EDS_NAME = "cia402.eds"
+
+
+def cia402_eds_text() -> str:
+    """Text of the shipped ``omnid/protocol/cia402.eds`` (the CiA 402 object dictionary)."""
+    return resources.files("omnid.protocol").joinpath(CIA402_EDS_NAME).read_text("utf-8")
 
 
 def default_dbc_text() -> str:

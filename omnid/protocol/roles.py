@@ -98,6 +98,13 @@ def _role(
 class ProtocolParams:
     """The ``protocol`` config section: which DBC, the ID offset, and the role mapping."""
 
+    profile: str = param(
+        "dbc",
+        unit="-",
+        choices=("dbc", "cia402"),
+        doc="protocol family: dbc (the DBC and roles below) or cia402 (CANopen CiA 402 drives, "
+        "section [cia402])",
+    )
     dbc: str = param("", unit="-", doc="path of the DBC file; empty = the shipped omnid.dbc")
     id_offset: int = param(
         0,

@@ -21,7 +21,7 @@ from omnid.telemetry.requests import (
 
 if TYPE_CHECKING:
     from omnid.daemon.faults import FaultKnobs
-    from omnid.nodes import NodeBank
+    from omnid.nodes.seam import DriveBank
     from omnid.physics import RobotParams, Robots
 
 #: faults the node bank injects (the firmware knows about them and sets its flags)
@@ -32,7 +32,7 @@ class ControlTarget:
     """One robot of the daemon: physics row ``index``, its node bank and the transport knobs."""
 
     def __init__(
-        self, robots: Robots, index: int, bank: NodeBank, faults: FaultKnobs, params: RobotParams
+        self, robots: Robots, index: int, bank: DriveBank, faults: FaultKnobs, params: RobotParams
     ) -> None:
         self.robots = robots
         self.index = index

@@ -34,7 +34,9 @@ SYNC_CHUNK = 200
 #: (in-process; over TCP 20 times the settle time)
 _DROP_STALL_S = 0.02
 
-PROFILES = ("dbc",)
+PROFILES = ("dbc", "cia402")
+#: lockstep time per Sync of the cia402 profile: the EDS default of 0x1006, s
+CIA402_CYCLE_S = 0.001
 
 
 class EmulatorError(OperationError, RuntimeError):
@@ -46,7 +48,7 @@ class EmulatorOptions:
     """How to start an emulator (the keyword arguments of the ``omnid_emulator`` factory)."""
 
     preset: str = "paper"
-    profile: str = "dbc"  #: the protocol family; only "dbc" exists so far
+    profile: str = "dbc"  #: the protocol family: "dbc" or "cia402" (CANopen drives)
     interface: str = "virtual"
     channel: str | None = None  #: None: a unique virtual channel (required for other buses)
     lockstep: bool = True
@@ -63,7 +65,7 @@ class EmulatorOptions:
         if self.profile not in PROFILES:
             raise EmulatorError(
                 f"profile {self.profile!r}: not available; one of {', '.join(PROFILES)} "
-                "(the CANopen CiA 402 profile has not landed yet)"
+                "(dbc: omnid.dbc or your DBC; cia402: CANopen CiA 402 drives)"
             )
         if self.interface != "virtual" and not self.channel:
             raise EmulatorError(
@@ -76,6 +78,7 @@ class EmulatorOptions:
             f"bus.interface={json.dumps(self.interface)}",
             f"bus.channel={json.dumps(channel)}",
             f"daemon.lockstep={'true' if self.lockstep else 'false'}",
+            f"protocol.profile={json.dumps(self.profile)}",
             f"telemetry.robot_name={json.dumps(self.robot)}",
             "telemetry.allow_control=true",
             "telemetry.event_history=100000",
@@ -109,6 +112,8 @@ class Emulator(abc.ABC):
         self.protocol: Protocol = load_protocol(config.build(ProtocolParams))
         firmware = config.build(FirmwareParams)
         self.feedback_period_s = float(firmware.feedback_period_s)
+        if options.profile == "cia402":  # a SYNC advances the cycle period 0x1006
+            self.feedback_period_s = CIA402_CYCLE_S
         self.time_scale = float(config.value("daemon.time_scale"))
         self.sync_frame: CanFrame | None = (
             self.protocol.encode(Sync(None)) if self.protocol.supports(FrameKind.SYNC) else None

@@ -41,6 +41,7 @@ def test_default_mapping_covers_every_role() -> None:
     assert set(default_roles()) == {f.name for f in dataclasses.fields(ProtocolParams)} - {
         "dbc",
         "id_offset",
+        "profile",
     }
 
 

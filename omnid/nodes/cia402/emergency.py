@@ -1,0 +1,55 @@
+"""Active errors of one node: error register 0x1001, history 0x1003, error code 0x603F, EMCY."""
+
+from __future__ import annotations
+
+from omnid.protocol.canopen.emcy import REGISTER_BIT, EmcyCode, ErrorRegister, emcy
+
+HISTORY_LENGTH = 8
+
+
+class Errors:
+    """What is wrong now, what went wrong before, and the EMCY data to announce it."""
+
+    def __init__(self) -> None:
+        self.active: dict[EmcyCode, str] = {}  #: code -> cause text
+        self.history: list[int] = []  #: 0x1003 sub1.. (newest first)
+        self.last_code = 0
+
+    @property
+    def register(self) -> int:
+        """0x1001: generic bit plus the bit of each active code."""
+        if not self.active:
+            return 0
+        bits = ErrorRegister.GENERIC
+        for code in self.active:
+            bits |= REGISTER_BIT.get(code, ErrorRegister.GENERIC)
+        return int(bits)
+
+    @property
+    def error_code(self) -> int:
+        """0x603F: the code of the newest active error, 0 when none."""
+        return self.last_code if self.last_code in self.active else 0
+
+    def raise_(self, code: EmcyCode, cause: str) -> bytes | None:
+        """Record ``code``; the EMCY data when it is new, else None."""
+        if code in self.active:
+            return None
+        self.active[code] = cause
+        self.last_code = int(code)
+        self.history.insert(0, int(code))
+        del self.history[HISTORY_LENGTH:]
+        return emcy(code, self.register)
+
+    def clear(self, code: EmcyCode) -> bytes | None:
+        """Drop ``code``; the "error reset" EMCY (code 0, remaining register) if it was active."""
+        if self.active.pop(code, None) is None:
+            return None
+        return emcy(EmcyCode.NO_ERROR, self.register)
+
+    def clear_history(self) -> None:
+        """0 written to 0x1003 sub0."""
+        self.history.clear()
+
+    def history_entry(self, sub: int) -> int:
+        """0x1003 sub ``sub`` (1 = newest); 0 past the end."""
+        return self.history[sub - 1] if 0 < sub <= len(self.history) else 0

@@ -1,0 +1,155 @@
+"""The live objects of a node: which entries read the physics or act on a write.
+
+Everything not wired here is a plain stored value of the EDS (communication parameters,
+windows, ...). Writers run after the store's length and range checks and may refuse a value
+with :class:`~omnid.protocol.canopen.sdo.SdoAbort`.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from omnid.nodes.node import wrap_int32
+from omnid.protocol.canopen.datatypes import Value
+from omnid.protocol.canopen.ds402 import QUICK_STOP_OPTIONS, OpMode
+from omnid.protocol.canopen.sdo import SdoAbort, SdoAbortCode
+
+if TYPE_CHECKING:
+    from omnid.nodes.cia402.node import Cia402Node
+
+#: 0x1010 / 0x1011 signatures: "save" and "load" in ASCII, little-endian
+SAVE_SIGNATURE = 0x65766173
+LOAD_SIGNATURE = 0x64616F6C
+
+
+def _int(value: Value) -> int:
+    return int(value)
+
+
+def _float(value: Value) -> float:
+    return float(value)
+
+
+def wire_objects(node: Cia402Node) -> None:
+    """Install the readers and writers of ``node``'s live objects."""
+    _communication(node)
+    _manufacturer(node)
+    _drive(node)
+
+
+def _communication(node: Cia402Node) -> None:
+    st, errors = node.store, node.errors
+    st.on_read(0x1001, 0, lambda: errors.register)
+    st.on_read(0x1003, 0, lambda: len(errors.history))
+
+    def clear_history(value: Value) -> None:
+        if _int(value) != 0:
+            raise SdoAbort(SdoAbortCode.VALUE_RANGE)
+        errors.clear_history()
+
+    st.on_write(0x1003, 0, clear_history)
+    for sub in range(1, 9):
+        st.on_read(0x1003, sub, lambda sub=sub: errors.history_entry(sub))  # type: ignore[misc]
+
+    def sync_cob(value: Value) -> None:
+        if _int(value) & 0x6000_0000:  # we do not produce SYNC; no 29-bit IDs
+            raise SdoAbort(SdoAbortCode.VALUE_RANGE)
+        node.bump_comm()
+
+    st.on_write(0x1005, 0, sync_cob)
+    st.on_write(0x1014, 0, lambda value: _reject_extended(value))
+
+    def store(value: Value) -> None:
+        if _int(value) != SAVE_SIGNATURE:
+            raise SdoAbort(SdoAbortCode.CANNOT_STORE)
+        st.save(k for k, e in st.od.entries.items() if e.access.writable)
+
+    def restore(value: Value) -> None:
+        if _int(value) != LOAD_SIGNATURE:
+            raise SdoAbort(SdoAbortCode.CANNOT_STORE)
+        st.saved.clear()
+
+    st.on_write(0x1010, 1, store)
+    st.on_read(0x1010, 1, lambda: 1)  # saves on command
+    st.on_write(0x1011, 1, restore)
+    st.on_read(0x1011, 1, lambda: 1)
+    st.on_write(0x1016, 1, lambda value: node.bump_comm())
+
+    def producer(value: Value) -> None:
+        st.put(0x1017, 0, value)
+        node._schedule_heartbeat(node.now_s)
+
+    st.on_write(0x1017, 0, producer)
+
+
+def _reject_extended(value: Value) -> None:
+    if _int(value) & 0x2000_0000:
+        raise SdoAbort(SdoAbortCode.VALUE_RANGE)
+
+
+def _manufacturer(node: Cia402Node) -> None:
+    st, view, w = node.store, node.view, node.wheel
+    for sub, name in ((1, "kp"), (2, "ki"), (3, "kd")):
+        st.on_read(0x2000, sub, lambda name=name: view.gain(w, name))  # type: ignore[misc]
+        st.on_write(
+            0x2000,
+            sub,
+            lambda value, name=name: view.set_gain(w, name, _float(value)),  # type: ignore[misc]
+        )
+    st.on_read(0x2001, 0, lambda: view.current_limit_a(w))
+    st.on_write(0x2001, 0, lambda value: view.set_current_limit_a(w, _float(value)))
+    st.on_read(0x2002, 0, view.temperature_limit_c)
+    st.on_read(0x2003, 0, lambda: view.temperature_c(w))
+    st.on_read(0x2004, 0, lambda: round(view.current_a(w) * 1e3))
+
+
+def _drive(node: Cia402Node) -> None:
+    st, view, w, drive = node.store, node.view, node.wheel, node.drive
+
+    st.on_write(0x6040, 0, lambda v: drive.write_controlword(_int(v), node.fault_cleared))
+    st.on_read(0x6040, 0, lambda: drive.controlword)
+    st.on_read(0x6041, 0, drive.statusword)
+    st.on_read(0x603F, 0, lambda: node.errors.error_code)
+
+    def quick_stop_option(value: Value) -> None:
+        if _int(value) not in QUICK_STOP_OPTIONS:
+            raise SdoAbort(SdoAbortCode.VALUE_RANGE)
+        drive.quick_stop_option = _int(value)
+
+    st.on_write(0x605A, 0, quick_stop_option)
+
+    def mode(value: Value) -> None:
+        if _int(value) not in OpMode._value2member_map_:
+            raise SdoAbort(SdoAbortCode.VALUE_RANGE)
+        drive.mode = _int(value)
+
+    st.on_write(0x6060, 0, mode)
+    st.on_read(0x6061, 0, lambda: drive.mode)
+    st.on_read(0x6064, 0, lambda: wrap_int32(view.encoder_count(w)))
+    st.on_read(0x606B, 0, lambda: round(drive.demand_rpm))
+    st.on_read(0x606C, 0, node.velocity_rpm)
+    setters = {
+        0x606D: lambda v: setattr(drive, "window_rpm", _int(v)),
+        0x606E: lambda v: setattr(drive, "window_time_s", _int(v) * 1e-3),
+        0x606F: lambda v: setattr(drive, "threshold_rpm", _int(v)),
+        0x6070: lambda v: setattr(drive, "threshold_time_s", _int(v) * 1e-3),
+        0x607F: lambda v: setattr(drive, "max_profile_rpm", float(_int(v))),
+        0x6083: lambda v: setattr(drive, "profile_accel", float(_int(v))),
+        0x6084: lambda v: setattr(drive, "profile_decel", float(_int(v))),
+        0x6085: lambda v: setattr(drive, "quick_stop_decel", float(_int(v))),
+        0x60FF: lambda v: setattr(drive, "target_rpm", _int(v)),
+    }
+    for index, setter in setters.items():
+        st.on_write(index, 0, setter)
+
+    def per_mille(amps: float) -> int:
+        return round(amps * 1e6 / max(st.get_int(0x6075), 1))
+
+    torque_nm_per_a = view.robots.params(view.index).motor.torque_constant_nm_per_a
+    st.on_read(0x6078, 0, lambda: per_mille(view.current_a(w)))
+    st.on_read(
+        0x6077,
+        0,
+        lambda: round(view.current_a(w) * torque_nm_per_a * 1e6 / max(st.get_int(0x6076), 1)),
+    )
+    st.on_read(0x6079, 0, lambda: round(view.supply_voltage_v() * 1e3))

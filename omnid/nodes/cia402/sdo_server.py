@@ -1,0 +1,157 @@
+"""SDO server of one node (CiA 301): expedited and segmented upload/download, aborts.
+
+``handle(data, t_s)`` takes the 8 data bytes of a client -> server frame and returns the data
+of the answer (or None after a client abort). Block transfer is refused with 0x05040001.
+"""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass
+
+from omnid.nodes.cia402.store import ObjectStore
+from omnid.protocol.canopen import sdo
+from omnid.protocol.canopen.datatypes import is_variable_length, size_bytes
+from omnid.protocol.canopen.sdo import ClientCommand, SdoAbort, SdoAbortCode
+
+_SIZE = struct.Struct("<I")
+
+
+@dataclass(slots=True)
+class _Transfer:
+    """A segmented transfer in progress."""
+
+    upload: bool
+    index: int
+    subindex: int
+    toggle: int
+    last_s: float
+    data: bytearray  #: upload: what is left to send; download: what has arrived
+    size: int | None = None  #: download: the size the client indicated
+
+
+class SdoServer:
+    """One node's SDO server over an :class:`ObjectStore`."""
+
+    def __init__(self, store: ObjectStore, timeout_s: float) -> None:
+        self.store = store
+        self.timeout_s = timeout_s
+        self._transfer: _Transfer | None = None
+        self.aborts = 0
+
+    def handle(self, data: bytes, t_s: float) -> bytes | None:
+        """Answer one request frame; a malformed one gets an abort, never silence."""
+        if len(data) != 8:
+            # DLC other than 8: the command byte may be missing; abort on what can be read
+            index, sub = _address(data)
+            self._transfer = None
+            return self._abort(index, sub, SdoAbortCode.COMMAND_SPECIFIER)
+        ccs = data[0] >> 5
+        index, sub = _address(data)
+        try:
+            if ccs == ClientCommand.INITIATE_UPLOAD:
+                return self._initiate_upload(index, sub, t_s)
+            if ccs == ClientCommand.INITIATE_DOWNLOAD:
+                return self._initiate_download(data, index, sub, t_s)
+            if ccs == ClientCommand.UPLOAD_SEGMENT:
+                return self._upload_segment(data, t_s)
+            if ccs == ClientCommand.DOWNLOAD_SEGMENT:
+                return self._download_segment(data, t_s)
+            if ccs == ClientCommand.ABORT:
+                self._transfer = None
+                return None
+            raise SdoAbort(SdoAbortCode.COMMAND_SPECIFIER)  # block transfers, ccs 7
+        except SdoAbort as exc:
+            t = self._transfer
+            segment = (ClientCommand.UPLOAD_SEGMENT, ClientCommand.DOWNLOAD_SEGMENT)
+            if t is not None and ccs in segment:
+                index, sub = t.index, t.subindex
+            self._transfer = None
+            return self._abort(index, sub, exc.code)
+
+    def check_timeout(self, t_s: float) -> bytes | None:
+        """The timeout abort of a segmented transfer the client abandoned, once."""
+        t = self._transfer
+        if t is None or t_s - t.last_s < self.timeout_s:
+            return None
+        self._transfer = None
+        return self._abort(t.index, t.subindex, SdoAbortCode.TIMEOUT)
+
+    def reset(self) -> None:
+        """Forget a transfer in progress (NMT reset)."""
+        self._transfer = None
+
+    # ------------------------------------------------------------------------------------
+    def _abort(self, index: int, sub: int, code: int) -> bytes:
+        self.aborts += 1
+        return sdo.abort(index, sub, code)
+
+    def _initiate_upload(self, index: int, sub: int, t_s: float) -> bytes:
+        value = self.store.upload(index, sub)
+        if len(value) <= 4 and len(value) > 0:
+            self._transfer = None
+            return sdo.expedited_upload(index, sub, value)
+        self._transfer = _Transfer(True, index, sub, 0, t_s, bytearray(value))
+        return sdo.segmented_upload_initiate(index, sub, len(value))
+
+    def _upload_segment(self, data: bytes, t_s: float) -> bytes:
+        t = self._transfer
+        if t is None or not t.upload:
+            raise SdoAbort(SdoAbortCode.COMMAND_SPECIFIER)
+        toggle = data[0] >> 4 & 1
+        if toggle != t.toggle:
+            raise SdoAbort(SdoAbortCode.TOGGLE_BIT)
+        chunk = bytes(t.data[: sdo.SEGMENT_BYTES])
+        del t.data[: sdo.SEGMENT_BYTES]
+        last = not t.data
+        answer = sdo.upload_segment(toggle, chunk, last)
+        t.toggle ^= 1
+        t.last_s = t_s
+        if last:
+            self._transfer = None
+        return answer
+
+    def _initiate_download(self, data: bytes, index: int, sub: int, t_s: float) -> bytes:
+        head = data[0]
+        expedited, size_indicated = head & 0x02, head & 0x01
+        if expedited:
+            n = 4 - (head >> 2 & 0x03) if size_indicated else self._natural_size(index, sub)
+            self._transfer = None
+            self.store.download(index, sub, bytes(data[4 : 4 + n]))
+            return sdo.download_response(index, sub)
+        entry = self.store.lookup(index, sub)
+        if not entry.access.writable:
+            raise SdoAbort(SdoAbortCode.READ_ONLY)
+        size = _SIZE.unpack_from(data, 4)[0] if size_indicated else None
+        self._transfer = _Transfer(False, index, sub, 0, t_s, bytearray(), size)
+        return sdo.download_response(index, sub)
+
+    def _natural_size(self, index: int, sub: int) -> int:
+        """Bytes an expedited download without size indication carries: the object's size."""
+        entry = self.store.lookup(index, sub)
+        return 4 if is_variable_length(entry.data_type) else min(4, size_bytes(entry.data_type))
+
+    def _download_segment(self, data: bytes, t_s: float) -> bytes:
+        t = self._transfer
+        if t is None or t.upload:
+            raise SdoAbort(SdoAbortCode.COMMAND_SPECIFIER)
+        head = data[0]
+        toggle = head >> 4 & 1
+        if toggle != t.toggle:
+            raise SdoAbort(SdoAbortCode.TOGGLE_BIT)
+        n = sdo.SEGMENT_BYTES - (head >> 1 & 0x07)
+        t.data += data[1 : 1 + n]
+        t.toggle ^= 1
+        t.last_s = t_s
+        if head & 0x01:  # last segment (an abort clears the transfer in handle)
+            if t.size is not None and t.size != len(t.data):
+                raise SdoAbort(SdoAbortCode.LENGTH_MISMATCH)
+            self.store.download(t.index, t.subindex, bytes(t.data))
+            self._transfer = None
+        return sdo.download_segment_response(toggle)
+
+
+def _address(data: bytes) -> tuple[int, int]:
+    index = int.from_bytes(data[1:3], "little") if len(data) >= 3 else 0
+    sub = data[3] if len(data) >= 4 else 0
+    return index, sub
