@@ -45,7 +45,10 @@ class FoxgloveParams:
         doc="numeric-signal messages per second (decimated from the controller rate, at most it)",
     )
     can_frames: bool = param(
-        True, unit="-", doc="also serve the raw CAN frames (a second bus on the daemon's channel)"
+        False,
+        unit="-",
+        doc="also serve the raw CAN frames (a second bus on the daemon's channel; each frame is "
+        "decoded in Python on a thread, which costs the loop some jitter at 3000+ frames/s)",
     )
     queue_length: int = param(
         64, unit="-", ge=1, le=100_000, doc="drop-oldest items between the loop and the bridge"

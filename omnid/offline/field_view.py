@@ -81,6 +81,7 @@ def draw_robots(
             wy,
             f * dx,
             f * dy,
+            minlength=0.0,  # a wheel without force gets no arrow, not a dot
             angles="xy",
             scale_units="xy",
             scale=1.0,
