@@ -24,6 +24,11 @@ Figures:
   it); latency = that frame's send time - the command's send time. A command with no such frame
   before the next one is counted lost.
 
+A fourth column, "cia402 1 kHz", runs ``--profile cia402`` in real time under a CANopen master
+that sends, every 1 ms, a SYNC then RPDO1 (controlword, target velocity) to the three drives:
+the daemon's CPU, the SYNC-to-TPDO latency (send time of the SYNC to that of the sixth default
+TPDO answering it: TPDO1 and TPDO2 of three nodes) and RPDOs lost (sent - handled).
+
 Usage: .venv/bin/python scripts/bench_daemon.py [--seconds 10] [--flood-fps 8000] [--rt-priority N]
 """
 
@@ -293,6 +298,123 @@ def phase(seconds: float, flood_fps: int, rt_priority: int, tag: str) -> dict[st
     }
 
 
+class CanopenHost:
+    """A CANopen master at 1 kHz: SYNC then RPDO1 to the three drives each cycle; TPDOs kept."""
+
+    TPDO_IDS = frozenset((0x181, 0x182, 0x183, 0x281, 0x282, 0x283))
+
+    def __init__(self, channel: str) -> None:
+        self.bus = can.Bus(interface="virtual", channel=channel)
+        self.syncs: list[float] = []  # send times of the SYNCs
+        self.tpdos: list[float] = []  # send times of the TPDOs
+        self.rpdos_sent = 0
+        self.running = True
+        self._threads = [
+            threading.Thread(target=self._receive, name="bench-rx"),
+            threading.Thread(target=self._cycle, name="bench-flood"),
+        ]
+
+    def send(self, can_id: int, data: bytes) -> float:
+        t = time.time()
+        self.bus.send(can.Message(arbitration_id=can_id, data=data, is_extended_id=False))
+        return t
+
+    def enable(self) -> None:
+        """NMT start all, then shutdown and enable operation on RPDO1 (profile velocity)."""
+        self.send(0x000, b"\x01\x00")
+        for cw in (0x06, 0x0F):
+            for node in (1, 2, 3):
+                self.send(0x200 + node, struct.pack("<Hi", cw, 0))
+                self.rpdos_sent += 1
+            time.sleep(0.01)
+
+    def start(self) -> None:
+        for t in self._threads:
+            t.start()
+
+    def _receive(self) -> None:
+        recv = self.bus.recv
+        while self.running:
+            time.sleep(RX_POLL_S)
+            while (msg := recv(0.0)) is not None:
+                if msg.arbitration_id in self.TPDO_IDS:
+                    self.tpdos.append(msg.timestamp)
+
+    def _cycle(self) -> None:
+        next_t, k = time.monotonic(), 0
+        while self.running:
+            self.syncs.append(self.send(0x080, b""))
+            rpm = 1000 if (k // 100) % 2 == 0 else -1000  # flip every 100 ms
+            for node in (1, 2, 3):
+                self.send(0x200 + node, struct.pack("<Hi", 0x0F, rpm))
+            self.rpdos_sent += 3
+            k += 1
+            next_t += 0.001
+            time.sleep(max(0.0, next_t - time.monotonic()))
+
+    def close(self) -> None:
+        self.running = False
+        for t in self._threads:
+            t.join(2)
+        self.bus.shutdown()
+
+
+def sync_latencies(host: CanopenHost, first: int) -> tuple[list[float], int]:
+    """SYNC to the last of its six TPDOs, s, for the SYNCs from index ``first`` on.
+
+    Every SYNC in operational is answered by six TPDOs, in order: the answer to SYNC i is
+    TPDOs 6 i .. 6 i + 5. Also returns how many TPDOs are missing overall.
+    """
+    tpdo = host.tpdos
+    answered = min(len(host.syncs), len(tpdo) // 6)
+    out = [tpdo[6 * i + 5] - host.syncs[i] for i in range(first, answered)]
+    return out, 6 * len(host.syncs) - len(tpdo)
+
+
+def cia402_phase(seconds: float, rt_priority: int) -> dict[str, float]:
+    """The CiA 402 profile in real time, driven by a 1 kHz SYNC with the default PDOs."""
+    channel = "bench-cia402"
+    cfg = _config(channel, rt_priority).override({"protocol.profile": "cia402"}, "bench")
+    setup = setup_from_config(cfg)
+    setup = replace(setup, services=(), bus_factory=lambda: TimedVirtualBus(channel=channel))
+    d = DaemonThread(setup)
+    d.start()
+    host = CanopenHost(channel)
+    host.enable()
+    host.start()
+    time.sleep(0.5)  # settle
+    cpu0, host0, wall0 = d.cpu_s(), _thread_cpu_s(HOST_THREADS), time.monotonic()
+    bus0 = TimedVirtualBus.estimate_cpu_s()
+    rpdo0, n_sync0 = host.rpdos_sent, len(host.syncs)
+    time.sleep(seconds)
+    wall = time.monotonic() - wall0
+    cpu, host_cpu = (d.cpu_s() - cpu0) / wall, (_thread_cpu_s(HOST_THREADS) - host0) / wall
+    bus_cpu = (TimedVirtualBus.estimate_cpu_s() - bus0) / wall
+    host.close()
+    time.sleep(0.2)
+    counters = d.stop()
+    lat, short = sync_latencies(host, n_sync0)
+    lat_ms = np.array(lat) * 1e3 if lat else np.array([np.nan])
+    return {
+        "cpu_pct": cpu * 100.0,
+        "host_cpu_pct": host_cpu * 100.0,
+        "bus_cpu_pct": bus_cpu * 100.0,
+        "own_cpu_pct": (cpu - bus_cpu) * 100.0,
+        "overruns": counters.get("overruns", 0),
+        "missed": counters.get("missed_ticks", 0),
+        "sync_p50": float(np.percentile(lat_ms, 50)),
+        "sync_p99": float(np.percentile(lat_ms, 99)),
+        "sync_max": float(np.max(lat_ms)),
+        "syncs": len(host.syncs) - n_sync0,
+        "short": short,
+        "rpdo_sent": host.rpdos_sent,
+        "rpdo_rx": counters.get("node.rx_rpdo", 0),
+        "rpdo_lost": host.rpdos_sent - counters.get("node.rx_rpdo", 0),
+        "rx_overflow": counters.get("rx_overflow", 0),
+        "rpdo_window": host.rpdos_sent - rpdo0,
+    }
+
+
 def floor(seconds: float, rt_priority: int) -> dict[str, float]:
     """An empty 1 kHz ``call_at`` tick on the daemon's kind of loop: CPU, lateness, jitter."""
     out: dict[str, float] = {}
@@ -365,6 +487,15 @@ ROWS: list[tuple[str, Any, str]] = [
     ("command frames sent / handled", ("sent_cmd", "rx_cmd"), "{:.0f} / {:.0f}"),
     ("flood frames sent / counted foreign", ("flood", "foreign"), "{:.0f} / {:.0f}"),
     ("receive-buffer drops", "rx_overflow", "{:.0f}"),
+    ("cia402: SYNC-to-last-TPDO p50, ms", "sync_p50", "{:.2f}"),
+    ("cia402: SYNC-to-last-TPDO p99, ms", "sync_p99", "{:.2f}"),
+    ("cia402: SYNC-to-last-TPDO max, ms", "sync_max", "{:.2f}"),
+    ("cia402: SYNCs / TPDOs missing", ("syncs", "short"), "{:.0f} / {:.0f}"),
+    (
+        "cia402: RPDOs sent / handled / lost",
+        ("rpdo_sent", "rpdo_rx", "rpdo_lost"),
+        "{:.0f} / {:.0f} / {:.0f}",
+    ),
 ]
 
 
@@ -387,11 +518,13 @@ def main() -> None:
         results.append(phase(args.seconds, fps, args.rt_priority, tag))
     print(f"phase floor: {args.seconds:g} s, machine {pressure()}", flush=True)
     results.append(floor(args.seconds, args.rt_priority))
-    heads = ("no flood", f"flood {args.flood_fps}/s", "floor")
-    print(f"\n{'':42s}{heads[0]:>12s}{heads[1]:>14s}{heads[2]:>10s}")
+    print(f"phase cia402: {args.seconds:g} s, machine {pressure()}", flush=True)
+    results.append(cia402_phase(args.seconds, args.rt_priority))
+    heads = ("no flood", f"flood {args.flood_fps}/s", "floor", "cia402 1 kHz")
+    print(f"\n{'':42s}{heads[0]:>12s}{heads[1]:>14s}{heads[2]:>10s}{heads[3]:>22s}")
     for label, key, fmt in ROWS:
         cells = [_cell(r, key, fmt) for r in results]
-        print(f"{label:42s}{cells[0]:>12s}{cells[1]:>14s}{cells[2]:>10s}")
+        print(f"{label:42s}{cells[0]:>12s}{cells[1]:>14s}{cells[2]:>10s}{cells[3]:>22s}")
     print(
         "\nCPU: per-thread CPU clocks of the daemon's threads only; floor: an empty 1 kHz tick "
         "on the same event loop (this machine's wake-up cost)."

@@ -7,6 +7,7 @@ application does. Ground truth comes from telemetry (zenoh), as in every HIL tes
 from __future__ import annotations
 
 import concurrent.futures
+import os
 import time
 from collections.abc import Iterator
 
@@ -25,6 +26,19 @@ LIVE = {0x1001, 0x1003, 0x6041, 0x603F, 0x6064, 0x606B, 0x606C, 0x6077, 0x6078, 
 LIVE |= {0x2004, 0x6079, 0x1010, 0x1011}
 #: writable objects a write-back of the current value would change the behaviour of
 SKIP_WRITE = {0x1010, 0x1011, 0x1003}
+
+
+#: wall-time bound of a whole drive (a slow VM runs the lockstep robot in slow motion)
+DRIVE_TIMEOUT_S = float(os.environ.get("OMNID_CIA402_DRIVE_TIMEOUT_S", "60"))
+
+
+def wait_sim(emu: Emulator, seconds: float) -> None:
+    """Let ``seconds`` of simulated time pass (the master's SYNCs advance it)."""
+    target = emu.ground_truth().t_s + seconds
+    deadline = time.monotonic() + DRIVE_TIMEOUT_S
+    while emu.ground_truth().t_s < target:
+        assert time.monotonic() < deadline, "simulated time does not advance"
+        time.sleep(0.02)
 
 
 @pytest.fixture
@@ -111,8 +125,8 @@ def test_tpdo_remap_save_and_store(master: Master) -> None:
 def test_drive_the_robot_to_2_0_0(emu: Emulator, master: Master) -> None:
     master.enable()
     assert all(n.state == "OPERATION ENABLED" for n in master.nodes)
-    odo = master.drive_to_x(2.0)
-    time.sleep(0.5)  # stand still a moment
+    odo = master.drive_to_x(2.0, timeout_s=DRIVE_TIMEOUT_S)
+    wait_sim(emu, 0.5)  # stand still a moment
     odo.update(master.positions())
     truth = emu.ground_truth()
     assert truth.pose.distance_to_m(2.0, 0.0) < 0.05, truth.summary()
@@ -147,6 +161,6 @@ def test_cyclic_synchronous_velocity(emu: Emulator, master: Master) -> None:
     master.enable("CYCLIC SYNCHRONOUS VELOCITY")
     assert master.nodes[0].op_mode == "CYCLIC SYNCHRONOUS VELOCITY"
     master.set_rpm(master.body_rpm(0.0, 0.0, 1.0))  # turn on the spot at 1 rad/s
-    time.sleep(1.5)
+    wait_sim(emu, 1.5)
     truth = emu.ground_truth()
     assert truth.twist.omega_radps == pytest.approx(1.0, abs=0.1), truth.summary()

@@ -1,0 +1,57 @@
+"""The CANopen profile on a real vcan: the ``canopen`` library as master in the test process,
+``omnid run --profile cia402 --lockstep`` as a child process (the plugin's --omnid-process), the
+ground truth over zenoh; candump records the exchange (the README's capture comes from it)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+from vcan_harness import Candump
+
+pytestmark = pytest.mark.vcan
+
+ROOT = Path(__file__).resolve().parents[2]
+TIMEOUT_S = float(os.environ.get("OMNID_VCAN_CIA402_TIMEOUT_S", "1200"))
+TESTS = "test_bootup_nmt_and_heartbeat or test_drive_the_robot_to_2_0_0 or test_fault_emcy"
+
+
+def test_canopen_master_drives_the_robot_on_vcan(
+    vcan0: str, capture: Callable[[str], Candump], artifacts: Path
+) -> None:
+    pytest.importorskip("canopen")
+    dump = capture(vcan0)
+    argv = [
+        sys.executable,
+        "-m",
+        "pytest",
+        "-q",
+        "-p",
+        "no:cacheprovider",
+        "--rootdir",
+        str(ROOT),
+        "--omnid-interface",
+        "socketcan",
+        "--omnid-channel",
+        vcan0,
+        "--omnid-process",
+        "-k",
+        TESTS,
+        str(ROOT / "tests" / "cia402" / "test_cia402_master.py"),
+    ]
+    env = {**os.environ, "OMNID_CIA402_DRIVE_TIMEOUT_S": "900"}
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=TIMEOUT_S, env=env)
+    (artifacts / "pytest.log").write_text(done.stdout + done.stderr)
+    assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-2000:]
+    assert "3 passed" in done.stdout
+    frames = dump.stop()
+    ids = {f.can_id for f in frames}
+    # NMT, SYNC, RPDO1, TPDO1/2, SDO both ways, heartbeat and boot-up, EMCY of the fault test
+    for can_id in (0x000, 0x080, 0x201, 0x181, 0x281, 0x601, 0x581, 0x701, 0x082):
+        assert can_id in ids, hex(can_id)
+    bootups = [f for f in frames if f.can_id == 0x701 and f.data == b"\x00"]
+    assert bootups, "no boot-up message of node 1"
