@@ -66,6 +66,7 @@ class Harness:
     bridge: FoxgloveService
     truth: TruthService
     host: can.BusABC
+    channel: str = ""
     counter: int = 0
     sent_rpm: list[tuple[float, ...]] = field(default_factory=list)
 
@@ -128,7 +129,7 @@ async def running(extra: list[Service] | None = None, **changes: Any) -> AsyncIt
         await until(lambda: daemon.bank.booted or task.done())
         if task.done():
             task.result()
-        yield Harness(daemon, bridge, truth, host)
+        yield Harness(daemon, bridge, truth, host, channel)
     finally:
         stop.set()
         try:

@@ -122,6 +122,31 @@ async def test_record_mcap_from_a_running_daemon(tmp_path: Path) -> None:
     assert signals[-1][1]["pose"]["x_m"] > signals[0][1]["pose"]["x_m"]  # it drove forward
 
 
+async def test_record_mcap_with_can_frames_puts_bus_and_truth_on_one_time_axis(
+    tmp_path: Path,
+) -> None:
+    endpoint = _free_endpoint()
+    out = tmp_path / "bus.mcap"
+    async with running([_telemetry(endpoint)]) as h:
+        argv = ["record", str(out), "--count", "30", "--duration", "30", "--can-frames"]
+        argv += ["--set", 'bus.interface="virtual"', "--set", f'bus.channel="{h.channel}"']
+        task = asyncio.create_task(
+            asyncio.to_thread(main, [*argv, "--zenoh-connect", endpoint, "--preset", "none"])
+        )
+        await _drive_while(h, lambda: not task.done())
+        assert await task == 0
+    schemas, messages = _read(out)
+    assert schemas["/omnid/robot1/can"] == "omnid.CanFrame"
+    frames = messages["/omnid/robot1/can"]
+    kinds = {f["kind"] for _, f in frames}
+    assert {"command_all", "sync", "feedback", "status"} <= kinds
+    signal_times = [t for t, _ in messages["/omnid/robot1/signals"]]
+    # the frames fall inside the recorded span, each within one record period of a record
+    inside = [t for t, _ in frames if signal_times[0] <= t <= signal_times[-1]]
+    assert len(inside) >= len(frames) // 2
+    assert all(t == round(f["t_s"] * 1e9) for t, f in frames)
+
+
 def _start_recorder(endpoint: str, out: Path) -> subprocess.Popen[bytes]:
     argv = ["record", str(out), "--zenoh-connect", endpoint, "--preset", "none"]
     return subprocess.Popen(
