@@ -66,7 +66,9 @@ class FoxgloveProvider:
         extra = parse_bus_args(getattr(args, "bus_arg", []), "--bus-arg")
         spec = BusSpec(bus.interface, bus.channel, {**bus.kwargs, **extra})
         robot = robot_name(args, config.build(TelemetryParams))
-        protocol = load_protocol(config.build(ProtocolParams))
+        proto_params: ProtocolParams = config.build(ProtocolParams)
+        # frames of another profile (CANopen CiA 402) are served raw, not misread by the DBC
+        protocol = load_protocol(proto_params) if proto_params.profile == "dbc" else None
         return FoxgloveService(params, robot, robot_params, spec, protocol)
 
 
