@@ -135,7 +135,8 @@ class _FrameTap:
         from omnid.protocol.roles import ProtocolParams
 
         bus = config.build(BusParams)
-        self.protocol = load_protocol(config.build(ProtocolParams))
+        proto: ProtocolParams = config.build(ProtocolParams)
+        self.protocol = load_protocol(proto) if proto.profile == "dbc" else None  # CiA 402: raw
         try:
             self.bus = BusSpec(bus.interface, bus.channel, dict(bus.kwargs)).open()
         except (can.CanError, OSError, ValueError, ImportError) as exc:
