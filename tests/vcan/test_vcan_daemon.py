@@ -14,7 +14,6 @@ import time
 from collections.abc import Callable
 
 import pytest
-from conftest import TIME_SCALE, Robot, settled_feedback, speed_tolerance_rpm, wall_s
 from vcan_harness import (
     Candump,
     Client,
@@ -29,6 +28,7 @@ from vcan_harness import (
     wait_until,
 )
 
+from conftest import TIME_SCALE, Robot, settled_feedback, speed_tolerance_rpm, wall_s
 from omnid.config import load_config
 from omnid.nodes import FirmwareParams
 

@@ -8,9 +8,9 @@ import time
 from collections.abc import Callable, Iterator
 
 import pytest
-from conftest import TIME_SCALE, Robot, settled_feedback, speed_tolerance_rpm, wall_s
 from vcan_harness import Candump, Client, Decoded, command, decode_frames, named, wait_until
 
+from conftest import TIME_SCALE, Robot, settled_feedback, speed_tolerance_rpm, wall_s
 from omnid.nodes import FirmwareParams
 
 pytestmark = pytest.mark.vcan
