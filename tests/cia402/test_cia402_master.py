@@ -28,8 +28,9 @@ LIVE |= {0x2004, 0x6079, 0x1010, 0x1011}
 SKIP_WRITE = {0x1010, 0x1011, 0x1003}
 
 
-#: wall-time bound of a whole drive (a slow VM runs the lockstep robot in slow motion)
+#: wall-time bounds of a whole drive and of the start (a slow VM runs the robot in slow motion)
 DRIVE_TIMEOUT_S = float(os.environ.get("OMNID_CIA402_DRIVE_TIMEOUT_S", "60"))
+START_TIMEOUT_S = float(os.environ.get("OMNID_CIA402_START_TIMEOUT_S", "60"))
 
 
 def wait_sim(emu: Emulator, seconds: float) -> None:
@@ -43,7 +44,7 @@ def wait_sim(emu: Emulator, seconds: float) -> None:
 
 @pytest.fixture
 def emu(omnid_emulator) -> Emulator:  # type: ignore[no-untyped-def]
-    return omnid_emulator(profile="cia402")
+    return omnid_emulator(profile="cia402", start_timeout_s=START_TIMEOUT_S)
 
 
 @pytest.fixture

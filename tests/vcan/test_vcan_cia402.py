@@ -43,7 +43,11 @@ def test_canopen_master_drives_the_robot_on_vcan(
         TESTS,
         str(ROOT / "tests" / "cia402" / "test_cia402_master.py"),
     ]
-    env = {**os.environ, "OMNID_CIA402_DRIVE_TIMEOUT_S": "900"}
+    env = {
+        **os.environ,
+        "OMNID_CIA402_DRIVE_TIMEOUT_S": "900",
+        "OMNID_CIA402_START_TIMEOUT_S": os.environ.get("OMNID_VCAN_START_TIMEOUT_S", "300"),
+    }
     done = subprocess.run(argv, capture_output=True, text=True, timeout=TIMEOUT_S, env=env)
     (artifacts / "pytest.log").write_text(done.stdout + done.stderr)
     assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-2000:]

@@ -63,9 +63,9 @@ class SdoServer:
             raise SdoAbort(SdoAbortCode.COMMAND_SPECIFIER)  # block transfers, ccs 7
         except SdoAbort as exc:
             t = self._transfer
-            segment = (ClientCommand.UPLOAD_SEGMENT, ClientCommand.DOWNLOAD_SEGMENT)
-            if t is not None and ccs in segment:
-                index, sub = t.index, t.subindex
+            if ccs in (ClientCommand.UPLOAD_SEGMENT, ClientCommand.DOWNLOAD_SEGMENT):
+                # a segment carries no address: the transfer's, or 0 when there is none
+                index, sub = (t.index, t.subindex) if t is not None else (0, 0)
             self._transfer = None
             return self._abort(index, sub, exc.code)
 
