@@ -42,10 +42,8 @@ TRACE_COLUMNS: tuple[str, ...] = (
 )
 #: Column name -> index in a trace row.
 COLUMN_INDEX: Mapping[str, int] = {name: k for k, name in enumerate(TRACE_COLUMNS)}
-_FORMAT = "%.9g"
-_ROW_FORMAT = ",".join([_FORMAT] * len(TRACE_COLUMNS)) + "\n"
-#: rows formatted per string operation when writing (bounds the text held at once)
-_WRITE_BLOCK_ROWS = 2048
+#: rows formatted at once when writing (bounds the text held at once)
+_WRITE_BLOCK_ROWS = 8192
 
 
 class TraceFormatError(UsageError):
@@ -78,8 +76,10 @@ def sample_rows(robots: Any) -> np.ndarray:
 
 
 def format_rows(block: np.ndarray) -> str:
-    """Trace rows as CSV text, ``%.9g`` like ``numpy.savetxt``, one string operation per block."""
-    return (_ROW_FORMAT * block.shape[0]) % tuple(block.ravel().tolist())
+    """Trace rows as CSV text, ``%.9g`` like ``numpy.savetxt`` (formatted in numba)."""
+    from omnid.offline.csv_text import format_table
+
+    return format_table(block)
 
 
 class TraceWriter:

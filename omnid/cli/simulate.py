@@ -7,6 +7,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from omnid.cli.options import (
     UsageError,
     add_command,
@@ -19,7 +21,7 @@ from omnid.offline.figure import PLOT_HINT, PlotUnavailable, trace_figure
 from omnid.offline.metrics import BodyCommand
 from omnid.offline.progress import Progress
 from omnid.offline.run import parse_command, plan_sampling, run_batch
-from omnid.trace import TraceWriter, read_trace
+from omnid.trace import TRACE_COLUMNS, TraceWriter
 
 
 def add_parser(subparsers: Any) -> None:
@@ -61,10 +63,18 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     trace_path = out / "trace.csv"
     progress = Progress("simulate", sampling.samples * sampling.period_s)
+    blocks: list[np.ndarray] = []
+
+    def on_block(block: np.ndarray) -> None:
+        writer.write(block)
+        blocks.append(block[:, 0])  # the one robot's rows, kept for the MCAP and the figure
+
     with TraceWriter(trace_path) as writer:
-        run_batch([params], command, sampling, writer.write, progress)
+        run_batch([params], command, sampling, on_block, progress)
     print(f"wrote {trace_path} ({writer.rows_written} rows)")
-    mcap_path = write_trace_mcap(read_trace(trace_path), out / "trace.mcap", cfg, command)
+    table = np.concatenate(blocks)
+    columns = {name: table[:, k] for k, name in enumerate(TRACE_COLUMNS)}
+    mcap_path = write_trace_mcap(columns, out / "trace.mcap", cfg, command)
     if mcap_path is not None:  # None: the foxglove extra is not installed
         print(f"wrote {mcap_path}")
     if args.no_figure:
@@ -72,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
     figure_path = out / "figure.png"
     try:
         trace_figure(
-            read_trace(trace_path),
+            columns,
             figure_path,
             _figure_title(command, cfg.preset),
             (command.vx_mps, command.vy_mps, command.omega_radps),

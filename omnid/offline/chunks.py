@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 
 from omnid.errors import OperationError
-from omnid.offline.metrics import METRIC_COLUMNS, BodyCommand, MetricsAccumulator
-from omnid.offline.run import Sampling, run_batch
+from omnid.offline.metrics import METRIC_COLUMNS, BodyCommand
+from omnid.offline.run import Sampling, run_metrics
 from omnid.offline.variants import SweepPlan, chunk_params
 
 #: variants per chunk when not given: a batch this large already fills every core
@@ -57,14 +57,7 @@ def run_chunk(job: ChunkJob) -> ChunkResult:
 
         numba.set_num_threads(min(job.threads, numba.config.NUMBA_NUM_THREADS))  # type: ignore[attr-defined]
     params = chunk_params(job.base, job.keys, job.integer, job.values)
-    acc = MetricsAccumulator(job.command, len(params))
-
-    def on_block(block: np.ndarray) -> None:
-        for sample in block:
-            acc.update(sample)
-
-    run_batch(params, job.command, job.sampling, on_block, validated=True)
-    result = acc.result()
+    result = run_metrics(params, job.command, job.sampling, validated=True).result()
     metrics = np.column_stack([result[name] for name in METRIC_COLUMNS])
     return ChunkResult(job.start, job.values, metrics)
 

@@ -10,10 +10,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from omnid.trace import COLUMN_INDEX, TRACE_COLUMNS
+
+if TYPE_CHECKING:
+    from omnid.physics import Robots
 
 #: Metric columns of ``sweep.csv``, in order.
 METRIC_COLUMNS: tuple[str, ...] = (
@@ -77,13 +81,18 @@ class MetricsAccumulator:
         self.n = n
         self._first: np.ndarray | None = None
         self._last: np.ndarray | None = None
-        self._rise = np.full(n, np.nan)
-        self._peak_progress = np.full(n, -np.inf)
-        self._peak_current = np.zeros(n)
-        self._peak_slip = np.zeros(n)
-        self._energy = np.zeros(n)
-        self._last_power = np.zeros(n)
-        self._last_progress = np.zeros(n)
+        # one row per robot, columns as in omnid.offline.metrics_kernel: rise time, peak progress,
+        # peak current, peak slip, energy, last power, last progress (updated there in place)
+        self._acc = np.zeros((n, 7))
+        self._acc[:, 0] = np.nan
+        self._acc[:, 1] = -np.inf
+        self._rise = self._acc[:, 0]
+        self._peak_progress = self._acc[:, 1]
+        self._peak_current = self._acc[:, 2]
+        self._peak_slip = self._acc[:, 3]
+        self._energy = self._acc[:, 4]
+        self._last_power = self._acc[:, 5]
+        self._last_progress = self._acc[:, 6]
 
     def _progress(self, rows: np.ndarray) -> np.ndarray | None:
         c = self.command
@@ -114,12 +123,33 @@ class MetricsAccumulator:
             if progress is not None:
                 self._record_rise(t0, t1, self._last_progress, progress)
         if progress is not None:
-            self._peak_progress = np.maximum(self._peak_progress, progress)
-            self._last_progress = progress
-        self._peak_current = np.maximum(self._peak_current, np.abs(rows[:, _CURRENT]).max(axis=1))
-        self._peak_slip = np.maximum(self._peak_slip, np.abs(rows[:, _SLIP]).max(axis=1))
-        self._last_power = power
+            np.maximum(self._peak_progress, progress, out=self._peak_progress)
+            self._last_progress[:] = progress
+        np.maximum(
+            self._peak_current, np.abs(rows[:, _CURRENT]).max(axis=1), out=self._peak_current
+        )
+        np.maximum(self._peak_slip, np.abs(rows[:, _SLIP]).max(axis=1), out=self._peak_slip)
+        self._last_power[:] = power
         self._last = rows.copy()
+
+    def run(self, robots: Robots, ticks_per_sample: int, samples: int) -> None:
+        """Advance ``robots`` (the batch whose first sample was fed) by ``samples`` samples of
+        ``ticks_per_sample`` periods, each folded in as :meth:`update` would, inside numba."""
+        from omnid.offline.metrics_kernel import PROGRESS_KIND, run_kernel
+        from omnid.trace import sample_rows
+
+        if self._first is None:
+            raise ValueError("run() needs the first sample fed with update()")
+        c = self.command
+        if c.linear_speed_mps > 0:
+            progress = (PROGRESS_KIND["linear"], c.vx_mps, c.vy_mps, c.linear_speed_mps**2)
+        elif c.omega_radps != 0:
+            progress = (PROGRESS_KIND["rotation"], 0.0, 0.0, c.omega_radps)
+        else:
+            progress = (PROGRESS_KIND["none"], 0.0, 0.0, 1.0)
+        first_t = np.ascontiguousarray(self._first[:, 0])
+        run_kernel(robots, ticks_per_sample, samples, self._acc, progress, first_t)
+        self._last = sample_rows(robots)
 
     def _record_rise(self, t0: np.ndarray, t1: np.ndarray, p0: np.ndarray, p1: np.ndarray) -> None:
         """Time of the first upward crossing of RISE_FRACTION, interpolated between samples."""

@@ -5,13 +5,16 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from omnid.offline.metrics import BodyCommand
+from omnid.offline.metrics import BodyCommand, MetricsAccumulator
 from omnid.offline.progress import Progress
 from omnid.trace import TRACE_COLUMNS, sample_rows, state_columns
+
+if TYPE_CHECKING:
+    from omnid.physics import Robots
 
 
 @dataclass(frozen=True)
@@ -68,6 +71,32 @@ def set_speeds(params: Sequence[Any], command: BodyCommand) -> np.ndarray:
     return out
 
 
+def start_robots(params: Sequence[Any], command: BodyCommand, *, validated: bool = False) -> Robots:
+    """A batch at rest, one robot per ``params``, in speed mode with ``command``'s set speeds."""
+    from omnid.physics import MODE_SPEED, Robots
+
+    robots = Robots(list(params), validate=not validated)
+    robots.mode[:] = MODE_SPEED
+    robots.target_motor_radps[:] = set_speeds(params, command)
+    return robots
+
+
+def run_metrics(
+    params: Sequence[Any], command: BodyCommand, sampling: Sampling, *, validated: bool = False
+) -> MetricsAccumulator:
+    """Simulate ``params`` from rest and return the step-response metrics of every robot.
+
+    The samples are folded into the metrics inside the kernel (``MetricsAccumulator.run``):
+    no trace is recorded, and the result is the same as feeding :func:`run_batch`'s blocks
+    to :meth:`MetricsAccumulator.update`.
+    """
+    robots = start_robots(params, command, validated=validated)
+    acc = MetricsAccumulator(command, robots.n)
+    acc.update(sample_rows(robots))
+    acc.run(robots, sampling.ticks_per_sample, sampling.samples)
+    return acc
+
+
 def run_batch(
     params: Sequence[Any],
     command: BodyCommand,
@@ -84,11 +113,7 @@ def run_batch(
     (``Robots.tick_recorded``), so no Python runs per sample. ``validated=True`` skips the
     per-robot parameter checks when the caller made them (a sweep checks once per axis).
     """
-    from omnid.physics import MODE_SPEED, Robots
-
-    robots = Robots(list(params), validate=not validated)
-    robots.mode[:] = MODE_SPEED
-    robots.target_motor_radps[:] = set_speeds(params, command)
+    robots = start_robots(params, command, validated=validated)
     on_block(sample_rows(robots)[np.newaxis])
     columns = state_columns()
     per_block = max(1, BLOCK_VALUES // (robots.n * len(TRACE_COLUMNS)))

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
+from omnid.offline.csv_text import format_table
+
 VARIANT_COLUMN = "variant"
 
 
@@ -69,7 +71,6 @@ class SweepCsvWriter:
         self._file = open(path, "w", encoding="utf-8", newline="")  # noqa: SIM115
         self._file.write(",".join([VARIANT_COLUMN, *keys, *metric_names]) + "\n")
         self._width = 1 + len(keys) + len(metric_names)
-        self._row = ",".join(["%.9g"] * self._width) + "\n"
         self._next = 0
         self._waiting: dict[int, tuple[int, np.ndarray | None]] = {}
         self.rows_written = 0
@@ -95,7 +96,7 @@ class SweepCsvWriter:
         while self._next in self._waiting:
             n, table = self._waiting.pop(self._next)
             if table is not None:
-                self._file.write((self._row * n) % tuple(table.ravel().tolist()))
+                self._file.write(format_table(table))
                 self.rows_written += n
             self._next += n
 
