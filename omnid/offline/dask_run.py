@@ -12,8 +12,13 @@ import os
 from collections.abc import Callable, Iterator
 from typing import Any
 
-from omnid.errors import UsageError
+from omnid.errors import OperationError, UsageError
 from omnid.offline.chunks import ChunkFailed, ChunkJob, ChunkResult, run_chunk
+
+
+class LocalClusterError(OperationError, RuntimeError):
+    """``--dask local``: the local cluster (scheduler or workers) could not start."""
+
 
 DASK_HINT = "the Dask extra is not installed: pip install 'omnid[dask]'"
 #: chunks in flight per worker thread (one running, one queued, one travelling)
@@ -47,16 +52,19 @@ def dask_client(target: str, processes: bool = True) -> Iterator[Any]:
             yield client
         return
     n = workers or os.cpu_count() or 1
-    with (
-        LocalCluster(
+    try:
+        cluster = LocalCluster(
             n_workers=n,
             threads_per_worker=1,
             processes=processes,
             dashboard_address=None,
             scheduler_port=0,
-        ) as cluster,
-        Client(cluster) as client,
-    ):
+        )
+    except Exception as error:  # noqa: BLE001 - distributed wraps any start failure
+        raise LocalClusterError(
+            f"--dask {target}: the local cluster did not start: {error}"
+        ) from None
+    with cluster, Client(cluster) as client:
         yield client
 
 
