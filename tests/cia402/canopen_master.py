@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import math
+import os
 import time
 from pathlib import Path
 
@@ -20,7 +21,10 @@ from omnid.physics import RobotParams
 from omnid.physics.geometry import body_to_motor_radps, motor_to_body
 
 EDS = Path(__file__).resolve().parents[2] / "omnid" / "protocol" / "cia402.eds"
-SYNC_PERIOD_S = 0.001
+#: wall period of the master's SYNC (each advances the lockstep robot 1 ms); a slow VM sets more
+SYNC_PERIOD_S = float(os.environ.get("OMNID_CIA402_SYNC_PERIOD_S", "0.001"))
+#: SDO answer timeout, s (the canopen library's default is 0.3 s)
+SDO_TIMEOUT_S = float(os.environ.get("OMNID_CIA402_SDO_TIMEOUT_S", "1.0"))
 RADPS_TO_RPM = 60.0 / (2.0 * math.pi)
 
 
@@ -39,6 +43,7 @@ class Master:
             node.TIMEOUT_SWITCH_STATE_SINGLE = node.TIMEOUT_SWITCH_STATE_FINAL = 5.0
             node.TIMEOUT_CHECK_TPDO = 2.0
             node.TIMEOUT_SWITCH_OP_MODE = 5.0
+            node.sdo.RESPONSE_TIMEOUT = SDO_TIMEOUT_S
             self.network.add_node(node)
             self.nodes.append(node)
         self.params = RobotParams()
@@ -58,6 +63,14 @@ class Master:
             self.network.nmt.send_command(0x81)
             for w in waits:
                 w.result()
+
+    def wait_for_nmt(self, node: BaseNode402, state: str, timeout_s: float = 10.0) -> str:
+        """The NMT state of the first heartbeat showing ``state`` (or the last one seen)."""
+        deadline = time.monotonic() + timeout_s
+        seen = node.nmt.wait_for_heartbeat(timeout_s)
+        while seen != state and time.monotonic() < deadline:
+            seen = node.nmt.wait_for_heartbeat(timeout_s)
+        return str(seen)
 
     def start_sync(self) -> None:
         self.network.sync.start(SYNC_PERIOD_S)

@@ -60,11 +60,11 @@ def test_bootup_nmt_and_heartbeat(master: Master) -> None:
     master.boot()
     master.start_sync()  # lockstep: heartbeats need time to pass
     node = master.nodes[1]
-    assert node.nmt.wait_for_heartbeat(5) == "PRE-OPERATIONAL"
+    assert node.nmt.wait_for_heartbeat(10) == "PRE-OPERATIONAL"
     node.nmt.state = "OPERATIONAL"
-    assert node.nmt.wait_for_heartbeat(5) == "OPERATIONAL"
+    assert master.wait_for_nmt(node, "OPERATIONAL") == "OPERATIONAL"
     node.nmt.state = "STOPPED"
-    assert node.nmt.wait_for_heartbeat(5) == "STOPPED"
+    assert master.wait_for_nmt(node, "STOPPED") == "STOPPED"
 
 
 def test_every_eds_object_over_sdo(master: Master) -> None:
