@@ -10,7 +10,8 @@
   roofline (numpy copy bandwidth, dgemm flops; the kernel's flops and bytes per robot-substep)
 - end to end through the CLI (warm JIT cache, in this process): a 10,000-variant 1 s
   ``omnid sweep`` and a 20 s ``omnid simulate`` with its CSV (no figure), and the same as fresh
-  processes; ``--dask`` adds a sweep on a local Dask cluster of 1 and of 2 workers
+  processes; ``--dask`` adds a sweep on a local Dask cluster of 1 and of 2 workers; the CSV
+  path of ``simulate`` is also timed alone (no MCAP, no figure); ``--cli-only`` runs just these
 
 Medians of repeats in one run. Usage: ``.venv/bin/python scripts/bench_physics.py [--quick]``.
 """
@@ -214,14 +215,33 @@ def _cli_process(argv: list[str]) -> float:
         return time.perf_counter() - t
 
 
+def _simulate_csv(duration_s: float) -> float:
+    """omnid simulate's CSV path alone (configuration, run_batch, TraceWriter; no MCAP, figure)."""
+    from omnid.config import load_config
+    from omnid.offline.metrics import BodyCommand
+    from omnid.offline.run import plan_sampling, run_batch
+    from omnid.trace import TraceWriter
+
+    with tempfile.TemporaryDirectory(prefix="omnid-bench-") as out:
+        t = time.perf_counter()
+        params = load_config(preset=None, files=[], env={}, sets=[]).robot_params()
+        sampling = plan_sampling(params.controller.rate_hz, duration_s, 0.001)
+        with TraceWriter(os.path.join(out, "trace.csv")) as writer:
+            run_batch([params], BodyCommand(2.0, 0.0, 0.0), sampling, writer.write)
+        return time.perf_counter() - t
+
+
 def bench_cli(repeats: int) -> None:
     _cli([*SIMULATE[:4], "0.01", "--no-figure"])  # warm up
+    _simulate_csv(0.01)
     sweep = statistics.median(_cli([*SWEEP, *SWEEP_SETS]) for _ in range(repeats))
     sim = statistics.median(_cli(SIMULATE) for _ in range(repeats))
+    csv = statistics.median(_simulate_csv(20.0) for _ in range(repeats))
     print(
         f"CLI sweep 10,000 variants x 1 s        : {10_000 / sweep:9.0f} robot-s/s ({sweep:.2f} s)"
     )
-    print(f"CLI simulate 20 s + trace.csv          : {20 / sim:9.0f} x real time ({sim:.3f} s)")
+    print(f"simulate 20 s, trace.csv path alone    : {20 / csv:9.0f} x real time ({csv:.3f} s)")
+    print(f"CLI simulate 20 s, CSV + trace.mcap    : {20 / sim:9.0f} x real time ({sim:.3f} s)")
     sweep_p = _cli_process([*SWEEP, *SWEEP_SETS])
     sim_p = _cli_process(SIMULATE)
     print(
@@ -246,6 +266,7 @@ def main() -> int:
     ap.add_argument("--no-compile", action="store_true", help="skip the fresh-process timings")
     ap.add_argument("--no-cli", action="store_true", help="skip the end-to-end CLI rows")
     ap.add_argument("--dask", action="store_true", help="add local Dask cluster sweeps")
+    ap.add_argument("--cli-only", action="store_true", help="only the end-to-end CLI rows")
     args = ap.parse_args()
     repeats = 3 if args.quick else 5
     print(
@@ -253,6 +274,9 @@ def main() -> int:
         f"{os.cpu_count()} cores, {numba.get_num_threads()} numba threads, substeps "
         f"{RobotParams().simulation.substeps} per 1 ms period)"
     )
+    if args.cli_only:
+        bench_cli(3 if args.quick else 5)
+        return 0
     if not args.no_compile:
         bench_compile()
     _robots(1).tick(1)  # compile in this process

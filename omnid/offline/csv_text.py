@@ -13,7 +13,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import prange
 
 from omnid.physics.jit import jit
 
@@ -22,8 +21,6 @@ SLOT = 24
 _POW10 = np.array([10.0**k for k in range(23)])
 _TIE_MARGIN = 1e-6
 _LOG10_2 = math.log10(2.0)
-#: values per thread task
-_CHUNK = 4096
 
 
 @jit(inline="always")
@@ -59,15 +56,14 @@ def _put_digits(out, k, pos, digs, first, last):
     return pos
 
 
-@jit(parallel=True)
+@jit()
 def format_slots(values, out, lengths, fallback, pow10):
     """Each of ``values`` as ``%.9g`` ASCII in its row of ``out``; ``fallback[k]`` marks the
-    values left to Python (``lengths[k]`` 0). Values are independent: spread over threads."""
-    n = values.shape[0]
-    for chunk in prange((n + _CHUNK - 1) // _CHUNK):
-        digs = np.empty(9, dtype=np.int64)
-        for k in range(chunk * _CHUNK, min(n, (chunk + 1) * _CHUNK)):
-            _format_one(values[k], out, lengths, fallback, pow10, digs, k)
+    values left to Python (``lengths[k]`` 0). Serial: a threaded kernel's cache load (about
+    0.3 s) costs more than it saves on a trace's block."""
+    digs = np.empty(9, dtype=np.int64)
+    for k in range(values.shape[0]):
+        _format_one(values[k], out, lengths, fallback, pow10, digs, k)
 
 
 @jit(inline="always")
