@@ -23,6 +23,8 @@ from omnid.physics.geometry import body_to_motor_radps, motor_to_body
 EDS = Path(__file__).resolve().parents[2] / "omnid" / "protocol" / "cia402.eds"
 #: wall period of the master's SYNC (each advances the lockstep robot 1 ms); a slow VM sets more
 SYNC_PERIOD_S = float(os.environ.get("OMNID_CIA402_SYNC_PERIOD_S", "0.001"))
+#: communication cycle period 0x1006 the master sets, us: robot time per SYNC in lockstep
+CYCLE_US = int(os.environ.get("OMNID_CIA402_CYCLE_US", "1000"))
 #: SDO answer timeout, s (the canopen library's default is 0.3 s)
 SDO_TIMEOUT_S = float(os.environ.get("OMNID_CIA402_SDO_TIMEOUT_S", "1.0"))
 RADPS_TO_RPM = 60.0 / (2.0 * math.pi)
@@ -55,6 +57,11 @@ class Master:
         self.stop_sync()
         self.network.disconnect()
 
+    def set_cycle(self) -> None:
+        """Write the communication cycle period 0x1006 of every node (lockstep: time per SYNC)."""
+        for node in self.nodes:
+            node.sdo[0x1006].raw = CYCLE_US
+
     def boot(self, timeout_s: float = 10.0) -> None:
         """NMT reset node (all) and wait for each boot-up (listening before the reset)."""
         with concurrent.futures.ThreadPoolExecutor(len(self.nodes)) as pool:
@@ -73,6 +80,8 @@ class Master:
         return str(seen)
 
     def start_sync(self) -> None:
+        if CYCLE_US != 1000:
+            self.set_cycle()
         self.network.sync.start(SYNC_PERIOD_S)
         self.syncing = True
 

@@ -135,7 +135,7 @@ def test_drive_the_robot_to_2_0_0(emu: Emulator, master: Master) -> None:
     assert truth.pose.distance_to_m(odo.x_m, odo.y_m) < 0.05, (odo.x_m, odo.y_m)
     assert [w.state for w in truth.wheels] == ["enabled"] * 3
     counters = emu.counters()
-    assert counters["node.rx_sync"] > 1000
+    assert counters["node.rx_sync"] > 100
     assert counters.get("node.rpdo_ignored", 0) == 0
 
 

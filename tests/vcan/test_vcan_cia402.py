@@ -46,8 +46,10 @@ def test_canopen_master_drives_the_robot_on_vcan(
     env = {
         **os.environ,
         "OMNID_CIA402_DRIVE_TIMEOUT_S": "900",
-        # the emulated VM cannot take a 1 kHz SYNC: 100 Hz, each still 1 ms of robot time
-        "OMNID_CIA402_SYNC_PERIOD_S": "0.01",
+        # the emulated VM cannot take a 1 kHz SYNC: 20 Hz, with a 10 ms communication cycle
+        # (0x1006, as drives often run), so each SYNC is 10 ms of robot time
+        "OMNID_CIA402_SYNC_PERIOD_S": "0.05",
+        "OMNID_CIA402_CYCLE_US": "10000",
         "OMNID_CIA402_SDO_TIMEOUT_S": "5.0",
         "OMNID_CIA402_START_TIMEOUT_S": os.environ.get("OMNID_VCAN_START_TIMEOUT_S", "300"),
     }
