@@ -7,6 +7,7 @@ or kept as one (N, K) table (samples); :meth:`SweepPlan.values` gives any slice,
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import re
 from collections.abc import Sequence
@@ -147,5 +148,26 @@ def check_plan(base: Any, plan: SweepPlan) -> None:
 def chunk_params(
     base: Any, keys: Sequence[str], integer: Sequence[bool], values: np.ndarray
 ) -> list[Any]:
-    """``RobotParams`` of the variants whose values are the rows of ``values`` (n, K)."""
-    return [_replace(base, keys, integer, row) for row in values.tolist()]
+    """``RobotParams`` of the variants whose values are the rows of ``values`` (n, K).
+
+    Equal to ``base.replace(...)`` per row; each section object is built once per distinct
+    value tuple of its keys (a grid axis repeats its values), so a chunk costs one
+    ``dataclasses.replace`` of the whole per variant.
+    """
+    sections: dict[str, list[int]] = {}
+    for j, key in enumerate(keys):
+        sections.setdefault(key.partition(".")[0], []).append(j)
+    built: dict[tuple[str, tuple[float | int, ...]], Any] = {}
+    out = []
+    for row in values.tolist():
+        parts = {}
+        for section, members in sections.items():
+            typed = tuple(int(round(row[j])) if integer[j] else float(row[j]) for j in members)
+            part = built.get((section, typed))
+            if part is None:
+                names = {keys[j].partition(".")[2]: v for j, v in zip(members, typed, strict=True)}
+                part = dataclasses.replace(getattr(base, section), **names)
+                built[(section, typed)] = part
+            parts[section] = part
+        out.append(dataclasses.replace(base, **parts))
+    return out

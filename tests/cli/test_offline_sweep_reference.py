@@ -68,3 +68,19 @@ def test_run_needs_the_first_sample() -> None:
     robots = start_robots([RobotParams()], command)
     with pytest.raises(ValueError, match="first sample"):
         MetricsAccumulator(command, 1).run(robots, 1, 10)
+
+
+def test_chunk_params_equal_replace_per_variant() -> None:
+    from omnid.offline.variants import chunk_params
+
+    base = RobotParams()
+    keys = ("friction.mu_max", "robot.mass_kg", "encoder.lines_per_rev")
+    integer = (False, False, True)
+    values = np.array([[0.2, 12.0, 500.0], [0.2, 14.0, 1000.4], [0.3, 12.0, 500.0]] * 2)
+    got = chunk_params(base, keys, integer, values)
+    expected = [
+        base.replace(**{keys[0]: r[0], keys[1]: r[1], keys[2]: round(r[2])}) for r in values
+    ]
+    assert got == expected
+    assert got[1].encoder.lines_per_rev == 1000 and got[2].friction.mu_max == 0.3
+    assert got[0].friction is got[1].friction  # a section built once per distinct value
