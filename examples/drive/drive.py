@@ -207,26 +207,78 @@ class SyncClock:
         self.t_s += seconds
 
 
+class LockstepBus:
+    """The bus in ``--sync`` mode: after each cycle's Syncs, wait for the feedback they cause.
+
+    Against a simulator in lockstep, each Sync makes every controller send one feedback frame;
+    waiting for all of them (over TCP or a slow machine they take a while) means the next cycle
+    reads the state of its own instant rather than a stale one.
+    """
+
+    def __init__(self, bus: can.BusABC, timeout_s: float = 2.0) -> None:
+        self.bus = bus
+        self.timeout_s = timeout_s
+        self._held: list[can.Message] = []
+
+    def send(self, msg: can.Message) -> None:
+        self.bus.send(msg)
+
+    def recv(self, timeout: float | None = None) -> can.Message | None:
+        """Held frames first, then the bus."""
+        return self._held.pop(0) if self._held else self.bus.recv(timeout)
+
+    def await_feedback(self, syncs: int) -> int:
+        """Hold frames until ``syncs`` feedback frames per controller arrived; how many did."""
+        want = syncs * len(NODES)
+        seen = 0
+        deadline = time.monotonic() + self.timeout_s
+        while seen < want and (left := deadline - time.monotonic()) > 0:
+            msg = self.bus.recv(left)
+            if msg is None:
+                break
+            self._held.append(msg)
+            if msg.arbitration_id - FEEDBACK_ID in NODES and not msg.is_extended_id:
+                seen += 1
+        return seen
+
+
+def _bus_arg(text: str) -> tuple[str, object]:
+    key, sep, value = text.partition("=")
+    if not sep or not key:
+        raise argparse.ArgumentTypeError(f"{text!r}: KEY=VALUE")
+    return key, int(value) if value.isdigit() else value
+
+
 def main(argv: list[str] | None = None) -> int:
     """Drive to ``--distance`` metres and print the odometry as JSON."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--interface", default="socketcan")
     ap.add_argument("--channel", default="can0")
+    ap.add_argument(
+        "--bus-arg",
+        type=_bus_arg,
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="more can.Bus arguments (e.g. host=127.0.0.1 port=29536 for socketcand)",
+    )
     ap.add_argument("--distance", type=float, default=1.0, help="metres straight ahead")
     ap.add_argument("--timeout", type=float, default=20.0, help="give up after this long, s")
     ap.add_argument("--sync", action="store_true", help="produce lockstep Sync frames (simulator)")
     args = ap.parse_args(argv)
-    with can.Bus(interface=args.interface, channel=args.channel) as bus:
-        sync = SyncClock(bus) if args.sync else None
+    kwargs = dict(args.bus_arg)
+    with can.Bus(interface=args.interface, channel=args.channel, **kwargs) as raw:
+        bus = LockstepBus(raw) if args.sync else raw
+        sync = SyncClock(raw) if args.sync else None
         drive = DriveProgram(bus, clock=sync or time.monotonic)
         drive.drive_to(args.distance)
         deadline = drive.clock() + args.timeout
         next_s = time.monotonic()
         while not drive.at_goal() and drive.stopped is None and drive.clock() < deadline:
             drive.step()
-            if sync is not None:
+            if sync is not None and isinstance(bus, LockstepBus):
                 sync.advance(CYCLE_S)
-                time.sleep(0.002)  # let the simulator answer before the next cycle reads
+                bus.await_feedback(round(CYCLE_S / sync.period_s))
             else:
                 next_s += CYCLE_S
                 time.sleep(max(0.0, next_s - time.monotonic()))

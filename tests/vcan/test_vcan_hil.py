@@ -2,8 +2,9 @@
 the plugin's options, once with the emulator in the test process on socketcan and once with
 ``omnid run`` as a child process on vcan0 (lockstep, so the slow VM changes no result).
 
-The child-process run takes the two-metre test only: the four tests there cost about 8 minutes of
-the software-emulated VM, and the other three exercise nothing the in-process run does not.
+The child-process run takes the two-metre test and the drive program as its own process
+(``test_drive_process.py``: program and ``omnid run`` as two processes on vcan0); the other three
+tests cost minutes of the software-emulated VM and exercise nothing the in-process run does not.
 """
 
 from __future__ import annotations
@@ -36,10 +37,10 @@ def test_drive_example_passes_on_vcan(vcan0: str, process: bool, tmp_path: Path)
         "socketcan",
         "--omnid-channel",
         vcan0,
-        *(["--omnid-process", "-k", "two_metres"] if process else []),
-        str(EXAMPLE / "test_drive_hil.py"),
+        *(["--omnid-process", "-k", "two_metres or own_process"] if process else []),
+        str(EXAMPLE if process else EXAMPLE / "test_drive_hil.py"),
     ]
     done = subprocess.run(argv, capture_output=True, text=True, timeout=TIMEOUT_S)
     (tmp_path / "pytest.log").write_text(done.stdout + done.stderr)
     assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-2000:]
-    assert ("1 passed" if process else "4 passed") in done.stdout
+    assert ("2 passed" if process else "4 passed") in done.stdout
