@@ -112,6 +112,10 @@ class Master:
         motor = body_to_motor_radps(self.params, vx_mps, vy_mps, omega_radps)
         return [float(m) * RADPS_TO_RPM for m in motor]
 
+    def at_rest(self) -> bool:
+        """Every drive reports speed zero (statusword bit 12, profile velocity) in TPDO1."""
+        return all(int(n.tpdo[1]["Statusword"].raw) & 0x1000 for n in self.nodes)
+
     def positions(self) -> list[int]:
         return [int(n.tpdo[2]["Position actual value"].raw) for n in self.nodes]
 
@@ -129,9 +133,14 @@ class Master:
         while time.monotonic() < deadline:
             odo.update(self.positions())
             remaining = x_m - odo.x_m
-            v = min(speed_mps, math.sqrt(max(2.0 * accel_mps2 * remaining, 0.0)))
-            if remaining < 0.002:
+            # back up after an overshoot (a slow machine reacts late); done once at rest
+            if abs(remaining) < 0.005 and self.at_rest():
                 break
+            v = math.copysign(
+                min(speed_mps, math.sqrt(2.0 * accel_mps2 * abs(remaining))), remaining
+            )
+            if abs(remaining) < 0.002:
+                v = 0.0
             # field-frame velocity (v, -2 y), heading held at 0, turned into the body frame
             c, s = math.cos(odo.heading_rad), math.sin(odo.heading_rad)
             vy_field = -2.0 * odo.y_m
