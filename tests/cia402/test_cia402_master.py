@@ -31,6 +31,8 @@ SKIP_WRITE = {0x1010, 0x1011, 0x1003}
 #: wall-time bounds of a whole drive and of the start (a slow VM runs the robot in slow motion)
 DRIVE_TIMEOUT_S = float(os.environ.get("OMNID_CIA402_DRIVE_TIMEOUT_S", "60"))
 START_TIMEOUT_S = float(os.environ.get("OMNID_CIA402_START_TIMEOUT_S", "60"))
+#: how long the master waits for an EMCY (the VM's fault request over zenoh takes seconds)
+EMCY_TIMEOUT_S = float(os.environ.get("OMNID_CIA402_EMCY_TIMEOUT_S", "10"))
 
 
 def wait_sim(emu: Emulator, seconds: float) -> None:
@@ -143,7 +145,7 @@ def test_fault_emcy_and_reset_from_fault(emu: Emulator, master: Master) -> None:
     master.enable()
     node = master.nodes[1]
     with concurrent.futures.ThreadPoolExecutor(1) as pool:
-        waiting = pool.submit(node.emcy.wait, 0x7305, 10)
+        waiting = pool.submit(node.emcy.wait, 0x7305, EMCY_TIMEOUT_S)
         time.sleep(0.05)
         emu.fault("encoder_stuck", wheel=2)
         emcy = waiting.result()

@@ -54,6 +54,7 @@ def test_canopen_master_drives_the_robot_on_vcan(
         "OMNID_CIA402_SYNC_PERIOD_S": "0.05",
         "OMNID_CIA402_CYCLE_US": "10000",
         "OMNID_CIA402_SDO_TIMEOUT_S": "5.0",
+        "OMNID_CIA402_EMCY_TIMEOUT_S": "300",
         "OMNID_CIA402_START_TIMEOUT_S": os.environ.get("OMNID_VCAN_START_TIMEOUT_S", "300"),
     }
     done = subprocess.run(argv, capture_output=True, text=True, timeout=TIMEOUT_S, env=env)
