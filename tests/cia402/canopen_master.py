@@ -1,8 +1,12 @@
 """A CANopen master for the tests, written the way ``canopen`` library users write one.
 
-Three ``BaseNode402`` drives from the shipped EDS; ``start()`` boots them (reset, wait for the
-boot-up), sets NMT operational, runs SYNC at 1 kHz and enables the drives in profile velocity.
-``drive_to_x`` is a small position loop on odometry from the drives' position actual values.
+Three ``BaseNode402`` drives from the shipped EDS; ``boot()`` resets them and waits for the
+boot-ups, ``enable()`` sets NMT operational, runs the library's SYNC producer and enables the
+drives in profile velocity. ``drive_to_x`` is a position loop on odometry from the drives'
+position actual values that runs on the communication cycle, as a master that is the SYNC
+producer runs its control: each cycle it sends the set points, then the SYNC, then waits for the
+drives' synchronous TPDOs of that SYNC. Against omnid in lockstep that loop is exact: the same
+frames give the same drive, however slow the machine (the vcan VM).
 """
 
 from __future__ import annotations
@@ -10,6 +14,7 @@ from __future__ import annotations
 import concurrent.futures
 import math
 import os
+import threading
 import time
 from pathlib import Path
 
@@ -28,6 +33,38 @@ CYCLE_US = int(os.environ.get("OMNID_CIA402_CYCLE_US", "1000"))
 #: SDO answer timeout, s (the canopen library's default is 0.3 s)
 SDO_TIMEOUT_S = float(os.environ.get("OMNID_CIA402_SDO_TIMEOUT_S", "1.0"))
 RADPS_TO_RPM = 60.0 / (2.0 * math.pi)
+#: wall time without a TPDO after which the bus counts as quiet (lockstep: nothing moves)
+QUIET_S = float(os.environ.get("OMNID_CIA402_QUIET_S", "0.3"))
+#: how long one SYNC-stepped cycle may wait for its TPDOs (wall time)
+CYCLE_TIMEOUT_S = float(os.environ.get("OMNID_CIA402_CYCLE_TIMEOUT_S", "10"))
+
+
+class TpdoCounter:
+    """Counts the TPDOs received on some maps (callbacks on the network's notifier thread)."""
+
+    def __init__(self, maps: list[canopen.pdo.PdoMap]) -> None:
+        self._changed = threading.Condition()
+        self.count = 0
+        for pdo_map in maps:
+            pdo_map.add_callback(self._received)
+
+    def _received(self, _map: canopen.pdo.PdoMap) -> None:
+        with self._changed:
+            self.count += 1
+            self._changed.notify_all()
+
+    def wait_beyond(self, count: int, timeout_s: float) -> bool:
+        """Whether the count passes ``count`` within ``timeout_s``."""
+        with self._changed:
+            return self._changed.wait_for(lambda: self.count >= count, timeout_s)
+
+    def wait_quiet(self, quiet_s: float) -> None:
+        """Return once no TPDO has arrived for ``quiet_s``."""
+        with self._changed:
+            seen = -1
+            while self.count != seen:
+                seen = self.count
+                self._changed.wait(quiet_s)
 
 
 class Master:
@@ -52,15 +89,34 @@ class Master:
         counts_per_rev = self.params.encoder.lines_per_rev * self.params.encoder.quadrature
         self.rad_per_count = 2.0 * math.pi / counts_per_rev
         self.syncing = False
+        #: the synchronous TPDOs of one cycle: TPDO1 and TPDO2 of every drive
+        self.cycle_tpdos = TpdoCounter([m for n in self.nodes for m in (n.tpdo[1], n.tpdo[2])])
 
     def close(self) -> None:
         self.stop_sync()
         self.network.disconnect()
 
-    def set_cycle(self) -> None:
+    def set_cycle(self, cycle_us: int = CYCLE_US) -> None:
         """Write the communication cycle period 0x1006 of every node (lockstep: time per SYNC)."""
         for node in self.nodes:
-            node.sdo[0x1006].raw = CYCLE_US
+            node.sdo[0x1006].raw = cycle_us
+
+    def step(self, cycles: int = 1) -> None:
+        """``cycles`` communication cycles: SYNC, then wait for the cycle's six TPDOs."""
+        expected = 2 * len(self.nodes)
+        for _ in range(cycles):
+            target = self.cycle_tpdos.count + expected
+            self.network.sync.transmit()
+            if not self.cycle_tpdos.wait_beyond(target, CYCLE_TIMEOUT_S):
+                raise TimeoutError(
+                    f"{expected} TPDOs of a SYNC did not arrive within {CYCLE_TIMEOUT_S} s"
+                )
+
+    def start_stepping(self, cycle_us: int) -> None:
+        """From the library's SYNC producer to :meth:`step`: stop it, let the bus go quiet."""
+        self.stop_sync()
+        self.cycle_tpdos.wait_quiet(QUIET_S)
+        self.set_cycle(cycle_us)
 
     def boot(self, timeout_s: float = 10.0) -> None:
         """NMT reset node (all) and wait for each boot-up (listening before the reset)."""
@@ -122,20 +178,25 @@ class Master:
     def drive_to_x(
         self, x_m: float, speed_mps: float = 0.5, accel_mps2: float = 0.3, timeout_s: float = 60.0
     ) -> Odometry:
-        """Drive along x to ``x_m`` on odometry (10 ms loop, wall time); returns the odometry."""
+        """Drive along x to ``x_m`` on odometry, one control step per SYNC (:meth:`step`).
+
+        Call :meth:`start_stepping` first. Ends at rest at the goal or when ``timeout_s`` of
+        robot time (cycles x 0x1006) have passed; returns the odometry.
+        """
         # the drives ramp: profile acceleration/deceleration (rpm/s) for accel_mps2 along x
         rpm_per_mps = max(abs(r) for r in self.body_rpm(1.0))
         for node in self.nodes:
             node.sdo[0x6083].raw = round(accel_mps2 * rpm_per_mps)
             node.sdo[0x6084].raw = round(accel_mps2 * rpm_per_mps)
+        self.step()
         odo = Odometry(self, self.positions())
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
+        cycle_s = int(self.nodes[0].sdo[0x1006].raw) * 1e-6
+        for _ in range(round(timeout_s / cycle_s)):
             odo.update(self.positions())
             remaining = x_m - odo.x_m
-            # back up after an overshoot (a slow machine reacts late); done once at rest
             if abs(remaining) < 0.005 and self.at_rest():
                 break
+            # the speed from which the drives' ramp stops at the goal; zero inside 2 mm
             v = math.copysign(
                 min(speed_mps, math.sqrt(2.0 * accel_mps2 * abs(remaining))), remaining
             )
@@ -146,7 +207,7 @@ class Master:
             vy_field = -2.0 * odo.y_m
             vx_body, vy_body = c * v + s * vy_field, -s * v + c * vy_field
             self.set_rpm(self.body_rpm(vx_body, vy_body, -2.0 * odo.heading_rad))
-            time.sleep(0.01)
+            self.step()
         self.set_rpm([0.0, 0.0, 0.0])
         return odo
 

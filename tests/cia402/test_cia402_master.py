@@ -128,16 +128,22 @@ def test_tpdo_remap_save_and_store(master: Master) -> None:
 def test_drive_the_robot_to_2_0_0(emu: Emulator, master: Master) -> None:
     master.enable()
     assert all(n.state == "OPERATION ENABLED" for n in master.nodes)
-    odo = master.drive_to_x(2.0, timeout_s=DRIVE_TIMEOUT_S)
-    wait_sim(emu, 0.5)  # stand still a moment
+    # the control loop runs on the SYNCs it sends: 10 ms cycles (0x1006), 100 Hz control
+    master.start_stepping(cycle_us=10_000)
+    t0_s = emu.ground_truth().t_s
+    odo = master.drive_to_x(2.0, timeout_s=30.0)
+    master.step(50)  # stand still for 0.5 s
     odo.update(master.positions())
     truth = emu.ground_truth()
     assert truth.pose.distance_to_m(2.0, 0.0) < 0.05, truth.summary()
     assert abs(truth.pose.heading_rad) < 0.05, truth.summary()
     assert truth.pose.distance_to_m(odo.x_m, odo.y_m) < 0.05, (odo.x_m, odo.y_m)
     assert [w.state for w in truth.wheels] == ["enabled"] * 3
+    assert all(abs(w.motor_radps) < 1.0 for w in truth.wheels), truth.summary()
+    # 2 m at 0.5 m/s with 0.3 m/s^2 ramps: about 5.7 s of robot time, not the 30 s timeout
+    assert 4.0 < truth.t_s - t0_s < 15.0, truth.t_s - t0_s
     counters = emu.counters()
-    assert counters["node.rx_sync"] > 100
+    assert counters["node.rx_sync"] > 400
     assert counters.get("node.rpdo_ignored", 0) == 0
 
 

@@ -17,10 +17,9 @@ pytestmark = pytest.mark.vcan
 
 ROOT = Path(__file__).resolve().parents[2]
 TIMEOUT_S = float(os.environ.get("OMNID_VCAN_CIA402_TIMEOUT_S", "1200"))
-#: the drive to (2, 0, 0) is not run here yet: under the VM's emulated CPU the master's position
-#: loop overshot (2.09 m) or hunted around the goal; it passes in the fast tier and with omnid
-#: as a child process over socketcand at the VM's SYNC settings
-TESTS = "test_bootup_nmt_and_heartbeat or test_fault_emcy"
+#: NMT and heartbeat, the drive to (2, 0, 0) (its loop steps on the SYNCs it sends, so the VM's
+#: slowness changes its wall time only) and fault / EMCY / reset from fault
+TESTS = "test_bootup_nmt_and_heartbeat or test_drive_the_robot or test_fault_emcy"
 
 
 def test_canopen_master_drives_the_robot_on_vcan(
@@ -55,12 +54,14 @@ def test_canopen_master_drives_the_robot_on_vcan(
         "OMNID_CIA402_CYCLE_US": "10000",
         "OMNID_CIA402_SDO_TIMEOUT_S": "5.0",
         "OMNID_CIA402_EMCY_TIMEOUT_S": "300",
+        "OMNID_CIA402_QUIET_S": "2.0",
+        "OMNID_CIA402_CYCLE_TIMEOUT_S": "60",
         "OMNID_CIA402_START_TIMEOUT_S": os.environ.get("OMNID_VCAN_START_TIMEOUT_S", "300"),
     }
     done = subprocess.run(argv, capture_output=True, text=True, timeout=TIMEOUT_S, env=env)
     (artifacts / "pytest.log").write_text(done.stdout + done.stderr)
     assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-2000:]
-    assert "2 passed" in done.stdout
+    assert "3 passed" in done.stdout
     frames = dump.stop()
     ids = {f.can_id for f in frames}
     # NMT, SYNC, RPDO1, TPDO1/2, SDO both ways, heartbeat and boot-up, EMCY of the fault test
@@ -68,3 +69,6 @@ def test_canopen_master_drives_the_robot_on_vcan(
         assert can_id in ids, hex(can_id)
     bootups = [f for f in frames if f.can_id == 0x701 and f.data == b"\x00"]
     assert bootups, "no boot-up message of node 1"
+    # the drive: node 1 target velocity in RPDO1 (bytes 2..5, rpm) near -496 rpm (0.5 m/s)
+    rpms = [int.from_bytes(f.data[2:6], "little", signed=True) for f in frames if f.can_id == 0x201]
+    assert min(rpms) < -400, min(rpms)
