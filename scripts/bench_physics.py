@@ -31,7 +31,7 @@ import numba
 import numpy as np
 
 from omnid.physics import MODE_SPEED, RobotParams, Robots, body_to_motor_radps
-from omnid.physics.kernel import advance, advance_parallel
+from omnid.physics.batch_step import advance, advance_parallel
 from omnid.physics.reference import run_reference
 
 #: counted by hand from kernel.substep (terms, _implicit, _cap_traction once, _commit with its

@@ -1,11 +1,11 @@
 """Step-response metrics accumulated inside the physics loop (numba): no trace is kept.
 
-Each robot advances ``count`` controller periods per sample with the physics kernel's own
-``_advance_one`` (the same call, and so the same bits, as ``Robots.tick_recorded``) and folds the
-sample into its running metrics at once, so a sweep's per-sample work never reaches Python or
-memory. The arithmetic repeats :meth:`MetricsAccumulator.update`'s numpy expressions operation
-by operation (same order, numpy's NaN rules for maxima), so the metrics are bit-identical
-(tested against stored ``sweep.csv`` rows).
+Each robot advances ``count`` controller periods per sample with the physics' own
+``batch_step.advance_one`` (the same call, and so the same bits, as ``Robots.tick_recorded``)
+and folds the sample into its running metrics at once, so a sweep's per-sample work never
+reaches Python or memory. The arithmetic repeats :meth:`MetricsAccumulator.update`'s numpy
+expressions operation by operation (same order, numpy's NaN rules for maxima), so the metrics
+are bit-identical (tested against stored ``sweep.csv`` rows).
 """
 
 from __future__ import annotations
@@ -13,9 +13,10 @@ from __future__ import annotations
 import numpy as np
 from numba import prange
 
+from omnid.physics.batch_step import advance_one
 from omnid.physics.jit import jit
-from omnid.physics.kernel import NWK, _advance_one
-from omnid.physics.robots import Robots, runs_parallel
+from omnid.physics.kernel import NWK
+from omnid.physics.robots import Robots
 
 #: how progress is computed: none (zero command), linear part of the command, pure rotation
 PROGRESS_KIND = {"none": 0, "linear": 1, "rotation": 2}
@@ -65,7 +66,7 @@ def _one(P, S, mode, opened, stuck, limited, vsat, enc, count, samples, tick0, r
     rejected = 0
     t0 = tick0 / rate_hz
     for k in range(samples):
-        rejected += _advance_one(
+        rejected += advance_one(
             P[r], S[r], mode[r], opened[r], stuck[r], limited[r], vsat[r], enc[r], count,
             tick0 + k * count, wk,
         )  # fmt: skip
@@ -116,12 +117,6 @@ def run_kernel(
 
     ``progress`` is (kind, command vx, command vy, divisor) as ``MetricsAccumulator`` has it.
     """
-    args = robots._kernel_args(count)  # the physics kernel's own argument tuple
     kind, cx, cy, scale = progress
-    columns = metric_columns()
-    extra = (int(samples), robots.rate_hz, columns, acc, kind, cx, cy, scale, first_t)
-    if runs_parallel(robots.n, int(count) * int(samples)):
-        advance_metrics_parallel(*args, *extra)
-    else:
-        advance_metrics(*args, *extra)
-    robots._tick += int(count) * int(samples)  # keeps robots.ticks and t_s true
+    extra = (int(samples), robots.rate_hz, metric_columns(), acc, kind, cx, cy, scale, first_t)
+    robots.advance_through(advance_metrics, advance_metrics_parallel, count, samples, *extra)

@@ -1,10 +1,10 @@
-"""The batched step kernel: PID firmware, motor bridge, slip, friction and chassis (numba).
+"""One robot's physics (numba): PID firmware, motor bridge, slip, friction and chassis.
 
 One source of truth for the equations: :func:`terms` evaluates the right-hand side of one
 robot (forces, torques and their secant slopes); :func:`substep` integrates it
-semi-implicitly and :func:`derivative` exposes it to an ODE solver (the solve_ivp reference).
-:func:`advance` loops over the batch, so N = 1 and N = 10,000 run the same code;
-:func:`advance_parallel` is the same loop over numba's threads, for large batches.
+semi-implicitly, :func:`control_all` and :func:`finish_tick` are the firmware's tick, and
+:func:`derivative` exposes the equations to an ODE solver (the solve_ivp reference). The loops
+over a batch are in :mod:`omnid.physics.batch_step`.
 """
 
 from __future__ import annotations
@@ -12,7 +12,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import prange
 
 from omnid.physics.friction import LINEAR, friction_secant
 from omnid.physics.jit import jit
@@ -48,7 +47,6 @@ from omnid.physics.layout import (
     P_RTH,
     P_SEED,
     P_SMOOTH,
-    P_SUBSTEPS,
     P_SUPPLY,
     P_TEMPCO,
     P_TREF,
@@ -438,90 +436,6 @@ def control_all(p, s, mode, enc, limited, vsat, tick):
         if bad or mode[j] < MODE_FREE or mode[j] > MODE_BRAKE:
             rejected += 1
     return rejected
-
-
-@jit(inline="always")
-def _advance_one(p, s, mode, opened, stuck, limited, vsat, enc, count, tick0, wk):
-    """Advance one robot by ``count`` controller periods; returns its rejected inputs."""
-    nsub = int(p[P_SUBSTEPS])
-    h = p[P_PERIOD] / nsub
-    rejected = 0
-    for k in range(count):
-        rejected += control_all(p, s, mode, enc, limited, vsat, tick0 + k)
-        for _ in range(nsub):
-            substep(p, s, mode, opened, wk, h, limited)
-        finish_tick(p, s, stuck, enc)
-    return rejected
-
-
-@jit()
-def advance(P, S, mode, opened, stuck, limited, vsat, enc, rejects, count, tick0, wk):
-    """Advance every robot of the batch by ``count`` controller periods from tick ``tick0``."""
-    for r in range(S.shape[0]):
-        rejects[r] += _advance_one(
-            P[r], S[r], mode[r], opened[r], stuck[r], limited[r], vsat[r], enc[r], count, tick0, wk
-        )
-
-
-@jit(parallel=True)
-def advance_parallel(P, S, mode, opened, stuck, limited, vsat, enc, rejects, count, tick0):
-    """:func:`advance` with the robots spread over numba's threads (``prange``).
-
-    Each robot's arithmetic is the serial code's, in the same order, so the results are
-    bit-identical; only the per-robot scratch array is private to the iteration.
-    """
-    for r in prange(S.shape[0]):
-        wk = np.empty((NWK, 3))
-        rejects[r] += _advance_one(
-            P[r], S[r], mode[r], opened[r], stuck[r], limited[r], vsat[r], enc[r], count, tick0, wk
-        )
-
-
-@jit(inline="always")
-def _record_one(P, S, mode, opened, stuck, limited, vsat, enc, count, tick0, wk, r, columns, out):
-    """Robot ``r``: ``out.shape[0]`` samples, each ``count`` periods on; returns rejections."""
-    rejected = 0
-    for k in range(out.shape[0]):
-        rejected += _advance_one(
-            P[r],
-            S[r],
-            mode[r],
-            opened[r],
-            stuck[r],
-            limited[r],
-            vsat[r],
-            enc[r],
-            count,
-            tick0 + k * count,
-            wk,
-        )
-        for c in range(columns.shape[0]):
-            out[k, r, c] = S[r, columns[c]]
-    return rejected
-
-
-@jit()
-def advance_recorded(
-    P, S, mode, opened, stuck, limited, vsat, enc, rejects, count, tick0, wk, columns, out
-):
-    """:func:`advance` by ``out.shape[0] * count`` periods, ``out[k, r] = S[r, columns]``
-    after every ``count``: a block of samples without a Python call per sample."""
-    for r in range(S.shape[0]):
-        rejects[r] += _record_one(
-            P, S, mode, opened, stuck, limited, vsat, enc, count, tick0, wk, r, columns, out
-        )
-
-
-@jit(parallel=True)
-def advance_recorded_parallel(
-    P, S, mode, opened, stuck, limited, vsat, enc, rejects, count, tick0, columns, out
-):
-    """:func:`advance_recorded` with the robots spread over numba's threads."""
-    for r in prange(S.shape[0]):
-        wk = np.empty((NWK, 3))
-        rejects[r] += _record_one(
-            P, S, mode, opened, stuck, limited, vsat, enc, count, tick0, wk, r, columns, out
-        )
 
 
 @jit()

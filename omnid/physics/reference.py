@@ -1,6 +1,6 @@
 """Reference integration of one robot by ``scipy.integrate.solve_ivp`` on the kernel's RHS.
 
-The firmware (PID, encoder) runs at the controller rate exactly as in :func:`kernel.advance`;
+The firmware (PID, encoder) runs at the controller rate exactly as in :func:`batch_step.advance`;
 between controller updates the continuous model :func:`kernel.derivative` is integrated by
 an adaptive solver instead of the semi-implicit substeps. Used to check and benchmark the
 kernel; scipy is imported lazily (it is a test/benchmark dependency only).

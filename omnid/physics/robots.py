@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, overload
 
 import numpy as np
@@ -10,13 +10,13 @@ from numba import get_num_threads
 from numpy.typing import ArrayLike, NDArray
 
 from omnid.physics import layout as L
-from omnid.physics.kernel import (
-    NWK,
+from omnid.physics.batch_step import (
     advance,
     advance_parallel,
     advance_recorded,
     advance_recorded_parallel,
 )
+from omnid.physics.kernel import NWK
 from omnid.physics.robot_params import RobotParams
 
 #: smallest batch, and smallest robot-periods per ``tick()`` call, that run on numba's threads:
@@ -222,6 +222,28 @@ class Robots:
                 self._wk,
             )
         self._tick += count
+
+    def advance_through(
+        self,
+        serial: Callable[..., None],
+        parallel: Callable[..., None],
+        count: int,
+        samples: int,
+        *extra: Any,
+    ) -> None:
+        """Advance ``samples * count`` periods through a kernel built on
+        :func:`omnid.physics.batch_step.advance_one` (e.g. one folding each sample into sweep
+        metrics). Both take ``(P, S, mode, opened, stuck, limited, vsat, enc, rejects, count,
+        tick0, *extra)``; ``parallel`` runs where :func:`runs_parallel` says so. ``ticks`` and
+        ``t_s`` stay true."""
+        args = self._kernel_args(count)
+        if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 0:
+            raise ValueError(f"sample count must be an integer >= 0, got {samples!r}")
+        if runs_parallel(self.n, int(count) * int(samples)):
+            parallel(*args, *extra)
+        else:
+            serial(*args, *extra)
+        self._tick += int(count) * int(samples)
 
     def tick_recorded(
         self, count: int, samples: int, columns: NDArray[np.intp]

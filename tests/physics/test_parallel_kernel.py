@@ -8,7 +8,8 @@ import pytest
 
 from omnid.physics import MODE_BRAKE, MODE_FREE, MODE_SPEED, RobotParams, Robots
 from omnid.physics import body_to_motor_radps as ik
-from omnid.physics.kernel import NWK, advance, advance_parallel
+from omnid.physics.batch_step import advance, advance_parallel
+from omnid.physics.kernel import NWK
 from omnid.physics.robots import runs_parallel
 
 
