@@ -48,7 +48,10 @@ def test_omnid_and_the_canopen_library_read_the_same_dictionary() -> None:
             assert int(entry.data_type) == var.data_type
             assert entry.access.value == var.access_type
             assert entry.pdo_mappable == var.pdo_mappable
-            default = entry.default.decode() if isinstance(entry.default, bytes) else entry.default
+            default = entry.default
+            if entry.data_type is DataType.VISIBLE_STRING:  # canopen: str; OCTET/DOMAIN: bytes
+                assert isinstance(default, bytes)
+                default = default.decode()
             assert default == var.default, (hex(var.index), var.subindex)
             seen += 1
     assert seen == len(ours.entries)

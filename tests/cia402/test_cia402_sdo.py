@@ -100,10 +100,8 @@ ABORTS = [
     ("23 83 60 00 00 00 00 00", "80 83 60 00 32 00 09 06"),
     # device state 0x08000022: mapping of a valid PDO
     ("2F 00 1A 00 00 00 00 00", "80 00 1A 00 22 00 00 08"),
-    # unknown command specifier 0x05040001 (ccs 7), block upload and block download (5, 6)
+    # unknown command specifier 0x05040001 (ccs 7); block transfers: test_cia402_sdo_block.py
     ("E0 00 10 00 00 00 00 00", "80 00 10 00 01 00 04 05"),
-    ("A0 00 10 00 00 00 00 00", "80 00 10 00 01 00 04 05"),
-    ("C0 00 10 00 00 00 00 00", "80 00 10 00 01 00 04 05"),
     # an upload segment with no transfer in progress
     ("60 00 00 00 00 00 00 00", "80 00 00 00 01 00 04 05"),
     # clearing the error history with a value other than 0

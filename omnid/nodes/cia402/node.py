@@ -63,7 +63,7 @@ class Cia402Node:
         self.params = params
         self._emit = emit
         self.store = ObjectStore(od)
-        self.sdo = SdoServer(self.store, params.sdo_timeout_s)
+        self.sdo = SdoServer(self.store, params.sdo_timeout_s, params.sdo_block_size)
         self.pdo = PdoEngine(self.store)
         self.errors = Errors()
         self.drive = Drive(view, wheel, max_rpm, self._drive_state)
@@ -161,11 +161,8 @@ class Cia402Node:
         if self.nmt is NmtState.STOPPED:
             return []
         self.now_s = t_s
-        answer = self.sdo.handle(data, t_s)
-        out = self.take_pending()
-        if answer is not None:
-            out.insert(0, (self.sdo_tx, answer))
-        return out
+        answers = self.sdo.handle(data, t_s)
+        return [(self.sdo_tx, answer) for answer in answers] + self.take_pending()
 
     def on_rpdo(self, rpdo: Rpdo, data: bytes, t_s: float) -> tuple[Out, bool]:
         """An RPDO (only in operational); returns (frames, accepted)."""

@@ -32,6 +32,13 @@ class Cia402Params:
         le=60.0,
         doc="A segmented SDO transfer idle this long is aborted (0x05040000)",
     )
+    sdo_block_size: int = param(
+        127,
+        unit="segments",
+        ge=1,
+        le=127,
+        doc="Segments per sub-block the SDO server asks for in a block download (blksize)",
+    )
     current_limit_emcy_s: float = param(
         0.5,
         unit="s",

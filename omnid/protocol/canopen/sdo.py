@@ -34,6 +34,9 @@ class SdoAbortCode(enum.IntEnum):
     TOGGLE_BIT = 0x0503_0000
     TIMEOUT = 0x0504_0000
     COMMAND_SPECIFIER = 0x0504_0001
+    BLOCK_SIZE = 0x0504_0002  #: block mode: blksize 0 or above 127
+    SEQUENCE = 0x0504_0003  #: block mode: sequence number 0 or beyond the block size
+    CRC = 0x0504_0004  #: block mode: CRC of the data differs
     UNSUPPORTED_ACCESS = 0x0601_0000
     WRITE_ONLY = 0x0601_0001
     READ_ONLY = 0x0601_0002
