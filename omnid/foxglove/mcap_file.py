@@ -8,6 +8,7 @@ flush but no summary; :func:`recover` rewrites such a file into a complete one.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import IO, Any
 
@@ -71,16 +72,28 @@ class McapRecording:
 
     def state(self, record: dict[str, Any], command: dict[str, float] | None = None) -> None:
         """Log what is due of one state record."""
-        t_s = float(record["t_s"])
+        self.state_at(float(record["t_s"]), lambda: record, command)
+
+    def state_at(
+        self,
+        t_s: float,
+        build: Callable[[], dict[str, Any]],
+        command: dict[str, float] | None = None,
+    ) -> None:
+        """:meth:`state` of the record ``build()`` returns, built only when a channel is due
+        at ``t_s`` (a 1 kHz trace at the default rates builds one row in ten)."""
         if self._pose is None or self._signals is None:
             self._pose, self._signals = (
                 Decimator(self._rates[0], t_s),
                 Decimator(self._rates[1], t_s),
             )
-        if self._pose.due(t_s):
-            self.channels.log_pose(record)
-        if self._signals.due(t_s):
-            self.channels.log_signals(record, command)
+        pose_due, signals_due = self._pose.due(t_s), self._signals.due(t_s)
+        if pose_due or signals_due:
+            record = build()
+            if pose_due:
+                self.channels.log_pose(record)
+            if signals_due:
+                self.channels.log_signals(record, command)
         self._maybe_flush()
 
     def event(self, record: dict[str, Any]) -> None:

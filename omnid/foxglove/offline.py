@@ -5,6 +5,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -27,22 +28,21 @@ def trace_records(data: Mapping[str, np.ndarray]) -> list[dict[str, Any]]:
     >>> rec["pose"], rec["wheels"][0]
     ({'x_m': 1.0}, {'slip_mps': 0.5})
     """
-    t = data["t_s"]
-    out = []
-    for k in range(len(t)):
-        wheels = []
-        for i in (1, 2, 3):
-            cols = ((name, pattern.format(i=i)) for pattern, name in WHEEL_COLUMNS)
-            wheels.append({name: float(data[c][k]) for name, c in cols if c in data})
-        out.append(
-            {
-                "t_s": float(t[k]),
-                "pose": {n: float(data[n][k]) for n in POSE_FIELDS if n in data},
-                "twist": {n: float(data[n][k]) for n in TWIST_FIELDS if n in data},
-                "wheels": wheels,
-            }
-        )
-    return out
+    return [trace_record(data, k) for k in range(len(data["t_s"]))]
+
+
+def trace_record(data: Mapping[str, np.ndarray], k: int) -> dict[str, Any]:
+    """The state record of row ``k`` of the trace columns."""
+    wheels = []
+    for i in (1, 2, 3):
+        cols = ((name, pattern.format(i=i)) for pattern, name in WHEEL_COLUMNS)
+        wheels.append({name: float(data[c][k]) for name, c in cols if c in data})
+    return {
+        "t_s": float(data["t_s"][k]),
+        "pose": {n: float(data[n][k]) for n in POSE_FIELDS if n in data},
+        "twist": {n: float(data[n][k]) for n in TWIST_FIELDS if n in data},
+        "wheels": wheels,
+    }
 
 
 def write_trace_mcap(
@@ -65,6 +65,6 @@ def write_trace_mcap(
     field = (fg.field_min_m, fg.field_max_m)
     shape = robot_shape(config.robot_params())
     with McapRecording(path, robot, shape, field, fg.pose_rate_hz, fg.signals_rate_hz) as rec:
-        for record in trace_records(data):
-            rec.state(record, body)
+        for k, t_s in enumerate(data["t_s"].tolist()):
+            rec.state_at(t_s, functools.partial(trace_record, data, k), body)
     return path
