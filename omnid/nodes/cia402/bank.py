@@ -99,6 +99,7 @@ class Cia402Bank:
         self._route_version = -1
         self.booted = False
         self.now_s = 0.0
+        self._rx_overrun_count = 0  #: the daemon's last reported count of dropped frames
 
     # seam ----------------------------------------------------------------------------------
     @property
@@ -285,6 +286,21 @@ class Cia402Bank:
         for node in nodes:
             out += node.nmt_command(command, t_s)
         return out
+
+    def report_rx_overrun(self, t_s: float, count: int) -> None:
+        """The daemon's running count of received frames it dropped; a rise is a CAN overrun.
+
+        Every node raises EMCY 0x8110 (register bit 4, communication) and records it in 0x1003;
+        it clears (EMCY 0x0000) on the node's tick once ``cia402.can_overrun_clear_s`` passes
+        without a further rise. The frames leave with the next ``on_tick`` or ``handle``.
+        """
+        last, self._rx_overrun_count = self._rx_overrun_count, count
+        if count <= last or not self.booted:
+            return
+        self.now_s = t_s
+        self._counts["rx_overruns"] += 1
+        for node in self._node_list:
+            node.on_rx_overrun(t_s)
 
     # routing ---------------------------------------------------------------------------------
     def _version(self) -> int:

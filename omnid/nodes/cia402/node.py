@@ -81,6 +81,7 @@ class Cia402Node:
         self._consumer_last_s: float | None = None
         self._consumer_lost = False
         self._limited_since: float | None = None
+        self._overrun_last_s: float | None = None  #: time of the last reported CAN overrun
         self.pending: Out = []  #: frames produced outside handle/on_tick (EMCY of writes)
         self.pdo.install_hooks()
         wire_objects(self)
@@ -186,6 +187,12 @@ class Cia402Node:
         self._consumer_last_s = t_s
         self._consumer_lost = False
 
+    def on_rx_overrun(self, t_s: float) -> None:
+        """Received frames were lost: EMCY 0x8110 once, cleared after a quiet period."""
+        self.now_s = t_s
+        self._overrun_last_s = t_s
+        self._error(EmcyCode.CAN_OVERRUN, "CAN overrun: received frames lost")
+
     def consumer(self) -> tuple[int, float]:
         """(producer node ID, timeout s) of 0x1016 sub1; time 0 = off."""
         value = self.store.get_int(0x1016, 1)
@@ -197,6 +204,7 @@ class Cia402Node:
         self.now_s = t_s
         out = self.take_pending()
         self._supervise(t_s)
+        self._overrun_gone(t_s)
         self.drive.tick(t_s, dt_s)
         if t_s >= self._heartbeat_next_s - 1e-9:
             out.append((HEARTBEAT_BASE + self.node_id, bytes([self.nmt])))
@@ -237,6 +245,13 @@ class Cia402Node:
         else:
             self._limited_since = None
             self._clear(EmcyCode.CURRENT_LIMIT)
+
+    def _overrun_gone(self, t_s: float) -> None:
+        """Clear EMCY 0x8110 once no frame was lost for ``cia402.can_overrun_clear_s``."""
+        last_s = self._overrun_last_s
+        if last_s is not None and t_s - last_s >= self.params.can_overrun_clear_s - 1e-9:
+            self._overrun_last_s = None
+            self._clear(EmcyCode.CAN_OVERRUN)
 
     # errors ------------------------------------------------------------------------------
     def _emcy_cob(self) -> int | None:

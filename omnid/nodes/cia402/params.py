@@ -46,6 +46,13 @@ class Cia402Params:
         le=60.0,
         doc="Continuous current limiting this long raises EMCY 0x2310 (a warning, no fault)",
     )
+    can_overrun_clear_s: float = param(
+        1.0,
+        unit="s",
+        gt=0.0,
+        le=60.0,
+        doc="EMCY 0x8110 (CAN overrun) clears after this long without another lost frame",
+    )
 
     def validate(self) -> None:
         """Check ranges; node IDs must be distinct integers."""
