@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections import deque
+
 from omnid.protocol.canopen.emcy import REGISTER_BIT, EmcyCode, ErrorRegister, emcy
 
 HISTORY_LENGTH = 8
@@ -53,3 +55,35 @@ class Errors:
     def history_entry(self, sub: int) -> int:
         """0x1003 sub ``sub`` (1 = newest); 0 past the end."""
         return self.history[sub - 1] if 0 < sub <= len(self.history) else 0
+
+
+class EmcyProducer:
+    """EMCY frames no closer together than the inhibit time 0x1015 (CiA 301); later ones wait.
+
+    An EMCY due within the inhibit time of the previous one is delayed, not lost (up to
+    ``max_waiting``; beyond that the oldest waiting one is dropped and counted).
+    """
+
+    def __init__(self, max_waiting: int = 16) -> None:
+        self.waiting: deque[bytes] = deque(maxlen=max_waiting)
+        self.next_s = float("-inf")  #: earliest time of the next EMCY
+        self.dropped = 0
+
+    def offer(self, data: bytes) -> None:
+        """Queue ``data``; :meth:`release` hands it out when its time has come."""
+        if len(self.waiting) == self.waiting.maxlen:
+            self.dropped += 1
+        self.waiting.append(data)
+
+    def release(self, t_s: float, inhibit_s: float) -> list[bytes]:
+        """The EMCYs to send at ``t_s``: all waiting without an inhibit time, else at most one."""
+        out = []
+        while self.waiting and t_s >= self.next_s - 1e-9:
+            out.append(self.waiting.popleft())
+            self.next_s = t_s + inhibit_s
+        return out
+
+    def reset(self) -> None:
+        """Forget waiting EMCYs and the last send time (NMT reset)."""
+        self.waiting.clear()
+        self.next_s = float("-inf")

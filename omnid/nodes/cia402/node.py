@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from omnid.nodes.cia402.drive import RADPS_TO_RPM, Drive
-from omnid.nodes.cia402.emergency import Errors
+from omnid.nodes.cia402.emergency import EmcyProducer, Errors
 from omnid.nodes.cia402.objects import wire_objects
 from omnid.nodes.cia402.params import Cia402Params
 from omnid.nodes.cia402.pdo import PdoEngine, Rpdo
@@ -66,6 +66,7 @@ class Cia402Node:
         self.sdo = SdoServer(self.store, params.sdo_timeout_s, params.sdo_block_size)
         self.pdo = PdoEngine(self.store)
         self.errors = Errors()
+        self.emcy = EmcyProducer()
         self.drive = Drive(view, wheel, max_rpm, self._drive_state)
         self.nmt = NmtState.BOOTUP
         self.now_s = 0.0
@@ -115,6 +116,7 @@ class Cia402Node:
             self.drive.boot()
         self.apply_application()
         self.errors.active.pop(EmcyCode.HEARTBEAT, None)
+        self.emcy.reset()
         self.sdo.reset()
         self.pdo.rebuild()
         self._consumer_last_s, self._consumer_lost = None, False
@@ -265,18 +267,32 @@ class Cia402Node:
         if data is None:
             return
         self._emit(self.now_s, self.number, "flag", f"EMCY 0x{int(code):04X} {cause}")
-        cob = self._emcy_cob()
-        if cob is not None:
-            self.pending.append((cob, data))
+        self._send_emcy(data)
 
     def _clear(self, code: EmcyCode) -> None:
         data = self.errors.clear(code)
         if data is None:
             return
         self._emit(self.now_s, self.number, "clear", f"EMCY 0x{int(code):04X} cleared")
+        self._send_emcy(data)
+
+    def _emcy_inhibit_s(self) -> float:
+        """0x1015, in 100 us."""
+        return self.store.get_int(0x1015) * 1e-4
+
+    def _send_emcy(self, data: bytes) -> None:
+        """Queue an EMCY; it leaves with the node's next output the inhibit time 0x1015 allows."""
+        if self._emcy_cob() is not None:
+            self.emcy.offer(data)
+
+    def _release_emcy(self, t_s: float) -> None:
+        """EMCYs whose time has come (dropped if EMCY went off while they waited)."""
+        if not self.emcy.waiting:
+            return
         cob = self._emcy_cob()
-        if cob is not None:
-            self.pending.append((cob, data))
+        for ready in self.emcy.release(t_s, self._emcy_inhibit_s()):
+            if cob is not None:
+                self.pending.append((cob, ready))
 
     def _fault(self, code: EmcyCode, cause: str) -> None:
         if code in self.errors.active:
@@ -299,7 +315,8 @@ class Cia402Node:
         return not any(live.values())
 
     def take_pending(self) -> Out:
-        """Frames queued by writes and errors since the last call."""
+        """Frames queued by writes and errors since the last call (EMCYs as 0x1015 allows)."""
+        self._release_emcy(self.now_s)
         out, self.pending = self.pending, []
         return out
 
