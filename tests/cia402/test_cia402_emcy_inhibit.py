@@ -7,6 +7,8 @@ from __future__ import annotations
 
 from cia402_rig import Rig, h
 
+from omnid.nodes.cia402 import Cia402Params
+
 OVERRUN = h("10 81 11 00 00 00 00 00")
 #: 0x6100 internal software (the injected controller fault), register generic | comm. | manuf.
 CONTROLLER = h("00 61 91 00 00 00 00 00")
@@ -71,3 +73,16 @@ def test_reset_communication_restores_off_and_drops_what_waits(rig: Rig) -> None
     assert rig.send(0x000, "82 01") == [(0x701, h("00"))]
     assert rig.sdo(1, "40 15 10 00 00 00 00 00") == h("4B 15 10 00 00 00 00 00")
     assert CONTROLLER not in emcy_of(rig.run(1.2))
+
+
+def test_at_most_16_wait_and_the_rest_is_counted() -> None:
+    rig = Rig(params=Cia402Params(can_overrun_clear_s=0.001))
+    rig.boot()
+    assert rig.sdo(1, "2B 15 10 00 FF FF 00 00") == h("60 15 10 00 00 00 00 00")  # 6.5535 s
+    for k in range(10):  # ten overruns that clear at once: 20 EMCYs of node 1
+        rig.bank.report_rx_overrun(rig.t_s, k + 1)
+        rig.tick(2)
+    # the first went out; 19 waited, 16 are kept
+    assert rig.bank.counters["emcy_dropped"] == 3
+    assert [d for i, d in rig.log if i == 0x081] == [OVERRUN]
+    assert len(emcy_of(rig.run(6.6))) == 1

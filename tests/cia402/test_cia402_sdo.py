@@ -184,3 +184,17 @@ def test_sdo_flood_of_random_frames_never_crashes(rig: Rig) -> None:
             assert len(answer) == 8
     assert rig.bank.counters.get("handler_errors", 0) == 0
     assert rig.sdo(1, "40 00 10 00 00 00 00 00") == h("43 00 10 00 92 01 02 00")
+
+
+def test_segmented_download_to_a_domain_stops_at_4096_bytes(rig: Rig) -> None:
+    # 0x2005 (DOMAIN), no size indicated (0x20): 585 full segments are 4095 bytes, the 586th
+    # would make 4102: length too high 0x06070012, with the transfer's address
+    assert rig.sdo(1, "20 05 20 00 00 00 00 00") == h("60 05 20 00 00 00 00 00")
+    for k in range(585):
+        toggle = k & 1
+        assert rig.sdo(1, f"{toggle << 4:02X} 41 41 41 41 41 41 41")[0] == 0x20 | toggle << 4
+    assert rig.sdo(1, "10 41 41 41 41 41 41 41") == h("80 05 20 00 12 00 07 06")
+    # the server takes the next transfer
+    assert rig.sdo(1, "21 05 20 00 05 00 00 00") == h("60 05 20 00 00 00 00 00")
+    assert rig.sdo(1, "05 68 65 6C 6C 6F 00 00") == h("20 00 00 00 00 00 00 00")
+    assert rig.sdo(1, "40 05 20 00 00 00 00 00") == h("41 05 20 00 05 00 00 00")

@@ -107,6 +107,14 @@ def test_block_download_and_upload_of_a_domain_in_two_sub_blocks(
     assert rig.bank.counters["sdo_aborts"] == 0
 
 
+def test_a_domain_takes_4096_bytes_and_no_more(node: RemoteNode) -> None:
+    block_write(node, 0x2005, bytes(range(256)) * 16)
+    assert block_read(node, 0x2005) == bytes(range(256)) * 16
+    with pytest.raises(SdoAbortedError) as err:
+        block_write(node, 0x2005, bytes(4097))
+    assert err.value.code == 0x06070012
+
+
 def test_block_download_of_a_uint16(node: RemoteNode) -> None:
     block_write(node, 0x1017, (250).to_bytes(2, "little"))
     assert node.sdo[0x1017].raw == 250

@@ -154,6 +154,9 @@ class Cia402Bank:
         """Frames by kind, SDO aborts, refused frames by reason, ..."""
         out = dict(self._counts)
         out["sdo_aborts"] = sum(n.sdo.aborts for n in self._node_list)
+        emcy_dropped = sum(n.emcy.dropped for n in self._node_list)
+        if emcy_dropped:
+            out["emcy_dropped"] = emcy_dropped  # more waited for the inhibit time than it keeps
         return out
 
     def states(self) -> dict[int, NodeState]:

@@ -97,7 +97,7 @@ class SdoServer:
         raise SdoAbort(SdoAbortCode.COMMAND_SPECIFIER)  # ccs 7
 
     def check_timeout(self, t_s: float) -> bytes | None:
-        """The timeout abort of a segmented transfer the client abandoned, once."""
+        """The timeout abort of a segmented or block transfer the client abandoned, once."""
         t = self._transfer
         if t is None or t_s - t.last_s < self.timeout_s:
             return None
