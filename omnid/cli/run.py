@@ -8,6 +8,8 @@ import os
 from typing import Any
 
 from omnid.cli.options import add_command, add_config_args, config_from_args
+from omnid.config import Config, ConfigError
+from omnid.config.team import merge_entries, parse_robot_option
 from omnid.daemon.params import parse_bus_args
 from omnid.daemon.runner import run_daemon, setup_from_config
 from omnid.daemon.service import ServiceProvider, load_providers
@@ -20,6 +22,8 @@ _EXAMPLES = [
     "omnid run --lockstep                        # one feedback period per received Sync",
     "omnid run --time-scale 0.1 -v               # slow motion for a loaded CI machine",
     "omnid run --profile cia402 --lockstep       # CANopen CiA 402 drives; 1 ms per SYNC",
+    "omnid run --robot a=vcan0 --robot b=vcan1   # a team: robots a and b (docs/team.md)",
+    "omnid run --robot a=vcan0 --robot b=vcan0@0x20   # two robots on one bus, IDs moved",
 ]
 
 
@@ -86,6 +90,21 @@ def _overrides(args: argparse.Namespace) -> dict[str, object]:
     return {k: v for k, v in pairs.items() if v is not None}
 
 
+def _with_team_options(config: Config, items: list[str]) -> Config:
+    """``--robot NAME=CHANNEL[@ID_OFFSET]`` items laid over the ``[team]`` robots."""
+    options = [parse_robot_option(item) for item in items if "=" in item]
+    if not options:
+        return config
+    if len(options) != len(items):
+        name = next(item for item in items if "=" not in item)
+        raise ConfigError(
+            f"--robot {name}: a team's robots are NAME=CHANNEL[@ID_OFFSET] (a bare NAME "
+            "renames the single robot)",
+            key="--robot",
+        )
+    return config.with_team(merge_entries(config.team, options))
+
+
 def run(args: argparse.Namespace) -> int:
     """Load the config, build the daemon and its services, run until a signal.
 
@@ -97,6 +116,7 @@ def run(args: argparse.Namespace) -> int:
     overrides = _overrides(args)
     if overrides:
         config = config.override(overrides, "command line")
+    config = _with_team_options(config, args.robot or [])
     bus_kwargs = parse_bus_args(args.bus_arg, "--bus-arg")
     services = [
         svc

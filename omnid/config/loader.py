@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any, TypeVar
 
 from omnid.config.errors import ConfigError, describe_origin
 from omnid.config.schema_index import SchemaIndex
+from omnid.config.team import TeamEntry, parse_team_table
 from omnid.config.validate import build_all
 from omnid.config.values import coerce, format_value, parse_value
 from omnid.schema import allowed_text
@@ -70,6 +71,7 @@ class _Layers:
         self.index = index
         self.values: dict[str, Any] = {k: info.default for k, info in index.keys.items()}
         self.sources: dict[str, str] = dict.fromkeys(index.keys, "default")
+        self.team: dict[str, TeamEntry] = {}  #: [team] robots; a later file's table wins
 
     def put(self, key: str, value: Any, source: str) -> None:
         self.values[key] = coerce(value, self.index.keys[key].default)
@@ -82,6 +84,9 @@ class _Layers:
         except tomllib.TOMLDecodeError as exc:
             raise ConfigError(f"{origin}: invalid TOML: {exc}", origin=origin) from None
         for section, table in data.items():
+            if section == "team":
+                self.team.update(parse_team_table(table, origin))
+                continue
             if section not in self.index.sections:
                 raise ConfigError(
                     f"{origin}: unknown section [{section}]{self.index.suggest_section(section)}",
@@ -201,7 +206,7 @@ def load_config(
     if env is not None:
         _apply_env(layers, env)
     _apply_sets(layers, sets)
-    return Config(preset, layers.index, layers.values, layers.sources)
+    return Config(preset, layers.index, layers.values, layers.sources, tuple(layers.team.values()))
 
 
 class Config:
@@ -213,8 +218,10 @@ class Config:
         index: SchemaIndex,
         values: Mapping[str, Any],
         sources: Mapping[str, str],
+        team: Sequence[TeamEntry] = (),
     ) -> None:
         self.preset = preset
+        self.team = tuple(team)  #: the robots of ``[team]`` and ``--robot`` (omnid.config.team)
         self.index = index
         self._values = dict(values)
         self._sources = dict(sources)
@@ -250,6 +257,10 @@ class Config:
             raise KeyError("the registry lacks a physics section of omnid.physics.RobotParams")
         return self._robot
 
+    def with_team(self, team: Sequence[TeamEntry]) -> Config:
+        """This configuration with ``team`` as its robots (``omnid run --robot``)."""
+        return Config(self.preset, self.index, self._values, self._sources, team)
+
     def override(self, values: Mapping[str, Any], source: str) -> Config:
         """A new validated Config with ``values`` (by full key) set, tagged ``source``."""
         merged = dict(self._values)
@@ -264,4 +275,4 @@ class Config:
                 )
             merged[key] = coerce(value, self.index.keys[key].default)
             sources[key] = source
-        return Config(self.preset, self.index, merged, sources)
+        return Config(self.preset, self.index, merged, sources, self.team)

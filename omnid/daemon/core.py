@@ -7,6 +7,11 @@ frames for the next wake-up (a frame leaves when the wall clock reaches its simu
 Other buses hand received frames to ``bank.handle`` as they arrive. In lockstep mode nothing
 advances on its own: each received Sync advances time by one feedback period and sends at once,
 inline, so the same input frames give the same output frames.
+
+A team (``[team]``, ``omnid run --robot``) is the same loop over several robots: one physics
+batch and one clock, a bank per robot on ``DriveView(robots, i)``, one transport per distinct
+channel whose received frames go to the banks on it (by frame ID when robots share a channel).
+A single robot is the team of one. Lockstep: a Sync of any robot advances the whole batch.
 """
 
 from __future__ import annotations
@@ -19,21 +24,23 @@ import time
 import typing
 from collections.abc import Callable, Coroutine, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from typing import TYPE_CHECKING, Any
 
 import can
 
-from omnid.daemon.clock import set_realtime_priority, ticks_per_period
+from omnid.daemon.clock import set_realtime_priority
 from omnid.daemon.events import DaemonEvent, EventSink
 from omnid.daemon.faults import FaultKnobs
 from omnid.daemon.params import BusParams, DaemonParams
-from omnid.daemon.service import Service, ServiceContext
+from omnid.daemon.profile import DriveSlot, RobotSetup, own_ids
+from omnid.daemon.service import RobotHandle, Service, ServiceContext
 from omnid.daemon.stats import Counters, JitterStats, LateTicks
 from omnid.daemon.transport import BusSpec, BusTransport
-from omnid.nodes import DriveView, FirmwareParams, NodeBank
+from omnid.nodes import FirmwareParams
 from omnid.nodes.seam import DriveBank
 from omnid.physics import RobotParams, Robots
-from omnid.protocol import CanFrame, Feedback, FrameKind, Protocol, Sync
+from omnid.protocol import CanFrame, Protocol
 from omnid.schema import ParameterError
 from omnid.sdnotify import SdNotifier
 
@@ -76,28 +83,50 @@ class DaemonSetup:
     bus_factory: Callable[[], can.BusABC] | None = None  #: instead of ``can.Bus(...)``
     profile: str = "dbc"  #: ``protocol.profile``: "dbc" or "cia402"
     cia402: Cia402Params | None = None  #: the ``[cia402]`` section (profile "cia402")
+    #: named robots of a team (the fields above then serve only daemon-wide values); () = one
+    team: Sequence[RobotSetup] = ()
 
     @property
     def spec(self) -> BusSpec:
-        """The bus to open."""
-        return BusSpec(self.bus.interface, self.bus.channel, {**self.bus.kwargs, **self.bus_kwargs})
+        """The bus to open (the first robot's channel)."""
+        return self.spec_for(self.members()[0].channel)
+
+    def spec_for(self, channel: str) -> BusSpec:
+        """The bus of ``channel`` (interface and arguments are daemon-wide)."""
+        return BusSpec(self.bus.interface, channel, {**self.bus.kwargs, **self.bus_kwargs})
+
+    def members(self) -> tuple[RobotSetup, ...]:
+        """The robots to compose: the team, or the single unnamed robot of the fields above."""
+        if self.team:
+            return tuple(self.team)
+        return (
+            RobotSetup(
+                None,
+                self.bus.channel,
+                self.robot,
+                self.firmware,
+                self.protocol,
+                self.protocol_name,
+                self.profile,
+                self.cia402,
+            ),
+        )
 
 
-def _frame_key(frame: CanFrame) -> tuple[int, bool]:
-    return frame.can_id, frame.is_extended
+class _Channel:
+    """The robots on one channel, its transport, and where a received frame ID goes."""
 
-
-def _cia402_bank(setup: DaemonSetup, view: DriveView) -> Cia402Bank:
-    """The CANopen bank of ``setup`` (profile "cia402"), on the shipped EDS."""
-    from omnid.nodes.cia402 import Cia402Bank, Cia402Params
-    from omnid.protocol.files import cia402_eds_text
-
-    params = setup.cia402 or Cia402Params()
-    return Cia402Bank(params, view, setup.firmware, setup.robot.controller, cia402_eds_text())
+    def __init__(self, slots: list[DriveSlot]) -> None:
+        self.slots = tuple(slots)
+        self.transport: BusTransport | None = None
+        #: frame ID -> the one robot that owns it; other IDs (broadcasts) go to every robot
+        self.route: dict[int, tuple[DriveSlot, ...]] = {}
+        if len(slots) > 1:
+            self.route = {i: (s,) for s in slots for i in own_ids(s.setup)}
 
 
 class Daemon:
-    """One robot's three controllers on one bus. ``await run(stop)`` until ``stop`` is set."""
+    """The robots' controllers on their buses. ``await run(stop)`` until ``stop`` is set."""
 
     def __init__(self, setup: DaemonSetup) -> None:
         self.setup = setup
@@ -105,45 +134,43 @@ class Daemon:
         self.counters = Counters()
         self.faults = FaultKnobs(p.fault_seed)
         self.events = EventSink(self.counters)
-        self.robots = Robots(setup.robot)
-        self.rate_hz = float(setup.robot.controller.rate_hz)
+        members = setup.members()
+        self.named = bool(setup.team)
+        self.robots = Robots([m.robot for m in members])
+        self.rate_hz = float(members[0].robot.controller.rate_hz)
         self.wall_tick_s = 1.0 / (self.rate_hz * p.time_scale)
-        self.ticks_per_sync = ticks_per_period(setup.firmware.feedback_period_s, self.rate_hz)
-        jitter_period_s = setup.firmware.feedback_period_s
-        self.canopen: Cia402Bank | None = None
-        self.bank: DriveBank
-        if setup.profile == "cia402":
-            self.bank = self.canopen = _cia402_bank(setup, DriveView(self.robots, 0))
-            self.feedback_keys = self.canopen.feedback_keys  # heartbeats: TPDOs need a SYNC
-            self.sync_key: tuple[int, bool] | None = (self.canopen.sync_cob_id(), False)
-            jitter_period_s = self.canopen.heartbeat_period_s()
-        else:
-            bank = NodeBank(
-                setup.protocol, DriveView(self.robots, 0), setup.firmware, setup.robot.controller
-            )
-            self.bank, proto = bank, setup.protocol
-            self.feedback_keys = (
-                frozenset(_frame_key(proto.encode(Feedback(n, 0, 0.0, 0.0))) for n in bank.nodes)
-                if proto.supports(FrameKind.FEEDBACK)
-                else frozenset()
-            )
-            self.sync_key = (
-                _frame_key(proto.encode(Sync(None))) if proto.supports(FrameKind.SYNC) else None
-            )
-        if p.lockstep and self.sync_key is None:
+        self.slots = [DriveSlot(m, self.robots, i, self.counters) for i, m in enumerate(members)]
+        self._jitters = [
+            JitterStats(s.jitter_period_s / p.time_scale, p.jitter_window) for s in self.slots
+        ]
+        self._due: list[list[CanFrame]] = [[] for _ in self.slots]
+        first = self.slots[0]
+        self.bank: DriveBank = first.bank
+        self.canopen: Cia402Bank | None = first.canopen
+        self.feedback_keys = first.feedback_keys
+        self.sync_key = first.sync_key
+        self.jitter = self._jitters[0]
+        if p.lockstep and any(s.sync_key is None for s in self.slots):
             raise ParameterError("daemon.lockstep", True, "false: the protocol maps no Sync frame")
-        self.jitter = JitterStats(jitter_period_s / p.time_scale, p.jitter_window)
-        # realtime: a virtual bus is read once per tick (see BusTransport.poll), not by a thread
-        self.transport = BusTransport(
-            setup.spec,
-            p,
-            self.counters,
-            self.faults,
-            self._on_frame,
-            self._on_bus_state,
-            setup.bus_factory,
-            poll_rx=not p.lockstep,
-        )
+        self.channels = self._group_channels()
+        if setup.bus_factory is not None and len(self.channels) > 1:
+            raise ValueError("DaemonSetup.bus_factory serves one channel; the team has several")
+        self.transports: list[BusTransport] = []
+        for channel in self.channels:
+            # realtime: a virtual bus is read once per tick (BusTransport.poll), not by a thread
+            channel.transport = BusTransport(
+                setup.spec_for(channel.slots[0].channel),
+                p,
+                self.counters,
+                self.faults,
+                partial(self._on_frame, channel),
+                partial(self._on_bus_state, channel),
+                setup.bus_factory,
+                poll_rx=not p.lockstep,
+            )
+            self.transports.append(channel.transport)
+        self._slot_transport = [self._transport_of(s) for s in self.slots]
+        self.transport = self.transports[0]
         self.notifier: Notifier = setup.notifier or SdNotifier(None)
         self._watchdog = self.notifier.watchdog_interval_s is not None
         self.services = list(setup.services)
@@ -153,10 +180,23 @@ class Daemon:
         self._wall_start_s = 0.0
         self._deadline_s = 0.0
         self._tick_handle: asyncio.TimerHandle | None = None
-        #: realtime: the frames of the state at the next deadline, sent first thing at it
-        self._due_frames: list[CanFrame] = []
         self._tick_failed: asyncio.Future[None] | None = None
         self._after_tick_waiter: asyncio.Future[None] | None = None
+
+    def _group_channels(self) -> list[_Channel]:
+        by_name: dict[str, list[DriveSlot]] = {}
+        for slot in self.slots:
+            by_name.setdefault(slot.channel, []).append(slot)
+        return [_Channel(group) for group in by_name.values()]
+
+    def _transport_of(self, slot: DriveSlot) -> BusTransport:
+        channel = next(c for c in self.channels if slot in c.slots)
+        assert channel.transport is not None
+        return channel.transport
+
+    def handles(self) -> tuple[RobotHandle, ...]:
+        """What services see of each robot (name, batch row, bank, its events, channel)."""
+        return tuple(RobotHandle(s.name, s.index, s.bank, s.events, s.channel) for s in self.slots)
 
     # -- lifecycle ---------------------------------------------------------------------------
 
@@ -172,8 +212,9 @@ class Daemon:
         self._wall_start_s = loop.time()
         self._late.restart(self._wall_start_s)
         async with contextlib.AsyncExitStack() as stack:
-            await self.transport.attach()
-            stack.push_async_callback(self._bounded, "bus", self.transport.aclose)
+            for transport in self.transports:
+                await transport.attach()
+                stack.push_async_callback(self._bounded, "bus", transport.aclose)
             ctx = ServiceContext(
                 loop,
                 self.setup.config,
@@ -183,6 +224,7 @@ class Daemon:
                 self.faults,
                 self.snapshot,
                 self.params.lockstep,
+                self.handles(),
             )
             for svc in self.services:
                 await asyncio.wait_for(svc.start(ctx), _SERVICE_START_TIMEOUT_S)
@@ -203,7 +245,7 @@ class Daemon:
     def _warm_up(self) -> None:
         """Compile the physics kernel on a scratch robot so the first real tick is on time."""
         t0 = time.perf_counter()
-        Robots(self.setup.robot).tick()
+        Robots([m.robot for m in self.setup.members()]).tick()
         # Everything loaded so far (numpy, numba, cantools) is long-lived: keep it out of the
         # cyclic GC, whose full collections would otherwise stall a tick for tens of ms.
         gc.collect()
@@ -226,10 +268,17 @@ class Daemon:
 
     def _boot(self) -> None:
         t_s = self.robots.t_s
-        for frame in self.bank.boot(t_s):
-            self.transport.send(frame)
+        for slot, transport in zip(self.slots, self._slot_transport, strict=True):
+            for frame in slot.bank.boot(t_s):
+                transport.send(frame)
         log.info("%s", self.start_line())
-        self.events.emit(DaemonEvent(t_s, "started", {"bus": self.transport.spec.describe()}))
+        detail: dict[str, object] = {"bus": self.transport.spec.describe()}
+        if self.named:
+            detail["robots"] = {
+                s.name: t.spec.describe()
+                for s, t in zip(self.slots, self._slot_transport, strict=True)
+            }
+        self.events.emit(DaemonEvent(t_s, "started", detail))
         if self.params.lockstep:
             self._mark_ready()
 
@@ -241,6 +290,15 @@ class Daemon:
             if p.lockstep
             else f"realtime x{p.time_scale:g}"
         )
+        if self.named:
+            robots = "; ".join(
+                f"{s.name} on {t.spec.describe()}: {s.nodes_text()}, {s.setup.protocol_name}"
+                for s, t in zip(self.slots, self._slot_transport, strict=True)
+            )
+            return (
+                f"omnid run: team of {len(self.slots)} robot(s): {robots}; controller "
+                f"{self.rate_hz:g} Hz, {mode}"
+            )
         if self.canopen is not None:
             ids = ",".join(str(n.node_id) for n in self.canopen.nodes.values())
             return (
@@ -304,9 +362,13 @@ class Daemon:
             period = self.wall_tick_s
             deadline = self._deadline_s
             behind = int((now - deadline) / period)
-            due, self._due_frames = self._due_frames, []
-            self._send(due)  # right at the wake-up: the tick's work adds no send jitter
-            self.transport.poll()  # frames received since the last tick, before it uses them
+            due = self._due
+            for i, frames in enumerate(due):  # right at the wake-up: no send jitter from work
+                if frames:
+                    due[i] = []
+                    self._send(i, frames)
+            for transport in self.transports:
+                transport.poll()  # frames received since the last tick, before it uses them
             if behind > 0:
                 catchup = self.params.max_catchup_ticks
                 self._overrun(behind, now, now - deadline, catchup)
@@ -315,8 +377,10 @@ class Daemon:
             else:
                 self.robots.tick()
             # frames for simulation time t_s go out when the wall clock reaches it: next tick
-            self._due_frames = self.bank.on_tick(self.robots.t_s)
-            self._after_tick([])
+            t_s = self.robots.t_s
+            for i, slot in enumerate(self.slots):
+                due[i] = slot.bank.on_tick(t_s)
+            self._after_tick()
             self.counters.inc("ticks")
             if self._watchdog and self._ready:
                 self.notifier.watchdog_if_due(now)
@@ -375,43 +439,41 @@ class Daemon:
         return sorted(self.bank.states())
 
     def _ticks_per_sync(self) -> int:
-        """Lockstep ticks per Sync: one feedback period, or CANopen's cycle period 0x1006."""
-        if self.canopen is not None:
-            return self.canopen.ticks_per_sync(self.rate_hz)
-        return self.ticks_per_sync
+        """Lockstep ticks per Sync of the first robot (see :meth:`DriveSlot.ticks_per_sync`)."""
+        return self.slots[0].ticks_per_sync()
 
-    def _is_sync(self, frame: CanFrame) -> bool:
-        if self.canopen is not None:
-            return self.canopen.is_sync(frame)
-        return _frame_key(frame) == self.sync_key and isinstance(
-            self.setup.protocol.decode(frame), Sync
-        )
-
-    def _advance_lockstep(self) -> None:
-        for _ in range(self._ticks_per_sync()):
+    def _advance_lockstep(self, ticks: int) -> None:
+        for _ in range(ticks):
             self.robots.tick()
-            self._after_tick(self.bank.on_tick(self.robots.t_s))
+            t_s = self.robots.t_s
+            for i, slot in enumerate(self.slots):
+                self._send(i, slot.bank.on_tick(t_s))
+            self._after_tick()
             self.counters.inc("ticks")
 
-    def _send(self, frames: list[CanFrame]) -> None:
-        """Send a tick's frames; realtime: mark feedback jitter and READY at the first feedback."""
+    def _send(self, index: int, frames: list[CanFrame]) -> None:
+        """Send robot ``index``'s frames; realtime: its feedback marks jitter (and READY)."""
         if not frames:
             return
         first = frames[0]
-        if not self.params.lockstep and (first.can_id, first.is_extended) in self.feedback_keys:
+        if (
+            not self.params.lockstep
+            and (first.can_id, first.is_extended) in self.slots[index].feedback_keys
+        ):
             assert self._loop is not None
-            self.jitter.mark(self._loop.time())
+            self._jitters[index].mark(self._loop.time())
             if not self._ready:
                 self._mark_ready()
-        self.transport.send_many(frames)
+        self._slot_transport[index].send_many(frames)
 
-    def _after_tick(self, frames: list[CanFrame]) -> None:
-        """Send ``frames``, hand out the firmware's events, run the services' after_tick."""
-        self._send(frames)
-        if self.bank.has_events():
-            for event in self.bank.drain_events():
-                log.debug("node event %s", event)
-                self.events.emit(event)
+    def _after_tick(self) -> None:
+        """Hand out the firmware's events, run the services' after_tick."""
+        for slot in self.slots:
+            if slot.bank.has_events():
+                for event in slot.bank.drain_events():
+                    log.debug("node event %s%s", f"{slot.name}: " if slot.name else "", event)
+                    slot.events.emit(event)
+                    self.events.emit(event)
         if not self.services:
             return
         t_s = self.robots.t_s
@@ -424,29 +486,54 @@ class Daemon:
 
     # -- bus ---------------------------------------------------------------------------------
 
-    def _on_frame(self, frame: CanFrame) -> None:
-        for out in self.bank.handle(frame, self.robots.t_s):
-            self.transport.send(out)
-        if self.params.lockstep and self._is_sync(frame):
-            self.counters.inc("syncs")
-            self._advance_lockstep()
+    def _on_frame(self, channel: _Channel, frame: CanFrame) -> None:
+        t_s = self.robots.t_s
+        transport = channel.transport
+        assert transport is not None
+        for slot in channel.route.get(frame.can_id, channel.slots):
+            for out in slot.bank.handle(frame, t_s):
+                transport.send(out)
+        if self.params.lockstep:
+            for slot in channel.slots:
+                if slot.is_sync(frame):
+                    self.counters.inc("syncs")
+                    self._advance_lockstep(slot.ticks_per_sync())
+                    break
 
-    def _on_bus_state(self, kind: str, reason: str) -> None:
-        self.jitter.restart()
-        self.events.emit(DaemonEvent(self.robots.t_s, kind, {"reason": reason}))
+    def _on_bus_state(self, channel: _Channel, kind: str, reason: str) -> None:
+        for slot in channel.slots:
+            self._jitters[slot.index].restart()
+        detail: dict[str, object] = {"reason": reason}
+        if self.named:
+            assert channel.transport is not None
+            detail["channel"] = channel.transport.spec.channel
+            detail["robots"] = [s.name for s in channel.slots]
+        self.events.emit(DaemonEvent(self.robots.t_s, kind, detail))
 
     # -- reporting ---------------------------------------------------------------------------
 
     def snapshot(self) -> dict[str, float]:
         """Daemon, transport and node counters plus time and jitter figures."""
         out: dict[str, float] = dict(self.counters.snapshot())
-        out["rx_overflow"] = self.transport.rx_overflow
-        out.update({f"node.{k}": v for k, v in sorted(self.bank.counters.items())})
+        out["rx_overflow"] = sum(t.rx_overflow for t in self.transports)
+        nodes: dict[str, float] = {}
+        for slot in self.slots:
+            for k, v in slot.bank.counters.items():
+                nodes[k] = nodes.get(k, 0) + v
+                if self.named:
+                    out[f"{slot.name}.node.{k}"] = v
+        out.update({f"node.{k}": v for k, v in sorted(nodes.items())})
         out["sim_time_s"] = round(float(self.robots.t_s), 6)
         if self._loop is not None:
             out["wall_time_s"] = round(self._loop.time() - self._wall_start_s, 3)
         if not self.params.lockstep:
-            out.update({f"jitter_{k}": v for k, v in self.jitter.summary_us().items()})
+            summaries = [j.summary_us() for j in self._jitters]
+            # a team: each figure is the worst robot's (each robot's own under its name)
+            for k in summaries[0]:
+                out[f"jitter_{k}"] = max(s[k] for s in summaries)
+            if self.named:
+                for slot, summary in zip(self.slots, summaries, strict=True):
+                    out.update({f"{slot.name}.jitter_{k}": v for k, v in summary.items()})
         return out
 
     async def _status_loop(self, stop: asyncio.Event) -> None:
@@ -490,5 +577,5 @@ class Daemon:
             f"rx {rate('rx_frames'):.0f}/s, "
             f"tx {rate('tx_frames'):.0f}/s, jitter p99 {now.get('jitter_p99_us', 0):.0f} us, "
             f"overruns {now.get('overruns', 0):g}, drops {drops:g}, "
-            f"bus {'up' if self.transport.attached else 'down'}"
+            f"bus {'up' if all(t.attached for t in self.transports) else 'down'}"
         )

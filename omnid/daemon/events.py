@@ -35,9 +35,10 @@ class EventSink:
     logged and counted (``event_handler_errors``), never propagated.
     """
 
-    def __init__(self, counters: Counters) -> None:
+    def __init__(self, counters: Counters, count: str | None = "events") -> None:
         self._handlers: list[EventHandler] = []
         self._counters = counters
+        self._count = count  #: counter of emitted events (None: another sink counts them)
 
     def subscribe(self, handler: EventHandler) -> Callable[[], None]:
         """Call ``handler(event)`` for every event; returns a function that unsubscribes."""
@@ -46,7 +47,8 @@ class EventSink:
 
     def emit(self, event: Event) -> None:
         """Deliver ``event`` to every handler."""
-        self._counters.inc("events")
+        if self._count is not None:
+            self._counters.inc(self._count)
         for handler in tuple(self._handlers):
             try:
                 handler(event)

@@ -32,9 +32,23 @@ class ServiceStartError(OperationError, RuntimeError):
     """A service cannot start (e.g. its port is taken): ``omnid run`` prints it and exits 1."""
 
 
+@dataclass(frozen=True)
+class RobotHandle:
+    """One robot of the daemon as services see it: batch row ``index`` of ``robots``."""
+
+    name: str | None  #: its team name; None for the single unnamed robot
+    index: int
+    bank: DriveBank
+    events: EventSink  #: this robot's node events only (the daemon's sink has every event)
+    channel: str
+
+
 @dataclass
 class ServiceContext:
-    """What a service may use. ``robots`` and ``bank`` are live: read them in ``after_tick``."""
+    """What a service may use. ``robots`` and ``bank`` are live: read them in ``after_tick``.
+
+    ``bank`` is the first robot's; ``team`` holds every robot (one for a single robot).
+    """
 
     loop: asyncio.AbstractEventLoop
     config: Config | None  #: the loaded config, None when the setup was built directly
@@ -44,6 +58,15 @@ class ServiceContext:
     faults: FaultKnobs
     counters: Callable[[], dict[str, float]]  #: snapshot of the daemon's counters
     lockstep: bool
+    team: tuple[RobotHandle, ...] = ()  #: every robot, in batch order
+
+    def robot(self, index: int) -> RobotHandle:
+        """Robot ``index`` (a context built without ``team`` has robot 0: ``bank``, ``events``)."""
+        if self.team:
+            return self.team[index]
+        if index != 0:
+            raise IndexError(f"robot {index}: this daemon has one robot")
+        return RobotHandle(None, 0, self.bank, self.events, "")
 
 
 @runtime_checkable

@@ -25,12 +25,23 @@ def add_zenoh_args(parser: argparse.ArgumentParser, *, daemon: bool = False) -> 
         "default: peer mode, multicast scouting off, "
         + ("listen on tcp/127.0.0.1:7448" if daemon else "connect to tcp/127.0.0.1:7448"),
     )
-    group.add_argument(
-        "--robot",
-        metavar="NAME",
-        default=None,
-        help="robot name, key prefix omnid/NAME/ (default: telemetry.robot_name)",
-    )
+    if daemon:
+        group.add_argument(
+            "--robot",
+            metavar="NAME[=CHANNEL[@ID_OFFSET]]",
+            action="append",
+            default=None,
+            help="NAME alone: the robot's name, key prefix omnid/NAME/ (default: "
+            "telemetry.robot_name); NAME=CHANNEL[@ID_OFFSET], repeatable: a robot of a team "
+            "on that channel, keys omnid/NAME/ (docs/team.md)",
+        )
+    else:
+        group.add_argument(
+            "--robot",
+            metavar="NAME",
+            default=None,
+            help="robot name, key prefix omnid/NAME/ (default: telemetry.robot_name)",
+        )
     group.add_argument(
         "--zenoh-config",
         metavar="FILE",
@@ -55,7 +66,13 @@ def robot_name(args: argparse.Namespace, params: TelemetryParams) -> str:
     """The robot name from ``--robot`` or the config; a bad name is a ConfigError (exit 2)."""
     from omnid.config import ConfigError
 
-    name: str = args.robot or params.robot_name
+    given = args.robot
+    if isinstance(given, list):  # omnid run: NAME items; NAME=CHANNEL items are team robots
+        names = [item for item in given if "=" not in item]
+        if len(names) > 1:
+            raise ConfigError(f"--robot {names[1]}: one robot name at most", key="--robot")
+        given = names[0] if names else None
+    name: str = given or params.robot_name
     try:
         check_robot_name("--robot", name)
     except ParameterError as exc:

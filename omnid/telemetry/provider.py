@@ -13,11 +13,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from omnid.config import Config, ConfigError
+from omnid.config.team import robot_configs
 from omnid.daemon.service import ServiceProvider
 from omnid.telemetry.client import add_zenoh_args, robot_name, session_spec
 from omnid.telemetry.params import TelemetryParams
-from omnid.telemetry.scenario import ScenarioError, load_scenario
+from omnid.telemetry.scenario import Scenario, ScenarioError, load_scenario
 from omnid.telemetry.service import TelemetryService, check_state_rate
+from omnid.telemetry.session import SessionSpec
+from omnid.telemetry.team import TeamTelemetry
 
 if TYPE_CHECKING:
     from omnid.physics import RobotParams
@@ -52,7 +55,7 @@ class TelemetryProvider:
 
     def create(
         self, args: argparse.Namespace, config: Config, robot_params: RobotParams
-    ) -> TelemetryService | None:
+    ) -> TelemetryService | TeamTelemetry | None:
         """The service, or None when telemetry is off and there is no scenario."""
         params: TelemetryParams = config.build(TelemetryParams)
         changes: dict[str, Any] = {"robot_name": robot_name(args, params)}
@@ -70,7 +73,34 @@ class TelemetryProvider:
         if not enabled and scenario is None:
             return None
         spec = session_spec(args, params, daemon=True) if enabled else None
+        if config.team:
+            return _team_service(config, params, spec, scenario)
+        if scenario is not None:
+            scenario.check_robots([params.robot_name])
         return TelemetryService(params, spec, robot_params, scenario)
+
+
+def _team_service(
+    config: Config, params: TelemetryParams, spec: SessionSpec | None, scenario: Scenario | None
+) -> TeamTelemetry:
+    """A service per team robot (keys ``omnid/<name>/``), the scenario split by robot."""
+    robots = robot_configs(config)
+    if scenario is not None:
+        try:
+            scenario.check_robots([name for name, _ in robots])
+        except ScenarioError as exc:
+            raise ConfigError(str(exc), origin=scenario.source) from exc
+    members = [
+        TelemetryService(
+            dataclasses.replace(params, robot_name=name),
+            spec,
+            robot.robot_params(),
+            None if scenario is None else scenario.for_robot(name),
+            index=i,
+        )
+        for i, (name, robot) in enumerate(robots)
+    ]
+    return TeamTelemetry(members, spec)
 
 
 PROVIDER: ServiceProvider = TelemetryProvider()  # mypy checks it against the seam

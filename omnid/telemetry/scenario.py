@@ -5,6 +5,7 @@
     t_s = 1.0                       # simulation time, s
     control = "friction"            # friction | load | pose | fault
     mu_max = 0.4                    # the request's keys, as for `omnid control`
+    robot = "b"                     # optional: only this robot of a team (default: every one)
 
 The whole file is checked before the daemon starts; errors name the file, the event and the
 key. Events apply at the first controller tick whose time reaches ``t_s`` (in lockstep that
@@ -15,7 +16,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -39,6 +40,7 @@ class ScenarioEvent:
     t_s: float
     request: ControlRequest
     number: int  # 1-based position in the file, for messages
+    robot: str | None = None  #: the team robot it addresses; None: every robot
 
 
 @dataclass(frozen=True)
@@ -48,6 +50,20 @@ class Scenario:
     name: str
     events: tuple[ScenarioEvent, ...]
     source: str = "<text>"
+
+    def check_robots(self, names: Sequence[str]) -> None:
+        """Raise :class:`ScenarioError` when an event names a robot not in ``names``."""
+        for event in self.events:
+            if event.robot is not None and event.robot not in names:
+                raise ScenarioError(
+                    f"{self.source}: event {event.number}: robot = {event.robot!r}: one of "
+                    f"{', '.join(names)}"
+                )
+
+    def for_robot(self, name: str) -> Scenario:
+        """The events robot ``name`` applies: its own and those naming no robot."""
+        mine = tuple(e for e in self.events if e.robot in (None, name))
+        return Scenario(self.name, mine, self.source)
 
 
 def parse_scenario(text: str, source: str = "<text>", friction_cls: type | None = None) -> Scenario:
@@ -93,12 +109,15 @@ def _parse_event(entry: Any, number: int, source: str, friction_cls: type | None
     control = entry.get("control")
     if not isinstance(control, str):
         raise ScenarioError(f"{where} (t_s = {t_s:g}): control = {control!r}: a request name")
-    payload = {k: v for k, v in entry.items() if k not in ("t_s", "control")}
+    robot = entry.get("robot")
+    if robot is not None and not isinstance(robot, str):
+        raise ScenarioError(f"{where} (t_s = {t_s:g}): robot = {robot!r}: a robot name")
+    payload = {k: v for k, v in entry.items() if k not in ("t_s", "control", "robot")}
     try:
         request = parse_request(control, payload, friction_cls)
     except ControlError as exc:
         raise ScenarioError(f"{where} (t_s = {t_s:g}): {exc}") from exc
-    return ScenarioEvent(float(t_s), request, number)
+    return ScenarioEvent(float(t_s), request, number, robot)
 
 
 class ScenarioCursor:

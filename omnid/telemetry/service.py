@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 import zenoh
 
 from omnid import __version__
+from omnid.daemon.events import DaemonEvent
 from omnid.daemon.service import ServiceContext, ServiceStartError
 from omnid.schema import ParameterError
 from omnid.telemetry.control import ControlTarget
@@ -35,6 +36,7 @@ from omnid.telemetry.scenario import Scenario, ScenarioCursor
 from omnid.telemetry.session import SessionSpec, TelemetryConfigError, open_session
 
 if TYPE_CHECKING:
+    from omnid.nodes.seam import DriveBank
     from omnid.physics import RobotParams
 
 log = logging.getLogger(__name__)
@@ -99,7 +101,10 @@ class TelemetryService:
         self._event_pub: QueuedPublisher | None = None
         self._unsubscribe: Callable[[], None] | None = None
         self._ctx: ServiceContext | None = None
+        self._bank: DriveBank | None = None
         self.target: ControlTarget | None = None
+        #: a team's one session (set by ``TeamTelemetry``); not closed here
+        self.shared_session: zenoh.Session | None = None
 
     # lifecycle ------------------------------------------------------------------------------
     @property
@@ -113,7 +118,11 @@ class TelemetryService:
         """Open the session; declare publishers, the liveliness token and the queryable."""
         self._ctx = ctx
         check_state_rate(self.params, float(self.robot_params.controller.rate_hz))
-        self.target = ControlTarget(ctx.robots, self.index, ctx.bank, ctx.faults, self.robot_params)
+        robot = ctx.robot(self.index)
+        self._bank = robot.bank
+        self.target = ControlTarget(
+            ctx.robots, self.index, robot.bank, ctx.faults, self.robot_params
+        )
         if self.spec is not None:
             try:
                 self._open_zenoh(self.spec)
@@ -123,13 +132,20 @@ class TelemetryService:
                     "port; give this daemon its own endpoint (--zenoh-listen tcp/127.0.0.1:7449 or "
                     "telemetry.listen in its config), or run it with --no-telemetry"
                 ) from exc
-        self._unsubscribe = ctx.events.subscribe(self._on_daemon_event)
+        if robot.events is ctx.events:
+            self._unsubscribe = ctx.events.subscribe(self._on_daemon_event)
+        else:  # a team: this robot's node events, and the daemon's own from the daemon's sink
+            own = robot.events.subscribe(self._on_daemon_event)
+            daemon = ctx.events.subscribe(self._on_team_event)
+            self._unsubscribe = lambda: (own(), daemon())[0]
         self._next_state_s = float(ctx.robots.t_s)
         if self.scenario is not None:
             log.info("scenario %s: %d events", self.scenario.name, len(self.scenario.events))
 
     def _open_zenoh(self, spec: SessionSpec) -> None:
-        self._session = session = open_session(spec)
+        session = self.shared_session
+        if session is None:
+            self._session = session = open_session(spec)
         binary = self.binary
         state = session.declare_publisher(
             f"{self.prefix}/state",
@@ -194,7 +210,8 @@ class TelemetryService:
     def snapshot(self) -> StateSnapshot:
         """The current state of the robot (physics arrays plus node states and flags)."""
         ctx = self.ctx
-        by_node, flags = ctx.bank.states(), ctx.bank.errors()
+        bank = self._bank or ctx.bank
+        by_node, flags = bank.states(), bank.errors()
         states = [by_node[n].name.lower() for n in (1, 2, 3)]
         errors = [flags[n] for n in (1, 2, 3)]
         return take_snapshot(ctx.robots, self.index, states, errors)
@@ -220,6 +237,10 @@ class TelemetryService:
 
     def _on_daemon_event(self, event: object) -> None:
         self.publish_event(event_record(event, self._sim_time()))
+
+    def _on_team_event(self, event: object) -> None:
+        if isinstance(event, DaemonEvent):  # node events arrive through the robot's own sink
+            self._on_daemon_event(event)
 
     def _sim_time(self) -> float:
         return float(self._ctx.robots.t_s) if self._ctx is not None else 0.0
