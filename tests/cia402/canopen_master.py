@@ -32,6 +32,8 @@ SYNC_PERIOD_S = float(os.environ.get("OMNID_CIA402_SYNC_PERIOD_S", "0.001"))
 CYCLE_US = int(os.environ.get("OMNID_CIA402_CYCLE_US", "1000"))
 #: SDO answer timeout, s (the canopen library's default is 0.3 s)
 SDO_TIMEOUT_S = float(os.environ.get("OMNID_CIA402_SDO_TIMEOUT_S", "1.0"))
+#: how long BaseNode402 waits for each state change (the library's default is 0.8 s)
+STATE_TIMEOUT_S = float(os.environ.get("OMNID_CIA402_STATE_TIMEOUT_S", "5.0"))
 RADPS_TO_RPM = 60.0 / (2.0 * math.pi)
 #: wall time without a TPDO after which the bus counts as quiet (lockstep: nothing moves)
 QUIET_S = float(os.environ.get("OMNID_CIA402_QUIET_S", "0.3"))
@@ -79,9 +81,9 @@ class Master:
         for node_id in node_ids:
             node = BaseNode402(node_id, str(EDS))
             # a loaded CI machine: more time for each state change than the library's default
-            node.TIMEOUT_SWITCH_STATE_SINGLE = node.TIMEOUT_SWITCH_STATE_FINAL = 5.0
-            node.TIMEOUT_CHECK_TPDO = 2.0
-            node.TIMEOUT_SWITCH_OP_MODE = 5.0
+            node.TIMEOUT_SWITCH_STATE_SINGLE = node.TIMEOUT_SWITCH_STATE_FINAL = STATE_TIMEOUT_S
+            node.TIMEOUT_CHECK_TPDO = STATE_TIMEOUT_S / 2.5
+            node.TIMEOUT_SWITCH_OP_MODE = STATE_TIMEOUT_S
             node.sdo.RESPONSE_TIMEOUT = SDO_TIMEOUT_S
             self.network.add_node(node)
             self.nodes.append(node)

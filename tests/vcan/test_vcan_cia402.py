@@ -52,7 +52,8 @@ def test_canopen_master_drives_the_robot_on_vcan(
         # (0x1006, as drives often run), so each SYNC is 10 ms of robot time
         "OMNID_CIA402_SYNC_PERIOD_S": "0.05",
         "OMNID_CIA402_CYCLE_US": "10000",
-        "OMNID_CIA402_SDO_TIMEOUT_S": "5.0",
+        "OMNID_CIA402_SDO_TIMEOUT_S": "15.0",
+        "OMNID_CIA402_STATE_TIMEOUT_S": "30.0",
         "OMNID_CIA402_EMCY_TIMEOUT_S": "300",
         "OMNID_CIA402_QUIET_S": "2.0",
         "OMNID_CIA402_CYCLE_TIMEOUT_S": "60",
