@@ -42,6 +42,7 @@ def add_parser(subparsers: Any) -> None:
         [
             "omnid monitor",
             "omnid monitor --robot robot2",
+            "omnid monitor --all      # every robot alive (a team: omnid/a, omnid/b, ...)",
             "omnid monitor --plotjuggler",
             "omnid monitor --plotjuggler 192.168.1.20:9870",
             "omnid monitor --once   # print one screen and exit",
@@ -57,6 +58,11 @@ def add_parser(subparsers: Any) -> None:
     )
     parser.add_argument(
         "--once", action="store_true", help="wait for one record, print one screen and exit"
+    )
+    parser.add_argument(
+        "--all",
+        action="store_true",
+        help="every robot whose liveliness token is seen (omnid/*/alive), one view each",
     )
     parser.add_argument(
         "--duration",
@@ -136,12 +142,23 @@ class _Feed:
         return records
 
 
+def alive_robots(session: zenoh.Session, timeout_s: float) -> list[str]:
+    """Names of the robots whose ``omnid/<name>/alive`` token is seen, sorted."""
+    replies = session.liveliness().get("omnid/*/alive", timeout=timeout_s)
+    keys = [str(r.ok.key_expr) for r in replies if r.ok is not None]
+    return sorted({k.split("/")[1] for k in keys if k.count("/") == 2})
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the view until Ctrl+C, --duration, or (with --once) one screen."""
     params = params_from_args(args)
-    robot = robot_name(args, params)
     target = None if args.plotjuggler is None else parse_host_port(args.plotjuggler)
     with open_session(session_spec(args, params, daemon=False)) as session:
+        if args.all:
+            if target is not None:
+                raise UsageError("--all shows terminal views; --plotjuggler takes one --robot")
+            return _all(session, args)
+        robot = robot_name(args, params)
         feed = _Feed(session, robot)
         try:
             if args.once:
@@ -149,6 +166,43 @@ def run(args: argparse.Namespace) -> int:
             return _loop(feed, robot, target, args.duration)
         except KeyboardInterrupt:
             return 0
+
+
+def _all(session: zenoh.Session, args: argparse.Namespace) -> int:
+    """``--all``: a view per robot alive, stacked; with ``--once`` one screen of each."""
+    robots = alive_robots(session, args.timeout)
+    if not robots:
+        raise OperationError(f"no omnid robot alive (omnid/*/alive) within {args.timeout:g} s")
+    feeds = {robot: _Feed(session, robot) for robot in robots}
+    deadline = time.monotonic() + (args.timeout if args.once else 0.0)
+    start = time.monotonic()
+    try:
+        while True:
+            for feed in feeds.values():
+                feed.drain()
+            waiting = any(f.record is None for f in feeds.values())
+            if args.once and waiting and time.monotonic() < deadline:
+                time.sleep(0.02)
+                continue
+            screens = [
+                render(robot, f.record, f.events, f.alive, None if args.once else _age(f), f.trail)
+                for robot, f in feeds.items()
+            ]
+            print(("" if args.once else _CLEAR) + "\n\n".join(screens), flush=True)
+            if args.once:
+                missing = [robot for robot, f in feeds.items() if f.record is None]
+                if missing:
+                    raise OperationError(f"no state record of {', '.join(missing)}")
+                return 0
+            if args.duration is not None and time.monotonic() - start >= args.duration:
+                return 0
+            time.sleep(0.1)
+    except KeyboardInterrupt:
+        return 0
+
+
+def _age(feed: _Feed) -> float | None:
+    return time.monotonic() - feed.received_at if feed.record else None
 
 
 def _once(feed: _Feed, robot: str, timeout_s: float) -> int:

@@ -74,13 +74,13 @@ class TelemetryProvider:
             return None
         spec = session_spec(args, params, daemon=True) if enabled else None
         if config.team:
-            return _team_service(config, params, spec, scenario)
+            return team_service(config, params, spec, scenario)
         if scenario is not None:
             scenario.check_robots([params.robot_name])
         return TelemetryService(params, spec, robot_params, scenario)
 
 
-def _team_service(
+def team_service(
     config: Config, params: TelemetryParams, spec: SessionSpec | None, scenario: Scenario | None
 ) -> TeamTelemetry:
     """A service per team robot (keys ``omnid/<name>/``), the scenario split by robot."""

@@ -66,9 +66,12 @@ class ChildProcessEmulator(Emulator):
         options.check()
         # the daemon's own bus: the vcan channel, or a fresh virtual channel served by socketcand
         channel = options.channel or unique_channel()
+        first = options.team[0].partition("=") if options.team else None
+        if first is not None:  # a team: the first robot's channel carries the Syncs
+            channel = first[2].partition("@")[0]
         super().__init__(options, channel, options.load(channel))
         self.interface = interface
-        self.robot = options.robot
+        self.robot = first[0] if first is not None else options.robot
         self.settle_s = 0.005 if interface == "socketcand" else 0.002
         self._t_s = 0.0
         self._proc: subprocess.Popen[bytes] | None = None
@@ -107,6 +110,8 @@ class ChildProcessEmulator(Emulator):
         ]
         for key, value in opts.bus_args.items():
             argv += ["--bus-arg", f"{key}={value}"]
+        for item in opts.team:  # NAME=CHANNEL[@ID_OFFSET] (checked by EmulatorOptions.check)
+            argv += ["--robot", item]
         if self.interface == "socketcand":
             argv += ["--socketcand", f"127.0.0.1:{self.socketcand_port}"]
         return argv
@@ -173,23 +178,25 @@ class ChildProcessEmulator(Emulator):
 
     # -- zenoh ---------------------------------------------------------------------------------
 
-    def _replies(self, key: str, payload: bytes | None = None) -> list[Any]:
+    def _replies(
+        self, key: str, payload: bytes | None = None, robot: str | None = None
+    ) -> list[Any]:
         self._check_open()
         if self._session is None:
             raise EmulatorError("no zenoh session to the child")
         kwargs: dict[str, Any] = {"timeout": self.options.wait_timeout_s}
         if payload is not None:
             kwargs["payload"] = payload
-        return list(self._session.get(f"omnid/{self.robot}/{key}", **kwargs))
+        return list(self._session.get(f"omnid/{robot or self.robot}/{key}", **kwargs))
 
-    def _get(self, key: str) -> Any:
+    def _get(self, key: str, robot: str | None = None) -> Any:
         from omnid.telemetry.client import decode_value
 
-        for reply in self._replies(key):
+        for reply in self._replies(key, robot=robot):
             if reply.ok is not None:
                 return decode_value(reply.ok)
         self._check_child()
-        raise EmulatorError(f"no answer to omnid/{self.robot}/{key} from the child")
+        raise EmulatorError(f"no answer to omnid/{robot or self.robot}/{key} from the child")
 
     def _check_child(self) -> None:
         if self._proc is not None and self._proc.poll() is not None:
@@ -232,18 +239,18 @@ class ChildProcessEmulator(Emulator):
             self._t_s = t_s = float(self._get("info")["t_s"])
         return t_s
 
-    def ground_truth(self) -> GroundTruth:
+    def ground_truth(self, robot: str | None = None) -> GroundTruth:
         """The state record over zenoh (published every tick, so it is of the time now)."""
-        truth = GroundTruth.from_record(self._get("state"))
+        truth = GroundTruth.from_record(self._get("state", robot))
         self._t_s = max(self._t_s, truth.t_s) if self.lockstep else truth.t_s
         return truth
 
-    def control(self, name: str, **payload: Any) -> dict[str, Any]:
-        """A control query, as ``omnid control`` sends it."""
+    def control(self, name: str, robot: str | None = None, **payload: Any) -> dict[str, Any]:
+        """A control query, as ``omnid control --robot`` sends it."""
         from omnid.telemetry.client import decode_value
         from omnid.telemetry.requests import ControlError
 
-        for reply in self._replies(f"control/{name}", json.dumps(payload).encode()):
+        for reply in self._replies(f"control/{name}", json.dumps(payload).encode(), robot):
             if reply.ok is not None:
                 answer: dict[str, Any] = decode_value(reply.ok)
                 answer.pop("ok", None)

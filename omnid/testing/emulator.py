@@ -57,6 +57,9 @@ class EmulatorOptions:
     process: bool = False  #: run ``omnid run`` as a child process
     bus_args: dict[str, Any] = field(default_factory=dict)  #: extra ``can.Bus`` arguments
     robot: str = "robot1"
+    #: a team (docs/team.md): ``NAME`` (in-process: a fresh virtual channel, or its [team]
+    #: table's) or ``NAME=CHANNEL[@ID_OFFSET]`` items; ``robot=`` of the calls below picks one
+    team: tuple[str, ...] = ()
     start_timeout_s: float = 60.0  #: wall time to boot (the physics kernel may compile)
     wait_timeout_s: float = 30.0  #: wall time bound of any single wait for the daemon
 
@@ -67,7 +70,13 @@ class EmulatorOptions:
                 f"profile {self.profile!r}: not available; one of {', '.join(PROFILES)} "
                 "(dbc: omnid.dbc or your DBC; cia402: CANopen CiA 402 drives)"
             )
-        if self.interface != "virtual" and not self.channel:
+        bare = [item for item in self.team if "=" not in item]
+        if bare and (self.interface != "virtual" or self.process):
+            raise EmulatorError(
+                f"team robot {bare[0]!r}: on interface {self.interface!r} or in a child "
+                "process give each robot its channel, NAME=CHANNEL[@ID_OFFSET]"
+            )
+        if self.interface != "virtual" and not self.channel and not self.team:
             raise EmulatorError(
                 f"interface {self.interface!r} needs a channel (--omnid-channel vcan0)"
             )
@@ -266,12 +275,15 @@ class Emulator(abc.ABC):
     # -- ground truth, control, counters, events ---------------------------------------------
 
     @abc.abstractmethod
-    def ground_truth(self) -> GroundTruth:
-        """The state record now: pose, twist, per wheel slip, forces, current, state, errors."""
+    def ground_truth(self, robot: str | None = None) -> GroundTruth:
+        """The state record now: pose, twist, per wheel slip, forces, current, state, errors.
+
+        ``robot``: a team's robot by name (None: the first, or the single robot).
+        """
 
     @abc.abstractmethod
-    def control(self, name: str, **payload: Any) -> dict[str, Any]:
-        """A control request of ``omnid control`` (friction, load, pose, fault).
+    def control(self, name: str, robot: str | None = None, **payload: Any) -> dict[str, Any]:
+        """A control request of ``omnid control`` (friction, load, pose, fault) to ``robot``.
 
         Checked and applied by the same code; returns the change event. A refused request
         raises :class:`omnid.telemetry.requests.ControlError` and changes nothing.
@@ -285,9 +297,11 @@ class Emulator(abc.ABC):
         """``extra_mass_kg=...`` and/or ``normal_forces_n=[n1, n2, n3]``."""
         return self.control("load", **changes)
 
-    def set_pose(self, x_m: float = 0.0, y_m: float = 0.0, heading_rad: float = 0.0) -> Any:
-        """Put the robot at a pose in the field."""
-        return self.control("pose", x_m=x_m, y_m=y_m, heading_rad=heading_rad)
+    def set_pose(
+        self, x_m: float = 0.0, y_m: float = 0.0, heading_rad: float = 0.0, robot: str | None = None
+    ) -> Any:
+        """Put the robot (a team's ``robot``) at a pose in the field (one frame for a team)."""
+        return self.control("pose", robot, x_m=x_m, y_m=y_m, heading_rad=heading_rad)
 
     def fault(self, kind: str, wheel: int | None = None, **params: Any) -> dict[str, Any]:
         """Inject a fault: ``encoder_stuck``, ``encoder_noise`` (``noise_counts``),

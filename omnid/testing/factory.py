@@ -34,6 +34,10 @@ def merge_options(*layers: Mapping[str, Any]) -> EmulatorOptions:
                 values[key] = value
     if values.get("config") is not None:
         values["config"] = Path(values["config"])
+    if values.get("team") is not None:
+        values["team"] = tuple(
+            [values["team"]] if isinstance(values["team"], str) else values["team"]
+        )
     return EmulatorOptions(**values, sets=tuple(sets))
 
 

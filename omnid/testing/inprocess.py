@@ -23,6 +23,8 @@ from omnid.testing.emulator import Emulator, EmulatorError, EmulatorOptions
 from omnid.testing.truth import GroundTruth
 
 if TYPE_CHECKING:
+    from omnid.config import Config
+    from omnid.config.team import TeamEntry
     from omnid.daemon.service import ServiceContext
     from omnid.telemetry.service import TelemetryService
 
@@ -111,21 +113,38 @@ class InProcessEmulator(Emulator):
     def __init__(self, options: EmulatorOptions) -> None:
         options.check()
         channel = options.channel or unique_channel()
-        super().__init__(options, channel, options.load(channel))
+        config = options.load(channel)
+        if options.team:
+            config = config.with_team(_team(config, options.team))
+        super().__init__(options, channel, config)
         from omnid.daemon.runner import setup_from_config
+        from omnid.protocol import FrameKind, Sync
         from omnid.telemetry.params import TelemetryParams
+        from omnid.telemetry.provider import team_service
         from omnid.telemetry.service import TelemetryService
+        from omnid.telemetry.team import TeamTelemetry
 
-        config = self.config
-        self.telemetry: TelemetryService = TelemetryService(
-            config.build(TelemetryParams), None, config.robot_params()
-        )
+        params = config.build(TelemetryParams)
+        self.team: TeamTelemetry | None = None
+        if config.team:
+            self.team = team_service(config, params, None, None)
+            self.telemetry: TelemetryService = self.team.members[0]
+        else:
+            self.telemetry = TelemetryService(params, None, config.robot_params())
         self.probe = Probe()
         if self.interface != "virtual":  # kernel or network buses deliver a moment later
             self.settle_s = 0.002
         self.setup = setup_from_config(
-            config, services=[self.telemetry, self.probe], bus_kwargs=dict(options.bus_args)
+            config,
+            services=[self.team or self.telemetry, self.probe],
+            bus_kwargs=dict(options.bus_args),
         )
+        #: a team's channels by robot name (the emulator's Syncs go on the first robot's)
+        self.channels = {m.name or options.robot: m.channel for m in self.setup.members()}
+        first = self.setup.members()[0]
+        self.channel = first.channel
+        if self.team is not None and first.protocol.supports(FrameKind.SYNC):
+            self.sync_frame = first.protocol.encode(Sync(None))  # the first robot's IDs
         self._loop: asyncio.AbstractEventLoop | None = None
         self._stop: asyncio.Event | None = None
         self._pending: set[concurrent.futures.Future[Any]] = set()
@@ -227,15 +246,30 @@ class InProcessEmulator(Emulator):
             ) from None
         return True
 
-    def ground_truth(self) -> GroundTruth:
+    def _service(self, robot: str | None) -> TelemetryService:
+        """The telemetry service of ``robot`` (None: the first robot)."""
+        if robot is None or (self.team is None and robot == self.options.robot):
+            return self.telemetry
+        if self.team is None:
+            raise EmulatorError(
+                f"robot {robot!r}: this emulator runs one robot, {self.options.robot!r}"
+            )
+        try:
+            return self.team.member(robot)
+        except KeyError as exc:
+            raise EmulatorError(str(exc.args[0])) from None
+
+    def ground_truth(self, robot: str | None = None) -> GroundTruth:
         """Taken on the daemon's loop, right now (not the latest 100 Hz record)."""
         from omnid.telemetry.record import to_record
 
-        return self._call(lambda: GroundTruth.from_record(to_record(self.telemetry.snapshot())))
+        service = self._service(robot)
+        return self._call(lambda: GroundTruth.from_record(to_record(service.snapshot())))
 
-    def control(self, name: str, **payload: Any) -> dict[str, Any]:
+    def control(self, name: str, robot: str | None = None, **payload: Any) -> dict[str, Any]:
         """Through the telemetry service's ``control`` (the path of ``omnid control``)."""
-        return self._call(lambda: self.telemetry.control(name, payload, source="omnid.testing"))
+        service = self._service(robot)
+        return self._call(lambda: service.control(name, payload, source="omnid.testing"))
 
     def counters(self) -> dict[str, float]:
         """The daemon's counters now (after the emulator closed: the final ones)."""
@@ -270,3 +304,21 @@ class InProcessEmulator(Emulator):
             raise EmulatorError(f"emulator on {self.channel} failed: {self._error!r}") from (
                 self._error
             )
+
+
+def _team(config: Config, items: tuple[str, ...]) -> tuple[TeamEntry, ...]:
+    """The team of ``items`` over the config's ``[team]``: a bare NAME takes its table's
+    channel or a fresh virtual one."""
+    from omnid.config.team import TeamEntry, check_robot_name, merge_entries, parse_robot_option
+
+    tables = {e.name: e for e in config.team}
+    entries = []
+    for item in items:
+        if "=" in item:
+            entries.append(parse_robot_option(item))
+            continue
+        name = check_robot_name(item, "omnid_emulator(team=...)")
+        table = tables.get(name)
+        channel = table.channel if table is not None and table.channel else unique_channel()
+        entries.append(TeamEntry(name, channel, {}, "omnid_emulator"))
+    return merge_entries(config.team, entries)

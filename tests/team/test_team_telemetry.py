@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -13,6 +14,7 @@ import pytest
 import zenoh
 from team_harness import TeamRun, drive, team_config
 
+from omnid.cli import main
 from omnid.config import ConfigError
 from omnid.telemetry.client import decode_value
 from omnid.telemetry.provider import TelemetryProvider
@@ -50,7 +52,10 @@ def _alive(session: zenoh.Session) -> set[str]:
 
 
 def test_team_telemetry_keys_queries_and_control_per_robot(
-    tmp_path: Path, new_channel: Callable[[], str], endpoint: str
+    tmp_path: Path,
+    new_channel: Callable[[], str],
+    endpoint: str,
+    capsys: pytest.CaptureFixture[str],
 ) -> None:
     ch_a, ch_b = new_channel(), new_channel()
     toml = f'[team.robots.a]\nchannel = "{ch_a}"\n[team.robots.b]\nchannel = "{ch_b}"\n'
@@ -69,6 +74,22 @@ def test_team_telemetry_keys_queries_and_control_per_robot(
         events_a = _get(c, "omnid/a/events")["omnid/a/events"]
         events_b = _get(c, "omnid/b/events")["omnid/b/events"]
         info_b = _get(c, "omnid/b/info")["omnid/b/info"]
+        client = ["--preset", "none", "--zenoh-connect", endpoint]
+        codes: list[int] = []
+        watcher = threading.Thread(
+            target=lambda: codes.append(main(["monitor", "--all", "--once", *client]))
+        )
+        watcher.start()
+        while watcher.is_alive():  # lockstep: records are published as time advances
+            run.step(ch_a, 1)
+            time.sleep(0.01)
+        monitor = capsys.readouterr().out
+        assert codes == [0], monitor
+        assert main(["query", "--robot", "b", "info", *client]) == 0
+        query = capsys.readouterr().out
+    assert "omnid monitor  robot a  daemon alive" in monitor
+    assert "omnid monitor  robot b  daemon alive" in monitor
+    assert '"robot": "b"' in query
     assert set(states) == {"omnid/a/state", "omnid/b/state"}
     assert states["omnid/a/state"]["wheels"]  # a record of robot a ...
     spin_a = [w["motor_radps"] for w in states["omnid/a/state"]["wheels"]]
