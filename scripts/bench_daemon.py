@@ -29,7 +29,13 @@ that sends, every 1 ms, a SYNC then RPDO1 (controlword, target velocity) to the 
 the daemon's CPU, the SYNC-to-TPDO latency (send time of the SYNC to that of the sixth default
 TPDO answering it: TPDO1 and TPDO2 of three nodes) and RPDOs lost (sent - handled).
 
+With ``--robots N`` (N > 1) the columns are instead: one robot, a team of N robots (one daemon,
+``[team]`` robots r1..rN each on its own virtual channel, a host per channel flipping its node
+1 as above), and the floor; added rows: frames/s out, CPU per robot. The team's bus CPU is not
+sampled (a team opens its buses itself): its row shows "-". Jitter is the worst robot's.
+
 Usage: .venv/bin/python scripts/bench_daemon.py [--seconds 10] [--flood-fps 8000] [--rt-priority N]
+       [--robots N]
 """
 
 from __future__ import annotations
@@ -147,6 +153,11 @@ class DaemonThread:
         """CPU seconds of the daemon's threads so far."""
         return _thread_cpu_s(DAEMON_THREADS)
 
+    def tx_frames(self) -> float:
+        """Frames the daemon has sent so far (its counter, read across threads)."""
+        assert self.daemon is not None
+        return float(self.daemon.counters.get("tx_frames"))
+
     def stop(self) -> dict[str, float]:
         assert self._loop is not None and self._stop is not None
         self._loop.call_soon_threadsafe(self._stop.set)
@@ -243,40 +254,64 @@ def latencies(host: Host) -> tuple[list[float], int]:
     return out, lost
 
 
-def phase(seconds: float, flood_fps: int, rt_priority: int, tag: str) -> dict[str, float]:
+def phase(
+    seconds: float, flood_fps: int, rt_priority: int, tag: str, robots: int = 1
+) -> dict[str, float]:
     channel = f"bench-{tag}"
     cfg = _config(channel, rt_priority)
-    setup = setup_from_config(cfg)
-    setup = replace(setup, services=(), bus_factory=lambda: TimedVirtualBus(channel=channel))
+    channels = [channel]
+    if robots > 1:
+        from omnid.config.team import TeamEntry
+
+        channels = [f"{channel}-{i}" for i in range(1, robots + 1)]
+        cfg = cfg.with_team([TeamEntry(f"r{i}", ch) for i, ch in enumerate(channels, 1)])
+    setup = replace(setup_from_config(cfg), services=())
+    if robots == 1:
+        setup = replace(setup, bus_factory=lambda: TimedVirtualBus(channel=channel))
     d = DaemonThread(setup)
     d.start()
-    host = Host(channel, flood_fps)
-    host.start()
+    hosts = [Host(ch, flood_fps if i == 0 else 0) for i, ch in enumerate(channels)]
+    for host in hosts:
+        host.start()
     time.sleep(0.5)  # settle
     cpu0, host0, wall0 = d.cpu_s(), _thread_cpu_s(HOST_THREADS), time.monotonic()
     bus0 = TimedVirtualBus.estimate_cpu_s()
-    n_fb0 = len(host.feedback)
+    tx0 = d.tx_frames()
+    n_fb0 = len(hosts[0].feedback)
     counter, t_next = 0, time.monotonic()
     while time.monotonic() - wall0 < seconds:
-        host.command(counter, SPEED_RPM if counter % 2 == 0 else -SPEED_RPM)
+        for host in hosts:
+            host.command(counter, SPEED_RPM if counter % 2 == 0 else -SPEED_RPM)
         counter += 1
         t_next += FLIP_PERIOD_S
         time.sleep(max(0.0, t_next - time.monotonic()))
     wall = time.monotonic() - wall0
     cpu, host_cpu = (d.cpu_s() - cpu0) / wall, (_thread_cpu_s(HOST_THREADS) - host0) / wall
     bus_cpu = (TimedVirtualBus.estimate_cpu_s() - bus0) / wall
+    tx_fps = (d.tx_frames() - tx0) / wall
+    host = hosts[0]
     host_fb = np.array([t for t, _ in host.feedback[n_fb0:]])
-    host.close()  # the flood stops before the daemon, so every flood frame is accounted for
+    for h in hosts:
+        h.close()  # the flood stops before the daemon, so every flood frame is accounted for
     time.sleep(0.2)
     counters = d.stop()
-    lat, lost = latencies(host)
+    lat, lost = [], 0
+    for h in hosts:
+        h_lat, h_lost = latencies(h)
+        lat += h_lat
+        lost += h_lost
     host_jit = np.abs(np.diff(host_fb) - 0.001) * 1e6
     lat_ms = np.array(lat) * 1e3 if lat else np.array([np.nan])
-    return {
+    out = {} if robots == 1 else {"cpu_per_robot_pct": cpu * 100.0 / robots}
+    return out | {
+        "tx_fps": tx_fps,
         "cpu_pct": cpu * 100.0,
         "host_cpu_pct": host_cpu * 100.0,
-        "bus_cpu_pct": bus_cpu * 100.0,
-        "own_cpu_pct": (cpu - bus_cpu) * 100.0,
+        **(
+            {"bus_cpu_pct": bus_cpu * 100.0, "own_cpu_pct": (cpu - bus_cpu) * 100.0}
+            if robots == 1
+            else {}
+        ),
         "jit_p50": counters["jitter_p50_us"],
         "jit_p99": counters["jitter_p99_us"],
         "jit_max": counters["jitter_max_us"],
@@ -288,10 +323,10 @@ def phase(seconds: float, flood_fps: int, rt_priority: int, tag: str) -> dict[st
         "lat_p50": float(np.percentile(lat_ms, 50)),
         "lat_p99": float(np.percentile(lat_ms, 99)),
         "lat_max": float(np.max(lat_ms)),
-        "commands": len(host.commands) - 1,
+        "commands": sum(len(h.commands) - 1 for h in hosts),
         "lost": lost,
         "rx_cmd": counters.get("node.rx_command", 0),
-        "sent_cmd": 3 * len(host.commands),
+        "sent_cmd": sum(3 * len(h.commands) for h in hosts),
         "flood": host.flood_sent,
         "rx_overflow": counters.get("rx_overflow", 0),
         "foreign": counters.get("node.foreign", 0),
@@ -467,7 +502,9 @@ def pressure() -> str:
 
 
 ROWS: list[tuple[str, Any, str]] = [
+    ("frames/s out", "tx_fps", "{:.0f}"),
     ("daemon CPU, % of one core", "cpu_pct", "{:.1f}"),
+    ("  per robot", "cpu_per_robot_pct", "{:.1f}"),
     ("  of which in python-can virtual send", "bus_cpu_pct", "{:.1f}"),
     ("  daemon's own (the rest)", "own_cpu_pct", "{:.1f}"),
     ("host threads CPU, % (not counted above)", "host_cpu_pct", "{:.1f}"),
@@ -511,7 +548,11 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--flood-fps", type=int, default=8000)
     ap.add_argument("--rt-priority", type=int, default=0, help="daemon.rt_priority (SCHED_FIFO)")
+    ap.add_argument("--robots", type=int, default=1, help="N > 1: 1 robot, a team of N, floor")
     args = ap.parse_args()
+    if args.robots > 1:
+        team(args)
+        return
     results = []
     for tag, fps in (("quiet", 0), ("flood", args.flood_fps)):
         print(f"phase {tag}: {args.seconds:g} s, machine {pressure()}", flush=True)
@@ -528,6 +569,28 @@ def main() -> None:
     print(
         "\nCPU: per-thread CPU clocks of the daemon's threads only; floor: an empty 1 kHz tick "
         "on the same event loop (this machine's wake-up cost)."
+    )
+
+
+def team(args: argparse.Namespace) -> None:
+    """``--robots N``: one robot, a team of N (no flood), the floor; side by side."""
+    results = []
+    for tag, n in (("one", 1), ("team", args.robots)):
+        print(f"phase {tag} ({n} robot(s)): {args.seconds:g} s, machine {pressure()}", flush=True)
+        results.append(phase(args.seconds, 0, args.rt_priority, tag, n))
+    print(f"phase floor: {args.seconds:g} s, machine {pressure()}", flush=True)
+    results.append(floor(args.seconds, args.rt_priority))
+    heads = ("1 robot", f"{args.robots} robots", "floor")
+    print(f"\n{'':42s}{heads[0]:>12s}{heads[1]:>14s}{heads[2]:>10s}")
+    for label, key, fmt in ROWS:
+        cells = [_cell(r, key, fmt) for r in results]
+        if all(c == "-" for c in cells):
+            continue
+        print(f"{label:42s}{cells[0]:>12s}{cells[1]:>14s}{cells[2]:>10s}")
+    one, many = (r["jit_p99"] / results[2]["jit_p99"] for r in results[:2])
+    print(
+        f"\nfeedback jitter p99 against the floor's: 1 robot {one:.2f}x, "
+        f"{args.robots} robots {many:.2f}x (worst robot)"
     )
 
 

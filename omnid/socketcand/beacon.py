@@ -9,6 +9,7 @@ from __future__ import annotations
 import asyncio
 import logging
 import socket
+from collections.abc import Sequence
 from xml.sax.saxutils import quoteattr
 
 from omnid import __version__
@@ -17,24 +18,30 @@ from omnid.socketcand.params import SocketcandParams
 log = logging.getLogger("omnid.socketcand")
 
 
-def beacon_xml(name: str, url_host: str, port: int, channel: str) -> bytes:
-    """The beacon of doc/protocol.md: device name, type, URL and one Bus element.
+def beacon_xml(name: str, url_host: str, port: int, channel: str | Sequence[str]) -> bytes:
+    """The beacon of doc/protocol.md: device name, type, URL and a Bus element per channel.
 
     >>> xml = beacon_xml("host1", "127.0.0.1", 29536, "vcan0").decode()
     >>> xml.startswith('<CANBeacon name="host1" type="SocketCAN"'), xml[xml.index("<URL>"):]
     (True, '<URL>can://127.0.0.1:29536</URL><Bus name="vcan0"/></CANBeacon>')
+    >>> beacon_xml("h", "::1", 1, ["vcan0", "vcan1"]).decode().count("<Bus name=")
+    2
     """
+    channels = [channel] if isinstance(channel, str) else list(channel)
+    buses = "".join(f"<Bus name={quoteattr(c)}/>" for c in channels)
     return (
         f'<CANBeacon name={quoteattr(name)} type="SocketCAN" '
         f'description="omnid {__version__} motor controller emulator">'
-        f"<URL>can://{url_host}:{port}</URL><Bus name={quoteattr(channel)}/></CANBeacon>"
+        f"<URL>can://{url_host}:{port}</URL>{buses}</CANBeacon>"
     ).encode()
 
 
 class Beacon:
     """Sends the beacon on the server's loop every ``beacon_interval_s``."""
 
-    def __init__(self, params: SocketcandParams, address: tuple[str, int], channel: str) -> None:
+    def __init__(
+        self, params: SocketcandParams, address: tuple[str, int], channel: str | Sequence[str]
+    ) -> None:
         self.params = params
         self.target = params.beacon_target
         host = address[0]

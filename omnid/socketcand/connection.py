@@ -68,6 +68,7 @@ class Connection(asyncio.BufferedProtocol):
         self.server = server
         self.peer = "?"
         self.mode = "nobus"
+        self.channel: str | None = None  #: the bus this client opened
         self._reader = ElementReader(server.params.max_line_bytes)
         self._buffer = bytearray(READ_SLICE_BYTES)
         self._transport: asyncio.Transport | None = None
@@ -222,14 +223,15 @@ class Connection(asyncio.BufferedProtocol):
     def _open(self, cmd: lines.Open) -> None:
         if self.mode != "nobus":
             self._error("a bus is already open")
-        elif cmd.channel != self.server.channel:
+        elif cmd.channel not in self.server.channels:
             # as socketcand: an error, then the connection ends
-            self._error(f"could not open bus {cmd.channel}: this server has {self.server.channel}")
+            has = ", ".join(self.server.channels)
+            self._error(f"could not open bus {cmd.channel}: this server has {has}")
             self._closed = True
             assert self._transport is not None
             self._transport.close()
         else:
-            self.mode = "bcm"
+            self.mode, self.channel = "bcm", cmd.channel
             self._emit(lines.OK)
 
     def _switch(self, cmd: lines.SwitchMode) -> None:

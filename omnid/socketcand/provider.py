@@ -42,9 +42,15 @@ class SocketcandProvider:
             return None
         bus: BusParams = config.build(BusParams)
         extra = parse_bus_args(getattr(args, "bus_arg", []), "--bus-arg")
-        return SocketcandService(
-            params, BusSpec(bus.interface, bus.channel, {**bus.kwargs, **extra})
-        )
+        channels = [bus.channel]
+        if config.team:  # every robot's channel, a bus by name
+            from omnid.config.team import robot_configs
+
+            channels = list(
+                dict.fromkeys(str(c.value("bus.channel")) for _, c in robot_configs(config))
+            )
+        specs = [BusSpec(bus.interface, ch, {**bus.kwargs, **extra}) for ch in channels]
+        return SocketcandService(params, specs[0], specs[1:])
 
 
 PROVIDER = SocketcandProvider()

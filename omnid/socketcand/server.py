@@ -1,10 +1,12 @@
-"""The socketcand TCP server: its own thread, event loop and python-can bus.
+"""The socketcand TCP server: its own thread, event loop and python-can bus (one per channel).
 
 The server never touches the daemon's loop or bus. It opens a second bus on the same
 interface and channel (python-can ``virtual`` delivers between the buses of one channel; a
 second SocketCAN socket sees every frame), a reader thread hands each batch of received
 frames to the server's loop, and the loop fans them out to every client. A frame a client
 sends goes onto the bus and to the other clients, as on a real bus (never back to itself).
+A team's server serves every robot's channel: a client opens one by name (``< open vcan1 >``)
+and sees and sends that bus's frames only.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import contextlib
 import logging
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import can
 
@@ -56,8 +58,9 @@ def _resolve(future: asyncio.Future[None]) -> None:
 class SocketcandServer:
     """Serve ``spec``'s bus over socketcand at ``params.listen``; :meth:`start`, then :meth:`close`.
 
-    ``open_bus`` replaces ``spec.open()`` (tests). :attr:`address` is the bound (host, port),
-    so port 0 can be used and read back.
+    ``open_bus`` replaces ``spec.open()`` (tests); ``more`` are further buses served by
+    channel name (a team's). :attr:`address` is the bound (host, port), so port 0 can be used
+    and read back.
     """
 
     def __init__(
@@ -65,15 +68,18 @@ class SocketcandServer:
         params: SocketcandParams,
         spec: BusSpec,
         open_bus: Callable[[], can.BusABC] | None = None,
+        more: Sequence[BusSpec] = (),
     ) -> None:
         self.params = params
         self.spec = spec
         self.channel = spec.channel
+        self.specs = {spec.channel: spec, **{s.channel: s for s in more}}
+        self.channels = tuple(self.specs)  #: the bus names a client may open
         self.address: tuple[str, int] = params.address
         self._open_bus = open_bus or spec.open
         self._counters = dict.fromkeys(COUNTERS, 0)
         self._connections: set[Connection] = set()
-        self._bus: can.BusABC | None = None
+        self._buses: dict[str, can.BusABC] = {}
         self._loop: asyncio.AbstractEventLoop | None = None
         self._stop: asyncio.Future[None] | None = None
         self._ready = threading.Event()
@@ -85,7 +91,10 @@ class SocketcandServer:
 
     def start(self, timeout_s: float = 10.0) -> tuple[str, int]:
         """Open the bus, bind, start the threads; the bound address. Raises OSError on bind."""
-        self._bus = self._open_bus()
+        self._buses[self.channel] = self._open_bus()
+        for channel, spec in self.specs.items():
+            if channel not in self._buses:
+                self._buses[channel] = spec.open()
         loop_thread = threading.Thread(target=self._main, name="omnid-socketcand", daemon=True)
         self._threads = [loop_thread]
         loop_thread.start()
@@ -96,9 +105,12 @@ class SocketcandServer:
             error = self._start_error
             self.close()
             raise error
-        reader = threading.Thread(target=self._read_bus, name="omnid-socketcand-rx", daemon=True)
-        self._threads.append(reader)
-        reader.start()
+        for channel in self.channels:
+            reader = threading.Thread(
+                target=self._read_bus, args=(channel,), name="omnid-socketcand-rx", daemon=True
+            )
+            self._threads.append(reader)
+            reader.start()
         return self.address
 
     def close(self) -> None:
@@ -111,9 +123,9 @@ class SocketcandServer:
         for thread in self._threads:
             thread.join(_THREAD_JOIN_S)
         self._threads = []
-        if self._bus is not None:
-            self._bus.shutdown()
-            self._bus = None
+        buses, self._buses = self._buses, {}
+        for bus in buses.values():
+            bus.shutdown()
 
     def wait_ready(self, timeout_s: float) -> bool:
         """Block until the server is bound (from any thread); False on timeout."""
@@ -145,7 +157,7 @@ class SocketcandServer:
         )
         sock = server.sockets[0].getsockname()
         self.address = (str(sock[0]), int(sock[1]))
-        beacon = Beacon(self.params, self.address, self.channel) if self.params.beacon else None
+        beacon = Beacon(self.params, self.address, self.channels) if self.params.beacon else None
         if beacon is not None:
             beacon.start(loop)
         self._ready.set()
@@ -180,9 +192,9 @@ class SocketcandServer:
 
     # -- frames ------------------------------------------------------------------------------
 
-    def _read_bus(self) -> None:
-        """Reader thread: block on the bus, hand each batch of frames to the loop."""
-        bus, loop = self._bus, self._loop
+    def _read_bus(self, channel: str) -> None:
+        """Reader thread: block on ``channel``'s bus, hand each batch of frames to the loop."""
+        bus, loop = self._buses.get(channel), self._loop
         assert bus is not None and loop is not None
         while not self._stopping.is_set():
             try:
@@ -199,12 +211,12 @@ class SocketcandServer:
                 self._stopping.wait(0.5)
                 continue
             try:
-                loop.call_soon_threadsafe(self._fan_out, batch)
+                loop.call_soon_threadsafe(self._fan_out, batch, channel)
             except RuntimeError:  # loop closed: shutting down
                 return
 
-    def _fan_out(self, batch: list[can.Message]) -> None:
-        """Loop thread: frames read from the bus, to every client."""
+    def _fan_out(self, batch: list[can.Message], channel: str) -> None:
+        """Loop thread: frames read from ``channel``'s bus, to every client of it."""
         frames: list[tuple[CanFrame, float]] = []
         out: list[bytes] = []
         for msg in batch:
@@ -217,20 +229,24 @@ class SocketcandServer:
                 frames.append((frame, msg.timestamp))
                 out.append(lines.format_frame(frame, msg.timestamp))
         self._counters["bus_frames"] += len(batch)
-        self._deliver(frames, b"".join(out), None)
+        self._deliver(frames, b"".join(out), None, channel)
 
     def _deliver(
-        self, frames: list[tuple[CanFrame, float]], packed: bytes, source: Connection | None
+        self,
+        frames: list[tuple[CanFrame, float]],
+        packed: bytes,
+        source: Connection | None,
+        channel: str | None,
     ) -> None:
         if not packed:
             return
         for conn in tuple(self._connections):
-            if conn is not source:
+            if conn is not source and conn.channel == channel:
                 conn.on_bus(frames, packed)
 
     def send(self, source: Connection, frame: CanFrame) -> str | None:
         """Loop thread: a client's frame onto the bus and to the other clients; an error text."""
-        bus = self._bus
+        bus = self._buses.get(source.channel or "")
         if bus is None:
             return "bus closed"
         try:
@@ -240,5 +256,5 @@ class SocketcandServer:
             return f"send failed: {exc}"
         self.count("frames_from_clients")
         now = time.time()
-        self._deliver([(frame, now)], lines.format_frame(frame, now), source)
+        self._deliver([(frame, now)], lines.format_frame(frame, now), source, source.channel)
         return None

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
+from collections.abc import Sequence
 
 import can
 
@@ -20,13 +21,16 @@ log = logging.getLogger("omnid.socketcand")
 
 
 class SocketcandService:
-    """Serves the daemon's bus (``spec``) over socketcand at ``params.listen``."""
+    """Serves the daemon's bus (``spec``, and a team's other channels ``more``) over socketcand
+    at ``params.listen``."""
 
     name = "socketcand"
 
-    def __init__(self, params: SocketcandParams, spec: BusSpec) -> None:
+    def __init__(
+        self, params: SocketcandParams, spec: BusSpec, more: Sequence[BusSpec] = ()
+    ) -> None:
         self.params = params
-        self.server = SocketcandServer(params, spec)
+        self.server = SocketcandServer(params, spec, more=more)
 
     @property
     def address(self) -> tuple[str, int]:
@@ -50,7 +54,7 @@ class SocketcandService:
             level,
             "socketcand: serving channel %s on %s:%d, no authentication: anyone who can reach "
             "this port can read and send on the bus",
-            self.server.channel,
+            ", ".join(self.server.channels),
             host,
             port,
         )
