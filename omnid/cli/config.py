@@ -82,7 +82,12 @@ def run_check(args: argparse.Namespace) -> int:
     for file in args.files:
         cfg = load_config(preset=preset, files=[file], env=None, sets=())
         changed = sum(1 for key in cfg if cfg.source(key).startswith("file:"))
-        print(f"{file}: ok ({changed} key{'s' if changed != 1 else ''} set)")
+        team = ""
+        if cfg.team:  # each robot's keys and the channels' frame IDs (docs/team.md)
+            from omnid.daemon.runner import team_setups
+
+            team = f", a team of {len(team_setups(cfg))} robots"
+        print(f"{file}: ok ({changed} key{'s' if changed != 1 else ''} set{team})")
     return 0
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from omnid.cli import main
@@ -25,3 +27,16 @@ def test_team_cli_refuses_a_bad_team_with_exit_2(
     assert main(args) == 2
     err = capsys.readouterr().err
     assert err.startswith("omnid run: error: ") and message in err, err
+
+
+def test_team_config_check_validates_each_robot(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    good = tmp_path / "good.toml"
+    good.write_text('[team.robots.a]\nchannel = "v0"\n[team.robots.b]\nchannel = "v1"\n')
+    assert main(["config", "check", "--preset", "none", str(good)]) == 0
+    assert "ok (0 keys set, a team of 2 robots)" in capsys.readouterr().out
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[team.robots.a]\nrobot.mas_kg = 3.0\n")
+    assert main(["config", "check", "--preset", "none", str(bad)]) == 2
+    assert "team.robots.a: unknown key robot.mas_kg" in capsys.readouterr().err

@@ -12,7 +12,7 @@ from collections.abc import Callable
 import pytest
 from vcan_harness import Candump, Daemon, LoggedFrame, cansend, command
 
-from conftest import BASE_ARGS, wait_for_feedback
+from conftest import BASE_ARGS, _require, wait_for_feedback
 from omnid.protocol import CanFrame, Feedback, Protocol
 from omnid.protocol.files import default_dbc_text
 
@@ -75,3 +75,23 @@ def test_vcan_team_two_robots_on_one_vcan_by_id_offset(
     a = [v for i in (0x181, 0x182, 0x183) for v in _speeds_rpm(frames, i)]
     assert max(abs(v) for v in b[-20:]) > 500.0, b[-20:]
     assert len(a) > 100 and all(v == 0.0 for v in a), sorted(set(a))
+
+
+def test_vcan_team_five_robots_a_vcan_each(
+    capture: Callable[[str], Candump], daemon: Callable[..., Daemon]
+) -> None:
+    ifaces = [_require(f"vcan{i}") for i in range(5)]  # scripts/vm-test creates vcan0..vcan4
+    dumps = [capture(iface) for iface in ifaces]
+    robots = [arg for i, iface in enumerate(ifaces, 1) for arg in ("--robot", f"r{i}={iface}")]
+    proc = daemon(ifaces[0], *BASE_ARGS, *robots)
+    for dump in dumps:
+        wait_for_feedback(dump, proc)
+    _drive(ifaces[2], 0, 5.0)  # robot r3 only
+    assert proc.alive(), proc.log_text()
+    assert "team of 5 robot(s)" in proc.log_text()
+    for i, dump in enumerate(dumps):
+        speeds = [v for n in (0x181, 0x182, 0x183) for v in _speeds_rpm(dump.frames(), n)]
+        if i == 2:
+            assert max(abs(v) for v in speeds[-30:]) > 500.0, speeds[-30:]
+        else:
+            assert len(speeds) > 100 and all(v == 0.0 for v in speeds), (i, sorted(set(speeds)))
