@@ -21,11 +21,13 @@ from omnid.protocol.files import default_dbc_text
 T = TypeVar("T")
 
 
-def team_config(tmp_path: Path, toml: str, sets: Iterable[str] = ()) -> Config:
-    """The config of ``toml`` (a ``[team]`` table) on virtual buses in lockstep."""
+def team_config(
+    tmp_path: Path, toml: str, sets: Iterable[str] = (), lockstep: bool = True
+) -> Config:
+    """The config of ``toml`` (a ``[team]`` table) on virtual buses, in lockstep by default."""
     path = tmp_path / "team.toml"
     path.write_text(toml, encoding="utf-8")
-    base = ['bus.interface="virtual"', "daemon.lockstep=true"]
+    base = ['bus.interface="virtual"', f"daemon.lockstep={'true' if lockstep else 'false'}"]
     return load_config(preset=None, files=[path], env={}, sets=[*base, *sets])
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -139,3 +140,26 @@ def test_team_of_none_is_the_single_robot(tmp_path: Path, new_channel: Callable[
     setup = setup_from_config(team_config(tmp_path, "", [f'bus.channel="{ch}"']))
     (only,) = setup.members()
     assert only.name is None and only.channel == ch and setup.team == ()
+
+
+def test_team_realtime_ticks_every_robot_on_its_channel(
+    tmp_path: Path, new_channel: Callable[[], str]
+) -> None:
+    ch_a, ch_b = new_channel(), new_channel()
+    toml = _team_toml({"a": ch_a, "b": ch_b})
+    config = team_config(tmp_path, toml, ["daemon.time_scale=0.5"], lockstep=False)
+    with TeamRun(config) as run:
+        for k in range(20):  # command a (the command timeout is 100 ms simulated)
+            for frame in drive(counter=k):
+                run.send(ch_a, frame)
+            time.sleep(0.02)
+        counters = run.call(run.daemon.snapshot)  # type: ignore[union-attr]
+        a, b = run.truth(0), run.truth(1)
+        heard = {ch: [m.arbitration_id for m in run.received(ch)] for ch in (ch_a, ch_b)}
+    assert abs(a["omega_radps"]) > 0.0 and b["omega_radps"] == 0.0
+    for ch in (ch_a, ch_b):  # feedback every 1 ms simulated, on both channels
+        assert heard[ch].count(0x181) > 50, ch
+    assert counters["a.node.tx_feedback"] > 150 and counters["b.node.tx_feedback"] > 150
+    assert counters["jitter_p99_us"] == max(
+        counters["a.jitter_p99_us"], counters["b.jitter_p99_us"]
+    )
