@@ -21,96 +21,30 @@ import contextlib
 import gc
 import logging
 import time
-import typing
-from collections.abc import Callable, Coroutine, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Coroutine
 from functools import partial
 from typing import TYPE_CHECKING, Any
-
-import can
 
 from omnid.daemon.clock import set_realtime_priority
 from omnid.daemon.events import DaemonEvent, EventSink
 from omnid.daemon.faults import FaultKnobs
-from omnid.daemon.params import BusParams, DaemonParams
-from omnid.daemon.profile import DriveSlot, RobotSetup, own_ids
-from omnid.daemon.service import RobotHandle, Service, ServiceContext
+from omnid.daemon.profile import DriveSlot, own_ids
+from omnid.daemon.service import RobotHandle, ServiceContext
+from omnid.daemon.setup import DaemonSetup, Notifier
 from omnid.daemon.stats import Counters, JitterStats, LateTicks
-from omnid.daemon.transport import BusSpec, BusTransport
-from omnid.nodes import FirmwareParams
+from omnid.daemon.transport import BusTransport
 from omnid.nodes.seam import DriveBank
-from omnid.physics import RobotParams, Robots
-from omnid.protocol import CanFrame, Protocol
+from omnid.physics import Robots
+from omnid.protocol import CanFrame
 from omnid.schema import ParameterError
 from omnid.sdnotify import SdNotifier
 
 if TYPE_CHECKING:
-    from omnid.config import Config
-    from omnid.nodes.cia402 import Cia402Bank, Cia402Params
+    from omnid.nodes.cia402 import Cia402Bank
 
 log = logging.getLogger("omnid.daemon")
 
 _SERVICE_START_TIMEOUT_S = 10.0
-
-
-class Notifier(typing.Protocol):
-    """What the daemon needs of :class:`omnid.sdnotify.SdNotifier`."""
-
-    @property
-    def enabled(self) -> bool: ...
-    @property
-    def watchdog_interval_s(self) -> float | None: ...
-    def ready(self, status: str | None = None) -> bool: ...
-    def status(self, text: str) -> bool: ...
-    def watchdog_if_due(self, now_s: float) -> bool: ...
-    def stopping(self) -> bool: ...
-
-
-@dataclass
-class DaemonSetup:
-    """Everything the daemon composes; :func:`omnid.daemon.runner.setup_from_config` builds it."""
-
-    bus: BusParams
-    daemon: DaemonParams
-    robot: RobotParams
-    firmware: FirmwareParams
-    protocol: Protocol
-    protocol_name: str = "omnid.dbc"
-    bus_kwargs: dict[str, object] = field(default_factory=dict)  #: merged over ``bus.args``
-    config: Config | None = None
-    services: Sequence[Service] = ()
-    notifier: Notifier | None = None
-    bus_factory: Callable[[], can.BusABC] | None = None  #: instead of ``can.Bus(...)``
-    profile: str = "dbc"  #: ``protocol.profile``: "dbc" or "cia402"
-    cia402: Cia402Params | None = None  #: the ``[cia402]`` section (profile "cia402")
-    #: named robots of a team (the fields above then serve only daemon-wide values); () = one
-    team: Sequence[RobotSetup] = ()
-
-    @property
-    def spec(self) -> BusSpec:
-        """The bus to open (the first robot's channel)."""
-        return self.spec_for(self.members()[0].channel)
-
-    def spec_for(self, channel: str) -> BusSpec:
-        """The bus of ``channel`` (interface and arguments are daemon-wide)."""
-        return BusSpec(self.bus.interface, channel, {**self.bus.kwargs, **self.bus_kwargs})
-
-    def members(self) -> tuple[RobotSetup, ...]:
-        """The robots to compose: the team, or the single unnamed robot of the fields above."""
-        if self.team:
-            return tuple(self.team)
-        return (
-            RobotSetup(
-                None,
-                self.bus.channel,
-                self.robot,
-                self.firmware,
-                self.protocol,
-                self.protocol_name,
-                self.profile,
-                self.cia402,
-            ),
-        )
 
 
 class _Channel:
