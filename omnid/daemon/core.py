@@ -87,22 +87,7 @@ class Daemon:
         if p.lockstep and any(s.sync_key is None for s in self.slots):
             raise ParameterError("daemon.lockstep", True, "false: the protocol maps no Sync frame")
         self.channels = self._group_channels()
-        if setup.bus_factory is not None and len(self.channels) > 1:
-            raise ValueError("DaemonSetup.bus_factory serves one channel; the team has several")
-        self.transports: list[BusTransport] = []
-        for channel in self.channels:
-            # realtime: a virtual bus is read once per tick (BusTransport.poll), not by a thread
-            channel.transport = BusTransport(
-                setup.spec_for(channel.slots[0].channel),
-                p,
-                self.counters,
-                self.faults,
-                partial(self._on_frame, channel),
-                partial(self._on_bus_state, channel),
-                setup.bus_factory,
-                poll_rx=not p.lockstep,
-            )
-            self.transports.append(channel.transport)
+        self.transports = [self._open_channel(c) for c in self.channels]
         self._slot_transport = [self._transport_of(s) for s in self.slots]
         self.transport = self.transports[0]
         self.notifier: Notifier = setup.notifier or SdNotifier(None)
@@ -122,6 +107,24 @@ class Daemon:
         for slot in self.slots:
             by_name.setdefault(slot.channel, []).append(slot)
         return [_Channel(group) for group in by_name.values()]
+
+    def _open_channel(self, channel: _Channel) -> BusTransport:
+        """The transport of ``channel``; its frames go to :meth:`_on_frame` for its robots."""
+        setup, p = self.setup, self.params
+        if setup.bus_factory is not None and len(self.channels) > 1:
+            raise ValueError("DaemonSetup.bus_factory serves one channel; the team has several")
+        # realtime: a virtual bus is read once per tick (BusTransport.poll), not by a thread
+        channel.transport = BusTransport(
+            setup.spec_for(channel.slots[0].channel),
+            p,
+            self.counters,
+            self.faults,
+            partial(self._on_frame, channel),
+            partial(self._on_bus_state, channel),
+            setup.bus_factory,
+            poll_rx=not p.lockstep,
+        )
+        return channel.transport
 
     def _transport_of(self, slot: DriveSlot) -> BusTransport:
         channel = next(c for c in self.channels if slot in c.slots)

@@ -27,6 +27,7 @@ if TYPE_CHECKING:
     from omnid.config.team import TeamEntry
     from omnid.daemon.service import ServiceContext
     from omnid.telemetry.service import TelemetryService
+    from omnid.telemetry.team import TeamTelemetry
 
 T = TypeVar("T")
 
@@ -119,18 +120,8 @@ class InProcessEmulator(Emulator):
         super().__init__(options, channel, config)
         from omnid.daemon.runner import setup_from_config
         from omnid.protocol import FrameKind, Sync
-        from omnid.telemetry.params import TelemetryParams
-        from omnid.telemetry.provider import team_service
-        from omnid.telemetry.service import TelemetryService
-        from omnid.telemetry.team import TeamTelemetry
 
-        params = config.build(TelemetryParams)
-        self.team: TeamTelemetry | None = None
-        if config.team:
-            self.team = team_service(config, params, None, None)
-            self.telemetry: TelemetryService = self.team.members[0]
-        else:
-            self.telemetry = TelemetryService(params, None, config.robot_params())
+        self.team, self.telemetry = _telemetry(config)
         self.probe = Probe()
         if self.interface != "virtual":  # kernel or network buses deliver a moment later
             self.settle_s = 0.002
@@ -304,6 +295,19 @@ class InProcessEmulator(Emulator):
             raise EmulatorError(f"emulator on {self.channel} failed: {self._error!r}") from (
                 self._error
             )
+
+
+def _telemetry(config: Config) -> tuple[TeamTelemetry | None, TelemetryService]:
+    """The telemetry without zenoh: a team's (and its first robot's), or the one robot's."""
+    from omnid.telemetry.params import TelemetryParams
+    from omnid.telemetry.provider import team_service
+    from omnid.telemetry.service import TelemetryService
+
+    params = config.build(TelemetryParams)
+    if config.team:
+        team = team_service(config, params, None, None)
+        return team, team.members[0]
+    return None, TelemetryService(params, None, config.robot_params())
 
 
 def _team(config: Config, items: tuple[str, ...]) -> tuple[TeamEntry, ...]:
