@@ -48,9 +48,10 @@ def test_canopen_master_drives_the_robot_on_vcan(
     env = {
         **os.environ,
         "OMNID_CIA402_DRIVE_TIMEOUT_S": "900",
-        # the emulated VM cannot take a 1 kHz SYNC: 20 Hz, with a 10 ms communication cycle
-        # (0x1006, as drives often run), so each SYNC is 10 ms of robot time
-        "OMNID_CIA402_SYNC_PERIOD_S": "0.05",
+        # the emulated VM handles about 8 SYNCs of 10 ms robot time per second when the host
+        # is busy (a candump of a 20 Hz SYNC showed the backlog growing until SDO answers
+        # took > 15 s): the library's SYNC producer at 5 Hz; the drive steps its own SYNCs
+        "OMNID_CIA402_SYNC_PERIOD_S": "0.2",
         "OMNID_CIA402_CYCLE_US": "10000",
         "OMNID_CIA402_SDO_TIMEOUT_S": "15.0",
         "OMNID_CIA402_STATE_TIMEOUT_S": "30.0",
