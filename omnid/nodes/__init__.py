@@ -1,7 +1,8 @@
 """Emulated motor-controller firmware: state machine, parameters, error flags; ``NodeBank``."""
 
-from omnid.nodes.bank import FirmwareEvent, NodeBank
+from omnid.nodes.bank import NodeBank
 from omnid.nodes.drive_view import DriveView
+from omnid.nodes.event_log import FirmwareEvent
 from omnid.nodes.firmware_params import FirmwareParams
 from omnid.nodes.node import Node, wrap_int32
 from omnid.nodes.state import (

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from collections import Counter, deque
+from collections import Counter
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING
 
 from omnid.nodes.drive_view import WHEELS, DriveView
+from omnid.nodes.event_log import EventLog, FirmwareEvent
 from omnid.nodes.firmware_params import FirmwareParams
 from omnid.nodes.node import DEFAULT_COUNTER_MODULUS, EPS_S, Node
 from omnid.nodes.state import FaultKind, NodeState
@@ -37,15 +38,6 @@ NODE_NUMBERS = tuple(range(1, WHEELS + 1))
 NodeFrame = Feedback | Status | Heartbeat | Response
 
 
-class FirmwareEvent(NamedTuple):
-    """Something the daemon logs and telemetry publishes."""
-
-    t_s: float
-    node: int
-    kind: str  #: state, fault, flag, clear, param, inject
-    detail: str
-
-
 class NodeBank:
     """Nodes 1..3 of one robot: route frames in, produce frames out, count bad input.
 
@@ -65,12 +57,13 @@ class NodeBank:
         _check_rates(firmware_params, controller_params)
         self.protocol = protocol
         self.view = view
+        self._counts: Counter[str] = Counter()
+        self._log = EventLog(self._counts, max_events)
         self.nodes: dict[int, Node] = {
-            n: Node(n, view, firmware_params, controller_params, self._emit) for n in NODE_NUMBERS
+            n: Node(n, view, firmware_params, controller_params, self._log.emit)
+            for n in NODE_NUMBERS
         }
         self._node_list = tuple(self.nodes.values())
-        self._counts: Counter[str] = Counter()
-        self._events: deque[FirmwareEvent] = deque(maxlen=max_events)
         self._supports = {k: bool(protocol.supports(k)) for k in FrameKind}
         # plain bools for the per-tick path (an Enum dict key hashes in Python)
         self._tx_feedback = self._supports[FrameKind.FEEDBACK]
@@ -84,20 +77,13 @@ class NodeBank:
         self.now_s = 0.0
 
     # events and counters ------------------------------------------------------------------
-    def _emit(self, t_s: float, node: int, kind: str, detail: str) -> None:
-        if len(self._events) == self._events.maxlen:
-            self._counts["events_dropped"] += 1
-        self._events.append(FirmwareEvent(t_s, node, kind, detail))
-
     def has_events(self) -> bool:
         """Whether :meth:`drain_events` has anything (cheap; checked every tick)."""
-        return bool(self._events)
+        return self._log.has_events()
 
     def drain_events(self) -> list[FirmwareEvent]:
-        """Events since the last call, oldest first (a bounded queue; overflow is counted)."""
-        out = list(self._events)
-        self._events.clear()
-        return out
+        """Events since the last call, oldest first (bounded; overflow is counted)."""
+        return self._log.drain()
 
     @property
     def counters(self) -> dict[str, int]:
@@ -124,7 +110,7 @@ class NodeBank:
                 sent += 1
             except ValueError as exc:  # a value the protocol cannot carry: count, never raise
                 self._counts["encode_errors"] += 1
-                self._emit(self.now_s, typed.node, "flag", f"encode: {exc}")
+                self._log.emit(self.now_s, typed.node, "flag", f"encode: {exc}")
         self._counts[counter] += sent
 
     def boot(self, t_s: float) -> list[CanFrame]:
@@ -298,7 +284,7 @@ class NodeBank:
             self.view.set_encoder_stuck(target.wheel, True)
         else:
             self.view.set_open_circuit(target.wheel, True)
-        self._emit(self.now_s, node, "inject", fault.value)
+        self._log.emit(self.now_s, node, "inject", fault.value)
 
     def clear_fault(self, node: int) -> None:
         """Remove every injected fault cause of ``node``.
@@ -310,7 +296,7 @@ class NodeBank:
         target.controller_fault = False
         self.view.set_encoder_stuck(target.wheel, False)
         self.view.set_open_circuit(target.wheel, False)
-        self._emit(self.now_s, node, "inject", "cleared")
+        self._log.emit(self.now_s, node, "inject", "cleared")
 
     def _node(self, node: int) -> Node:
         if node not in self.nodes:

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from omnid.daemon.events import DaemonEvent
-from omnid.nodes.bank import FirmwareEvent
+from omnid.nodes.event_log import FirmwareEvent
 from omnid.telemetry.events import event_record
 from omnid.telemetry.params import TelemetryParams
 from omnid.telemetry.publisher import QueuedPublisher

@@ -8,14 +8,14 @@ node's CANopen ID is ``nodes[n].node_id`` (``cia402.node_ids[n - 1]``).
 from __future__ import annotations
 
 import enum
-from collections import Counter, deque
+from collections import Counter
 from typing import TYPE_CHECKING
 
-from omnid.nodes.bank import FirmwareEvent
 from omnid.nodes.cia402.node import Cia402Node, Out
 from omnid.nodes.cia402.params import Cia402Params
 from omnid.nodes.cia402.pdo import Rpdo
 from omnid.nodes.drive_view import WHEELS, DriveView
+from omnid.nodes.event_log import EventLog, FirmwareEvent
 from omnid.nodes.node import RADPS_TO_RPM
 from omnid.nodes.state import ErrorFlag, FaultKind, NodeState
 from omnid.protocol.canopen.cobid import (
@@ -85,16 +85,16 @@ class Cia402Bank:
         self.view = view
         self.dt_s = 1.0 / float(controller_params.rate_hz)
         max_rpm = firmware_params.max_target_motor_radps * RADPS_TO_RPM
+        self._counts: Counter[str] = Counter()
+        self._log = EventLog(self._counts, max_events)
         self.nodes: dict[int, Cia402Node] = {}
         for wheel, node_id in enumerate(params.node_ids[:WHEELS]):
             od = ObjectDictionary.from_eds_text(eds_text, node_id)
             self.nodes[wheel + 1] = Cia402Node(
-                node_id, wheel, od, view, params, max_rpm, self._emit
+                node_id, wheel, od, view, params, max_rpm, self._log.emit
             )
         self.by_id = {n.node_id: n for n in self.nodes.values()}
         self._node_list = tuple(self.nodes.values())
-        self._counts: Counter[str] = Counter()
-        self._events: deque[FirmwareEvent] = deque(maxlen=max_events)
         self._routes: dict[int, list[Target]] = {}
         self._route_version = -1
         self.booted = False
@@ -134,20 +134,13 @@ class Cia402Bank:
         return max(1, round(period_s * rate_hz))
 
     # events and counters -------------------------------------------------------------------
-    def _emit(self, t_s: float, node: int, kind: str, detail: str) -> None:
-        if len(self._events) == self._events.maxlen:
-            self._counts["events_dropped"] += 1
-        self._events.append(FirmwareEvent(t_s, node, kind, detail))
-
     def has_events(self) -> bool:
         """Whether :meth:`drain_events` has anything."""
-        return bool(self._events)
+        return self._log.has_events()
 
     def drain_events(self) -> list[FirmwareEvent]:
-        """Events since the last call, oldest first."""
-        out = list(self._events)
-        self._events.clear()
-        return out
+        """Events since the last call, oldest first (bounded; overflow is counted)."""
+        return self._log.drain()
 
     @property
     def counters(self) -> dict[str, int]:
@@ -337,7 +330,7 @@ class Cia402Bank:
             self.view.set_encoder_stuck(target.wheel, True)
         else:
             self.view.set_open_circuit(target.wheel, True)
-        self._emit(self.now_s, node, "inject", fault.value)
+        self._log.emit(self.now_s, node, "inject", fault.value)
 
     def clear_fault(self, node: int) -> None:
         """Remove the injected causes; the drive stays in FAULT until the master resets it."""
@@ -345,7 +338,7 @@ class Cia402Bank:
         target.controller_fault = False
         self.view.set_encoder_stuck(target.wheel, False)
         self.view.set_open_circuit(target.wheel, False)
-        self._emit(self.now_s, node, "inject", "cleared")
+        self._log.emit(self.now_s, node, "inject", "cleared")
 
     def _node(self, node: int) -> Cia402Node:
         if node not in self.nodes:
