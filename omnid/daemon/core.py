@@ -21,9 +21,11 @@ import contextlib
 import gc
 import logging
 import time
-from collections.abc import Callable, Coroutine
+from collections.abc import Callable, Coroutine, Iterator
 from functools import partial
 from typing import TYPE_CHECKING, Any
+
+import numba
 
 from omnid.daemon.clock import set_realtime_priority
 from omnid.daemon.events import DaemonEvent, EventSink
@@ -45,6 +47,22 @@ if TYPE_CHECKING:
 log = logging.getLogger("omnid.daemon")
 
 _SERVICE_START_TIMEOUT_S = 10.0
+
+
+@contextlib.contextmanager
+def serial_kernel() -> Iterator[None]:
+    """This thread ticks the physics serially (numba's thread count 1 here, restored after).
+
+    A team is a few robots: microseconds of serial work per tick, where waking numba's
+    threads costs milliseconds on a busy machine (measured: 7 ms per catch-up tick of five
+    robots, which then overran the next tick, and so on).
+    """
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(threads)
 
 
 class _Channel:
@@ -144,11 +162,12 @@ class Daemon:
         """
         stop = stop if stop is not None else asyncio.Event()
         loop = self._loop = asyncio.get_running_loop()
-        self._warm_up()
-        set_realtime_priority(self.params.rt_priority)
-        self._wall_start_s = loop.time()
-        self._late.restart(self._wall_start_s)
         async with contextlib.AsyncExitStack() as stack:
+            stack.enter_context(serial_kernel())
+            self._warm_up()
+            set_realtime_priority(self.params.rt_priority)
+            self._wall_start_s = loop.time()
+            self._late.restart(self._wall_start_s)
             for transport in self.transports:
                 await transport.attach()
                 stack.push_async_callback(self._bounded, "bus", transport.aclose)

@@ -5,12 +5,15 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
+import numba
 import pytest
 from team_harness import TeamRun, drive, team_config
 
 from omnid.config import ConfigError
 from omnid.daemon.runner import setup_from_config
+from omnid.physics.robots import runs_parallel
 
 
 def _team_toml(channels: dict[str, str], extra: dict[str, str] | None = None) -> str:
@@ -163,3 +166,36 @@ def test_team_realtime_ticks_every_robot_on_its_channel(
     assert counters["jitter_p99_us"] == max(
         counters["a.jitter_p99_us"], counters["b.jitter_p99_us"]
     )
+
+
+class _KernelProbe:
+    """A service noting, on the control loop, whether a catch-up tick would take threads."""
+
+    name = "kernel-probe"
+
+    def __init__(self) -> None:
+        self.seen: set[tuple[int, bool]] = set()
+        self.robots: Any = None
+
+    async def start(self, ctx: Any) -> None:
+        self.robots = ctx.robots
+
+    def after_tick(self, t_s: float) -> None:
+        n = self.robots.n
+        self.seen.add((numba.get_num_threads(), runs_parallel(n, 6)))
+
+    async def close(self) -> None:
+        pass
+
+
+def test_team_ticks_serially_on_the_control_loop(
+    tmp_path: Path, new_channel: Callable[[], str]
+) -> None:
+    channels = {f"r{i}": new_channel() for i in range(1, 9)}
+    config = team_config(tmp_path, _team_toml(channels))
+    probe = _KernelProbe()
+    with TeamRun(config, [probe]) as run:
+        run.step(channels["r1"], 3)
+    # eight robots, a 6-tick catch-up: 48 robot-periods would take numba's threads elsewhere
+    assert runs_parallel(8, 6) == (numba.get_num_threads() > 1)
+    assert probe.seen == {(1, False)}
