@@ -319,10 +319,7 @@ class Daemon:
             deadline = self._deadline_s
             behind = int((now - deadline) / period)
             due = self._due
-            for i, frames in enumerate(due):  # right at the wake-up: no send jitter from work
-                if frames:
-                    due[i] = []
-                    self._send(i, frames)
+            self._send_due()  # right at the wake-up: the tick's work adds no send jitter
             for transport in self.transports:
                 transport.poll()  # frames received since the last tick, before it uses them
             if behind > 0:
@@ -352,6 +349,28 @@ class Daemon:
             self._after_tick_waiter = None
             if not waiter.done():
                 waiter.set_result(None)
+
+    def _send_due(self) -> None:
+        """Send the frames due now. A team sends every robot's leading feedback frames first,
+        then the rest: each robot's feedback leaves at the same offset from the wake-up every
+        tick, whatever status or heartbeat frames the robots before it have due."""
+        due = self._due
+        if len(due) == 1:
+            if due[0]:
+                frames, due[0] = due[0], []
+                self._send(0, frames)
+            return
+        rest: list[tuple[int, list[CanFrame]]] = []
+        for i, frames in enumerate(due):
+            if frames:
+                due[i] = []
+                keys, n = self.slots[i].feedback_keys, 0
+                while n < len(frames) and (frames[n].can_id, frames[n].is_extended) in keys:
+                    n += 1
+                self._send(i, frames[:n])
+                rest.append((i, frames[n:]))
+        for i, frames in rest:
+            self._send(i, frames)
 
     def _overrun(self, behind: int, now: float, late_s: float, catchup: int) -> None:
         c = self.counters
