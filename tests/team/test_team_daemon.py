@@ -14,6 +14,7 @@ from team_harness import TeamRun, drive, team_config
 from omnid.config import ConfigError
 from omnid.daemon.runner import setup_from_config
 from omnid.physics.robots import runs_parallel
+from omnid.protocol import CanFrame
 
 
 def _team_toml(channels: dict[str, str], extra: dict[str, str] | None = None) -> str:
@@ -130,9 +131,20 @@ def test_team_cia402_robots_share_a_channel_by_node_ids(
     config = team_config(tmp_path, toml, ['protocol.profile="cia402"'])
     with TeamRun(config) as run:
         boot = [m for m in run.received(bus) if 0x701 <= m.arbitration_id <= 0x77F]
+        # CiA 301 SDO expedited upload of 0x1000:00 (device type) from node 5: robot b's
+        run.send(bus, CanFrame(0x605, bytes([0x40, 0x00, 0x10, 0x00, 0, 0, 0, 0])))
+        deadline = time.monotonic() + 5
+        answers: list[Any] = []
+        while not answers and time.monotonic() < deadline:
+            answers = [m for m in run.received(bus) if 0x580 <= m.arbitration_id <= 0x5FF]
+            time.sleep(0.01)
     # CiA 301 boot-up: one heartbeat 0x00 from each of the six nodes
     assert sorted(m.arbitration_id for m in boot) == [0x701, 0x702, 0x703, 0x704, 0x705, 0x706]
     assert all(bytes(m.data) == b"\x00" for m in boot)
+    # one answer, from node 5 only: 0x43 (4 bytes), index 0x1000, sub 0, CiA 402 device type
+    assert [m.arbitration_id for m in answers] == [0x585]
+    assert bytes(answers[0].data[:4]) == bytes([0x43, 0x00, 0x10, 0x00])
+    assert int.from_bytes(answers[0].data[4:6], "little") == 402
     same = f'[team.robots.a]\nchannel = "{bus}"\n[team.robots.b]\nchannel = "{bus}"\n'
     with pytest.raises(ConfigError, match="cia402.node_ids"):
         setup_from_config(team_config(tmp_path, same, ['protocol.profile="cia402"']))
