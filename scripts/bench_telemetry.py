@@ -101,12 +101,13 @@ def free_port() -> int:
 def foxglove_service(channel: str, port: int, frames: bool) -> Any:
     """The bridge at default rates, serving the raw frames of ``channel`` too (if ``frames``)."""
     from omnid.daemon.busio import BusSpec
-    from omnid.foxglove.bridge import FoxgloveService
+    from omnid.foxglove.bridge import BridgeRobot, FoxgloveService
     from omnid.foxglove.params import FoxgloveParams
 
     params = FoxgloveParams(listen=f"127.0.0.1:{port}", can_frames=frames)
     spec = BusSpec("virtual", channel)
-    return FoxgloveService(params, "bench", RobotParams(), spec, load_default_protocol())
+    robot = BridgeRobot("bench", RobotParams(), 0, spec, load_default_protocol())
+    return FoxgloveService(params, [robot])
 
 
 async def one_round(
@@ -186,7 +187,7 @@ def foxglove_after_tick_cost_us(calls: int = 20_000) -> tuple[float, float]:
     from omnid.daemon.faults import FaultKnobs
     from omnid.daemon.service import ServiceContext
     from omnid.daemon.stats import Counters
-    from omnid.foxglove.bridge import FoxgloveService
+    from omnid.foxglove.bridge import BridgeRobot, FoxgloveService
     from omnid.foxglove.params import FoxgloveParams
     from omnid.nodes import DriveView, NodeBank
     from omnid.physics import Robots
@@ -198,7 +199,7 @@ def foxglove_after_tick_cost_us(calls: int = 20_000) -> tuple[float, float]:
     )
     bank.boot(0.0)
     loop = asyncio.new_event_loop()
-    service = FoxgloveService(FoxgloveParams(listen="127.0.0.1:0"), "bench", robot)
+    service = FoxgloveService(FoxgloveParams(listen="127.0.0.1:0"), [BridgeRobot("bench", robot)])
     ctx = ServiceContext(
         loop, None, robots, bank, EventSink(Counters()), FaultKnobs(0), dict, False
     )

@@ -10,6 +10,7 @@ import argparse
 import dataclasses
 from typing import TYPE_CHECKING
 
+from omnid.config.team import robot_configs
 from omnid.daemon.busio import BusSpec
 from omnid.daemon.params import BusParams, parse_bus_args
 from omnid.daemon.service import Service, ServiceProvider
@@ -21,6 +22,7 @@ from omnid.telemetry.params import TelemetryParams
 
 if TYPE_CHECKING:
     from omnid.config import Config
+    from omnid.foxglove.bridge import BridgeRobot
     from omnid.physics import RobotParams
 
 INSTALL_HINT = "pip install 'omnid[foxglove]'"
@@ -62,14 +64,30 @@ class FoxgloveProvider:
             raise FoxgloveUnavailable(
                 f"--foxglove needs the foxglove extra ({exc.name} is missing): {INSTALL_HINT}"
             ) from None
-        bus: BusParams = config.build(BusParams)
         extra = parse_bus_args(getattr(args, "bus_arg", []), "--bus-arg")
-        spec = BusSpec(bus.interface, bus.channel, {**bus.kwargs, **extra})
-        robot = robot_name(args, config.build(TelemetryParams))
-        proto_params: ProtocolParams = config.build(ProtocolParams)
-        # frames of another profile (CANopen CiA 402) are served raw, not misread by the DBC
-        protocol = load_protocol(proto_params) if proto_params.profile == "dbc" else None
-        return FoxgloveService(params, robot, robot_params, spec, protocol)
+        if config.team:  # every team robot in the one server, under its name
+            members = [
+                _bridge_robot(name, robot, robot.robot_params(), i, extra)
+                for i, (name, robot) in enumerate(robot_configs(config))
+            ]
+        else:
+            name = robot_name(args, config.build(TelemetryParams))
+            members = [_bridge_robot(name, config, robot_params, 0, extra)]
+        return FoxgloveService(params, members)
+
+
+def _bridge_robot(
+    name: str, config: Config, robot_params: RobotParams, index: int, extra: dict[str, object]
+) -> BridgeRobot:
+    """One robot of the bridge: its bus (for the raw frames) and its decoding protocol."""
+    from omnid.foxglove.bridge import BridgeRobot
+
+    bus: BusParams = config.build(BusParams)
+    spec = BusSpec(bus.interface, bus.channel, {**bus.kwargs, **extra})
+    proto_params: ProtocolParams = config.build(ProtocolParams)
+    # frames of another profile (CANopen CiA 402) are served raw, not misread by the DBC
+    protocol = load_protocol(proto_params) if proto_params.profile == "dbc" else None
+    return BridgeRobot(name, robot_params, index, spec, protocol)
 
 
 PROVIDER: ServiceProvider = FoxgloveProvider()  # mypy checks it against the seam

@@ -18,7 +18,7 @@ from omnid.daemon.busio import BusSpec
 from omnid.daemon.core import Daemon, DaemonSetup
 from omnid.daemon.params import BusParams, DaemonParams
 from omnid.daemon.service import Service, ServiceContext
-from omnid.foxglove.bridge import FoxgloveService
+from omnid.foxglove.bridge import BridgeRobot, FoxgloveService
 from omnid.foxglove.params import FoxgloveParams
 from omnid.nodes import FirmwareParams
 from omnid.physics import RobotParams, body_to_motor_radps
@@ -110,7 +110,7 @@ async def running(extra: list[Service] | None = None, **changes: Any) -> AsyncIt
     params = replace(FoxgloveParams(listen="127.0.0.1:0", can_frames=True), **changes)
     params.validate()
     spec, protocol = BusSpec("virtual", channel), load_default_protocol()
-    bridge = FoxgloveService(params, "robot1", RobotParams(), spec, protocol)
+    bridge = FoxgloveService(params, [BridgeRobot("robot1", RobotParams(), 0, spec, protocol)])
     truth = TruthService()
     services: list[Service] = [truth, bridge, *(extra or [])]
     setup = DaemonSetup(
