@@ -29,9 +29,9 @@ from omnid.foxglove.can_frames import frame_message
 from omnid.foxglove.channels import Field, RobotChannels, robot_shape
 from omnid.foxglove.params import FoxgloveParams
 from omnid.foxglove.signals import Decimator
+from omnid.listen_address import is_loopback
 from omnid.physics import motor_to_body
 from omnid.protocol import Protocol
-from omnid.socketcand.params import is_loopback
 from omnid.telemetry.events import event_record
 from omnid.telemetry.publisher import QueuedPublisher
 from omnid.telemetry.record import TWIST_FIELDS, StateSnapshot, take_snapshot, to_record

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from omnid.listen_address import parse_host_port
 from omnid.schema import ParameterError, check_fields, param
-from omnid.socketcand.params import parse_listen
 
 #: Foxglove's usual WebSocket port, used when ``listen`` names only a host
 DEFAULT_PORT = 8765
@@ -18,10 +18,7 @@ def parse_foxglove_listen(text: str) -> tuple[str, int]:
     >>> parse_foxglove_listen("localhost"), parse_foxglove_listen(":0")
     (('localhost', 8765), ('127.0.0.1', 0))
     """
-    text = text.strip() or DEFAULT_LISTEN
-    host, port = parse_listen(text, "foxglove.listen")
-    names_port = "]:" in text if text.startswith("[") else text.count(":") == 1
-    return host, port if names_port else DEFAULT_PORT
+    return parse_host_port(text.strip() or DEFAULT_LISTEN, "foxglove.listen", DEFAULT_PORT)
 
 
 @dataclass(frozen=True)

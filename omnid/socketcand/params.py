@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-import ipaddress
 from dataclasses import dataclass
 
+from omnid.listen_address import is_loopback, parse_host_port
 from omnid.schema import ParameterError, check_fields, param
 
 #: socketcand's usual TCP port, used when ``listen`` names only a host
@@ -14,36 +14,12 @@ BEACON_PORT = 42000
 
 
 def parse_listen(text: str, key: str = "socketcand.listen") -> tuple[str, int]:
-    """``"127.0.0.1:29536"``, ``"[::1]:29536"``, ``"0.0.0.0"`` or ``":29536"`` -> (host, port).
-
-    An empty host is loopback (127.0.0.1); port 0 asks the system for a free one.
+    """``socketcand.listen`` -> (host, port), port 29536 unless given.
 
     >>> parse_listen("localhost"), parse_listen(":0"), parse_listen("[::1]:29537")
     (('localhost', 29536), ('127.0.0.1', 0), ('::1', 29537))
     """
-    host, port = text.strip(), str(DEFAULT_PORT)
-    if host.startswith("["):
-        inner, sep, rest = host[1:].partition("]")
-        if not sep or (rest and not rest.startswith(":")):
-            raise ParameterError(key, text, "HOST, HOST:PORT or [IPv6]:PORT")
-        host, port = inner, rest[1:] or port
-    elif host.count(":") == 1:
-        host, port = host.split(":")
-    elif ":" in host:
-        raise ParameterError(key, text, "an IPv6 address in brackets: [::1]:29536")
-    if not port.isdigit() or not 0 <= int(port) <= 65535:
-        raise ParameterError(key, text, "a TCP port 0-65535 after the colon")
-    return host or "127.0.0.1", int(port)
-
-
-def is_loopback(host: str) -> bool:
-    """Whether ``host`` only reaches this machine (``localhost`` or a loopback address)."""
-    if host == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return False
+    return parse_host_port(text, key, DEFAULT_PORT)
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,8 @@ import can
 
 from omnid.daemon.busio import BusSpec
 from omnid.daemon.service import ServiceContext, ServiceStartError
-from omnid.socketcand.params import SocketcandParams, is_loopback
+from omnid.listen_address import is_loopback
+from omnid.socketcand.params import SocketcandParams
 from omnid.socketcand.server import SocketcandServer
 
 log = logging.getLogger("omnid.socketcand")
