@@ -107,6 +107,12 @@ class Daemon:
         self.channels = self._group_channels()
         self.transports = [self._open_channel(c) for c in self.channels]
         self._slot_transport = [self._transport_of(s) for s in self.slots]
+        #: CiA 402 robots report their channel's receive-queue drops as EMCY 0x8110 (CAN overrun)
+        self._overrun_watch = [
+            (s.canopen, self._slot_transport[i])
+            for i, s in enumerate(self.slots)
+            if s.canopen is not None
+        ]
         self.transport = self.transports[0]
         self.notifier: Notifier = setup.notifier or SdNotifier(None)
         self._watchdog = self.notifier.watchdog_interval_s is not None
@@ -331,6 +337,8 @@ class Daemon:
                 self.robots.tick()
             # frames for simulation time t_s go out when the wall clock reaches it: next tick
             t_s = self.robots.t_s
+            for bank, transport in self._overrun_watch:
+                bank.report_rx_overrun(t_s, transport.rx_overflow)
             for i, slot in enumerate(self.slots):
                 due[i] = slot.bank.on_tick(t_s)
             self._after_tick()
@@ -421,6 +429,8 @@ class Daemon:
         for _ in range(ticks):
             self.robots.tick()
             t_s = self.robots.t_s
+            for bank, transport in self._overrun_watch:
+                bank.report_rx_overrun(t_s, transport.rx_overflow)
             for i, slot in enumerate(self.slots):
                 self._send(i, slot.bank.on_tick(t_s))
             self._after_tick()
