@@ -282,7 +282,7 @@ def main() -> None:
                 s = samples_us(daemon)
                 pooled[mode].append(s)
                 if mode == "foxglove":
-                    counts = service.counters()
+                    counts = service.service_counters()
                     # pose, /tf and scene go together
                     sent = 3 * counts["pose"] + sum(counts[k] for k in ("signals", "log", "can"))
                     dropped = sum(v for k, v in counts.items() if k.endswith("_dropped"))

@@ -31,7 +31,7 @@ from omnid.daemon.clock import set_realtime_priority
 from omnid.daemon.events import DaemonEvent, EventSink
 from omnid.daemon.faults import FaultKnobs
 from omnid.daemon.profile import DriveSlot, own_ids
-from omnid.daemon.service import RobotHandle, ServiceContext
+from omnid.daemon.service import CountingService, RobotHandle, ServiceContext
 from omnid.daemon.setup import DaemonSetup, Notifier
 from omnid.daemon.stats import Counters, JitterStats, LateTicks
 from omnid.daemon.transport import BusTransport
@@ -117,6 +117,7 @@ class Daemon:
         self.notifier: Notifier = setup.notifier or SdNotifier(None)
         self._watchdog = self.notifier.watchdog_interval_s is not None
         self.services = list(setup.services)
+        self._counting = [s for s in self.services if isinstance(s, CountingService)]
         self._loop: asyncio.AbstractEventLoop | None = None
         self._ready = False
         self._late = LateTicks(p.overrun_log_interval_s)
@@ -508,6 +509,8 @@ class Daemon:
                 if self.named:
                     out[f"{slot.name}.node.{k}"] = v
         out.update({f"node.{k}": v for k, v in sorted(nodes.items())})
+        for svc in self._counting:
+            out.update({f"{svc.name}.{k}": v for k, v in svc.service_counters().items()})
         out["sim_time_s"] = round(float(self.robots.t_s), 6)
         if self._loop is not None:
             out["wall_time_s"] = round(self._loop.time() - self._wall_start_s, 3)

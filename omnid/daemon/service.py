@@ -70,6 +70,18 @@ class ServiceContext:
 
 
 @runtime_checkable
+class CountingService(Protocol):
+    """A service with counters of its own: the daemon's counters include them as
+    ``<name>.<counter>`` (the exit log line, ``omnid query counters``, the plugin's counters)."""
+
+    name: str
+
+    def service_counters(self) -> dict[str, int]:
+        """A snapshot of the service's counters (cheap; called from the daemon's loop)."""
+        ...
+
+
+@runtime_checkable
 class Service(Protocol):
     """A component plugged into the daemon (see module doc)."""
 

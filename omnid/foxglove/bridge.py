@@ -285,9 +285,12 @@ class FoxgloveService:
             self.server.stop()
         for served in self.served:
             served.channels.close()
-        log.info("foxglove: counters: %s", " ".join(f"{k}={v}" for k, v in self.counters().items()))
+        log.info(
+            "foxglove: counters: %s",
+            " ".join(f"{k}={v}" for k, v in self.service_counters().items()),
+        )
 
-    def counters(self) -> dict[str, int]:
+    def service_counters(self) -> dict[str, int]:
         """Messages logged per channel group (all robots), queue drops, messages skipped."""
         out: dict[str, int] = {}
         for served in self.served:

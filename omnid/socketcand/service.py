@@ -63,6 +63,10 @@ class SocketcandService:
     def after_tick(self, t_s: float) -> None:
         """Nothing: the server runs on its own thread."""
 
+    def service_counters(self) -> dict[str, int]:
+        """The server's counters (clients, frames, drops, errors)."""
+        return self.server.counters()
+
     async def close(self) -> None:
         """Stop the server (off the daemon's loop) and log its counters."""
         await asyncio.to_thread(self.server.close)

@@ -37,6 +37,8 @@ def test_client_drives_node_1(channel: str) -> None:
         speeds = [feedback(m)[1] for m in msgs if m.arbitration_id == 0x181]
     assert len(speeds) >= 30 and abs(sum(speeds) / len(speeds) - 1000) < 50
     assert s.counters()["frames_from_clients"] == 40
+    # the server's counters are the daemon's too (exit log, omnid query counters)
+    assert s.daemon.counters["socketcand.frames_from_clients"] == 40
 
 
 def test_client_reads_a_parameter(channel: str) -> None:
