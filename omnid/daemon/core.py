@@ -138,7 +138,11 @@ class Daemon:
         setup, p = self.setup, self.params
         if setup.bus_factory is not None and len(self.channels) > 1:
             raise ValueError("DaemonSetup.bus_factory serves one channel; the team has several")
-        # realtime: a virtual bus is read once per tick (BusTransport.poll), not by a thread
+        # realtime: a virtual bus is read once per tick (BusTransport.poll), not by a thread;
+        # but CANopen answers a SYNC with its TPDOs at once, so a channel with CiA 402 drives
+        # is read by the transport's thread (SYNC to TPDO p99 0.66 ms instead of 1.35 ms, for
+        # about 11 % of a core more: docs/cia402.md)
+        syncs_answered = any(slot.canopen is not None for slot in channel.slots)
         channel.transport = BusTransport(
             setup.spec_for(channel.slots[0].channel),
             p,
@@ -147,7 +151,7 @@ class Daemon:
             partial(self._on_frame, channel),
             partial(self._on_bus_state, channel),
             setup.bus_factory,
-            poll_rx=not p.lockstep,
+            poll_rx=not p.lockstep and not syncs_answered,
         )
         return channel.transport
 
