@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import itertools
-import threading
 from collections.abc import Iterator
 
 import can
-import can.interfaces.virtual as virtual
+import leak_check
 import pytest
 
 _ids = itertools.count()
@@ -16,18 +15,8 @@ _ids = itertools.count()
 @pytest.fixture(autouse=True)
 def no_bus_left_open() -> Iterator[None]:
     """Fail any test that leaves a python-can virtual bus or a daemon reader thread behind."""
-    before = set(virtual.channels)
-    yield
-    leaked = {ch: len(qs) for ch, qs in virtual.channels.items() if ch not in before}
-    with virtual.channels_lock:
-        for ch in leaked:
-            del virtual.channels[ch]
-    for t in threading.enumerate():
-        if t.name == "omnid-can-rx":
-            t.join(0.5)
-    readers = [t for t in threading.enumerate() if t.name == "omnid-can-rx"]
-    assert not leaked, f"test left virtual buses open: {leaked}"
-    assert not readers, "test left a daemon reader thread running"
+    with leak_check.nothing_left_open(("omnid-can-rx",), join_s=0.5):
+        yield
 
 
 @pytest.fixture

@@ -5,14 +5,12 @@ from __future__ import annotations
 import itertools
 import os
 import socket
-import threading
 from collections.abc import Callable, Iterator
 
-import can.interfaces.virtual as virtual
+import leak_check
 import pytest
 
 _ids = itertools.count()
-_THREADS = ("omnid-can-rx", "omnid-zenoh")
 
 
 def free_port() -> int:
@@ -25,17 +23,8 @@ def free_port() -> int:
 @pytest.fixture(autouse=True)
 def no_bus_left_open() -> Iterator[None]:
     """Fail any test that leaves a python-can virtual bus or a daemon reader thread behind."""
-    before = set(virtual.channels)
-    yield
-    leaked = {ch: len(qs) for ch, qs in virtual.channels.items() if ch not in before}
-    with virtual.channels_lock:
-        for ch in leaked:
-            del virtual.channels[ch]
-    for t in threading.enumerate():
-        if t.name.startswith(_THREADS):
-            t.join(1.0)
-    assert not leaked, f"test left virtual buses open: {leaked}"
-    assert not [t.name for t in threading.enumerate() if t.name.startswith(_THREADS)]
+    with leak_check.nothing_left_open(("omnid-can-rx", "omnid-zenoh"), join_s=1.0):
+        yield
 
 
 @pytest.fixture
