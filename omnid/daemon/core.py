@@ -31,6 +31,7 @@ from omnid.daemon.clock import set_realtime_priority
 from omnid.daemon.events import DaemonEvent, EventSink
 from omnid.daemon.faults import FaultKnobs
 from omnid.daemon.profile import DriveSlot, own_ids
+from omnid.daemon.report import start_line, status_line
 from omnid.daemon.service import CountingService, RobotHandle, ServiceContext
 from omnid.daemon.setup import DaemonSetup, Notifier
 from omnid.daemon.stats import Counters, JitterStats, LateTicks
@@ -42,7 +43,7 @@ from omnid.schema import ParameterError
 from omnid.sdnotify import SdNotifier
 
 if TYPE_CHECKING:
-    from omnid.nodes.cia402 import Cia402Bank
+    pass
 
 log = logging.getLogger("omnid.daemon")
 
@@ -98,7 +99,6 @@ class Daemon:
         self._due: list[list[CanFrame]] = [[] for _ in self.slots]
         first = self.slots[0]
         self.bank: DriveBank = first.bank
-        self.canopen: Cia402Bank | None = first.canopen
         self.feedback_keys = first.feedback_keys
         self.sync_key = first.sync_key
         self.jitter = self._jitters[0]
@@ -251,35 +251,13 @@ class Daemon:
 
     def start_line(self) -> str:
         """The one start line: bus, nodes, protocol and rates."""
-        fw, p = self.setup.firmware, self.params
         mode = (
             f"lockstep ({self._ticks_per_sync()} tick(s) per Sync)"
-            if p.lockstep
-            else f"realtime x{p.time_scale:g}"
+            if self.params.lockstep
+            else f"realtime x{self.params.time_scale:g}"
         )
-        if self.named:
-            robots = "; ".join(
-                f"{s.name} on {t.spec.describe()}: {s.nodes_text()}, {s.setup.protocol_name}"
-                for s, t in zip(self.slots, self._slot_transport, strict=True)
-            )
-            return (
-                f"omnid run: team of {len(self.slots)} robot(s): {robots}; controller "
-                f"{self.rate_hz:g} Hz, {mode}"
-            )
-        if self.canopen is not None:
-            ids = ",".join(str(n.node_id) for n in self.canopen.nodes.values())
-            return (
-                f"omnid run: bus {self.transport.spec.describe()}, CANopen CiA 402 drives, node "
-                f"IDs {ids}, object dictionary cia402.eds, controller {self.rate_hz:g} Hz, "
-                f"{mode}"
-            )
-        nodes = ",".join(str(n) for n in self.setup_nodes())
-        return (
-            f"omnid run: bus {self.transport.spec.describe()}, nodes {nodes}, protocol "
-            f"{self.setup.protocol_name}, controller {self.rate_hz:g} Hz, feedback "
-            f"{fw.feedback_period_s * 1e3:g} ms, status {fw.status_period_s * 1e3:g} ms, "
-            f"heartbeat {fw.heartbeat_period_s * 1e3:g} ms, {mode}"
-        )
+        buses = [t.spec.describe() for t in self._slot_transport]
+        return start_line(self.slots, buses, self.named, self.rate_hz, mode)
 
     def _mark_ready(self) -> None:
         if not self._ready:
@@ -422,10 +400,6 @@ class Daemon:
                 await asyncio.wait_for(stop.wait(), interval / 2.0)
             self.notifier.watchdog_if_due(loop.time())
 
-    def setup_nodes(self) -> list[int]:
-        """The node numbers of the bank (1..3)."""
-        return sorted(self.bank.states())
-
     def _ticks_per_sync(self) -> int:
         """Lockstep ticks per Sync of the first robot (see :meth:`DriveSlot.ticks_per_sync`)."""
         return self.slots[0].ticks_per_sync()
@@ -543,7 +517,7 @@ class Daemon:
                 continue
             await self._tick_done()
             now = self.snapshot()
-            text = self.status_text(last, now, interval)
+            text = status_line(last, now, interval, all(t.attached for t in self.transports))
             last = now
             self.notifier.status(text)
             log.debug("%s", text)
@@ -556,18 +530,3 @@ class Daemon:
             self._after_tick_waiter = self._loop.create_future()
         with contextlib.suppress(TimeoutError):
             await asyncio.wait_for(asyncio.shield(self._after_tick_waiter), 0.1)
-
-    def status_text(self, last: dict[str, float], now: dict[str, float], dt_s: float) -> str:
-        """``t 12.0 s, tick 1000/s, rx 10/s, tx 3300/s, jitter p99 40 us, ...``."""
-
-        def rate(key: str) -> float:
-            return (now.get(key, 0) - last.get(key, 0)) / dt_s
-
-        drops = sum(v for k, v in now.items() if "dropped" in k) + now.get("rx_overflow", 0)
-        return (
-            f"t {now['sim_time_s']:.1f} s, tick {rate('ticks'):.0f}/s, "
-            f"rx {rate('rx_frames'):.0f}/s, "
-            f"tx {rate('tx_frames'):.0f}/s, jitter p99 {now.get('jitter_p99_us', 0):.0f} us, "
-            f"overruns {now.get('overruns', 0):g}, drops {drops:g}, "
-            f"bus {'up' if all(t.attached for t in self.transports) else 'down'}"
-        )
