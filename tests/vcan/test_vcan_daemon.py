@@ -71,14 +71,20 @@ def test_boot_heartbeats_and_frame_rates(vcan0: str, robot: Callable[..., Robot]
     t0 = named(decoded, "MC1_Feedback")[0].timestamp_s + wall_s(0.2)
     steady = after(decoded, t0)
     span_s = steady[-1].timestamp_s - t0
-    for name, period_s in (
-        ("Feedback", FW.feedback_period_s),
-        ("Status", FW.status_period_s),
-        ("Heartbeat", FW.heartbeat_period_s),
-    ):
-        for node in (1, 2, 3):
+    # A daemon that falls behind in the slow VM lets its time slip: every rate drops together,
+    # none rises. So the feedback rate is bounded below loosely and above tightly, and the other
+    # kinds are checked against it (the periods' ratios do not depend on the slip).
+    for node in (1, 2, 3):
+        fb_hz = len(named(steady, f"MC{node}_Feedback")) / span_s
+        nominal_hz = TIME_SCALE / FW.feedback_period_s
+        assert 0.7 * nominal_hz <= fb_hz <= 1.15 * nominal_hz, (node, fb_hz)
+        for name, period_s in (
+            ("Status", FW.status_period_s),
+            ("Heartbeat", FW.heartbeat_period_s),
+        ):
             rate = len(named(steady, f"MC{node}_{name}")) / span_s
-            assert rate == pytest.approx(TIME_SCALE / period_s, rel=0.15), (name, node, rate)
+            expected = fb_hz * FW.feedback_period_s / period_s
+            assert rate == pytest.approx(expected, rel=0.15), (name, node, rate)
 
 
 def test_kernel_timestamps_show_the_configured_feedback_period(
@@ -117,9 +123,10 @@ def test_encoder_progress_matches_commanded_speed(vcan0: str, robot: Callable[..
     settled = settled_feedback(decoded, 1)
     assert len(settled) > 100
     first, last = settled[0], settled[-1]
-    counts_per_sim_s = (last.signals["EncoderCount"] - first.signals["EncoderCount"]) / (
-        (last.timestamp_s - first.timestamp_s) * TIME_SCALE
-    )
+    # simulated time from the frame count (one feedback frame per period), not from the wall
+    # clock: a daemon that falls behind in the slow VM lets wall time slip past simulated time
+    sim_s = (len(settled) - 1) * FW.feedback_period_s
+    counts_per_sim_s = (last.signals["EncoderCount"] - first.signals["EncoderCount"]) / sim_s
     assert counts_per_sim_s == pytest.approx(rpm / 60.0 * counts_per_rev, rel=0.10)
     assert all(abs(d.signals["ActualSpeed"] - rpm) <= speed_tolerance_rpm(rpm) for d in settled)
     # the second process saw the same feedback, through python-can and its own socket

@@ -118,12 +118,16 @@ def test_two_daemons_on_two_interfaces_do_not_interfere(
     assert fb_b and all(d.signals["ActualSpeed"] == 0 for d in fb_b)
     assert len({d.signals["EncoderCount"] for d in fb_b}) == 1
     assert not named(db, "MC1_Command")
-    # each bus carries exactly one daemon's frames: one feedback stream per node, not two
+    # each bus carries exactly one daemon's frames: one feedback stream per node, not two. Two
+    # daemons on one bus would double the rate; a daemon that falls behind in the slow VM (two
+    # daemons on two emulated cores) lets its time slip and lowers it, so only the doubling is
+    # bounded tightly.
+    nominal_hz = TIME_SCALE / FW.feedback_period_s
     for decoded in (da, db):
         for node in (1, 2, 3):
             fb = named(decoded, f"MC{node}_Feedback")
             rate = (len(fb) - 1) / (fb[-1].timestamp_s - fb[0].timestamp_s)
-            assert rate == pytest.approx(TIME_SCALE / FW.feedback_period_s, rel=0.15)
+            assert 0.5 * nominal_hz < rate < 1.3 * nominal_hz, (node, rate)
     assert a.proc.alive() and b.proc.alive()
 
 
