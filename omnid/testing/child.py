@@ -20,8 +20,7 @@ import tempfile
 import time
 from typing import IO, Any
 
-from omnid.testing.emulator import Emulator, EmulatorError, EmulatorOptions
-from omnid.testing.inprocess import unique_channel
+from omnid.testing.emulator import Emulator, EmulatorError, EmulatorOptions, unique_channel
 from omnid.testing.truth import GroundTruth
 
 #: interfaces a child process can share with the test process

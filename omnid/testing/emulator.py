@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import abc
 import asyncio
+import itertools
 import json
 import math
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -33,6 +35,17 @@ SYNC_CHUNK = 200
 #: with a frame-drop fault: wall time without progress after which lost Syncs are resent
 #: (in-process; over TCP 20 times the settle time)
 _DROP_STALL_S = 0.02
+
+_channel_ids = itertools.count()
+
+
+def unique_channel() -> str:
+    """A virtual channel name no other emulator of this process (or another) uses.
+
+    At most 16 characters: socketcand refuses longer channel names.
+    """
+    return f"hil-{os.getpid()}-{next(_channel_ids)}"
+
 
 PROFILES = ("dbc", "cia402")
 #: lockstep time per Sync of the cia402 profile: the EDS default of 0x1006, s
@@ -95,21 +108,38 @@ class EmulatorOptions:
         ]
 
     def load(self, channel: str) -> Config:
-        """The merged configuration (environment variables are ignored: tests repeat)."""
+        """The merged configuration (environment variables are ignored: tests repeat), with
+        :attr:`team` over its ``[team]``: a bare NAME takes its table's channel or a fresh
+        virtual one."""
         from omnid.config import load_config
+        from omnid.config.team import TeamEntry, check_robot_name, merge_entries, parse_robot_option
 
-        return load_config(
+        config = load_config(
             preset=self.preset,
             files=[self.config] if self.config else [],
             env={},
             sets=self.config_sets(channel),
         )
+        if not self.team:
+            return config
+        tables = {e.name: e for e in config.team}
+        entries = []
+        for item in self.team:
+            if "=" in item:
+                entries.append(parse_robot_option(item))
+                continue
+            name = check_robot_name(item, "omnid_emulator(team=...)")
+            table = tables.get(name)
+            ch = table.channel if table is not None and table.channel else unique_channel()
+            entries.append(TeamEntry(name, ch, {}, "omnid_emulator"))
+        return config.with_team(merge_entries(config.team, entries))
 
 
 class Emulator(abc.ABC):
     """One running emulator of the robot's three controllers (see the module doc)."""
 
     def __init__(self, options: EmulatorOptions, channel: str, config: Config) -> None:
+        from omnid.config.team import robot_configs
         from omnid.nodes import FirmwareParams
         from omnid.protocol import FrameKind, ProtocolParams, Sync, load_protocol
 
@@ -118,12 +148,17 @@ class Emulator(abc.ABC):
         self.interface = options.interface
         self.lockstep = options.lockstep
         self.config = config
-        self.protocol: Protocol = load_protocol(config.build(ProtocolParams))
-        firmware = config.build(FirmwareParams)
+        robots = robot_configs(config) if config.team else [(options.robot, config)]
+        #: each robot's channel by name (one entry without a team)
+        self.channels = {name: str(robot.value("bus.channel")) for name, robot in robots}
+        # a team: the emulator's own bus, protocol and Syncs are the first robot's (its offset)
+        first = robots[0][1]
+        self.protocol: Protocol = load_protocol(first.build(ProtocolParams))
+        firmware = first.build(FirmwareParams)
         self.feedback_period_s = float(firmware.feedback_period_s)
         if options.profile == "cia402":  # a SYNC advances the cycle period 0x1006
             self.feedback_period_s = CIA402_CYCLE_S
-        self.time_scale = float(config.value("daemon.time_scale"))
+        self.time_scale = float(first.value("daemon.time_scale"))
         self.sync_frame: CanFrame | None = (
             self.protocol.encode(Sync(None)) if self.protocol.supports(FrameKind.SYNC) else None
         )

@@ -13,34 +13,22 @@ from __future__ import annotations
 import asyncio
 import concurrent.futures
 import contextlib
-import itertools
-import os
 import threading
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, TypeVar
 
-from omnid.testing.emulator import Emulator, EmulatorError, EmulatorOptions
+from omnid.testing.emulator import Emulator, EmulatorError, EmulatorOptions, unique_channel
 from omnid.testing.truth import GroundTruth
 
 if TYPE_CHECKING:
     from omnid.config import Config
-    from omnid.config.team import TeamEntry
     from omnid.daemon.service import ServiceContext
     from omnid.telemetry.service import TelemetryService
     from omnid.telemetry.team import TeamTelemetry
 
 T = TypeVar("T")
 
-_channel_ids = itertools.count()
 _TIME_TOLERANCE_S = 1e-9
-
-
-def unique_channel() -> str:
-    """A virtual channel name no other emulator of this process (or another) uses.
-
-    At most 16 characters: socketcand refuses longer channel names.
-    """
-    return f"hil-{os.getpid()}-{next(_channel_ids)}"
 
 
 class Probe:
@@ -115,11 +103,8 @@ class InProcessEmulator(Emulator):
         options.check()
         channel = options.channel or unique_channel()
         config = options.load(channel)
-        if options.team:
-            config = config.with_team(_team(config, options.team))
         super().__init__(options, channel, config)
         from omnid.daemon.runner import setup_from_config
-        from omnid.protocol import FrameKind, Sync
 
         self.team, self.telemetry = _telemetry(config)
         self.probe = Probe()
@@ -130,12 +115,7 @@ class InProcessEmulator(Emulator):
             services=[self.team or self.telemetry, self.probe],
             bus_kwargs=dict(options.bus_args),
         )
-        #: a team's channels by robot name (the emulator's Syncs go on the first robot's)
-        self.channels = {m.name or options.robot: m.channel for m in self.setup.members()}
-        first = self.setup.members()[0]
-        self.channel = first.channel
-        if self.team is not None and first.protocol.supports(FrameKind.SYNC):
-            self.sync_frame = first.protocol.encode(Sync(None))  # the first robot's IDs
+        self.channel = self.setup.members()[0].channel
         self._loop: asyncio.AbstractEventLoop | None = None
         self._stop: asyncio.Event | None = None
         self._pending: set[concurrent.futures.Future[Any]] = set()
@@ -308,21 +288,3 @@ def _telemetry(config: Config) -> tuple[TeamTelemetry | None, TelemetryService]:
         team = team_service(config, params, None, None)
         return team, team.members[0]
     return None, TelemetryService(params, None, config.robot_params())
-
-
-def _team(config: Config, items: tuple[str, ...]) -> tuple[TeamEntry, ...]:
-    """The team of ``items`` over the config's ``[team]``: a bare NAME takes its table's
-    channel or a fresh virtual one."""
-    from omnid.config.team import TeamEntry, check_robot_name, merge_entries, parse_robot_option
-
-    tables = {e.name: e for e in config.team}
-    entries = []
-    for item in items:
-        if "=" in item:
-            entries.append(parse_robot_option(item))
-            continue
-        name = check_robot_name(item, "omnid_emulator(team=...)")
-        table = tables.get(name)
-        channel = table.channel if table is not None and table.channel else unique_channel()
-        entries.append(TeamEntry(name, channel, {}, "omnid_emulator"))
-    return merge_entries(config.team, entries)

@@ -16,6 +16,7 @@ import can
 import pytest
 from team_harness import drive, to_message
 
+from omnid.config import ConfigError
 from omnid.protocol import CanFrame
 from omnid.telemetry.requests import ControlError
 from omnid.testing import EmulatorError
@@ -62,8 +63,9 @@ def test_child_team_on_two_channels_moves_only_the_driven_robot(
     emu = omnid_emulator(process=True, team=(f"a={ch_a}", f"b={ch_b}"), config=config)
     assert (emu.channel, emu.robot) == (ch_a, "a")  # the Syncs go on a's channel
     assert emu.bus_kwargs["interface"] == "socketcand"
+    assert emu.channels == {"a": ch_a, "b": ch_b} and emu.channel == ch_a
     bus_a = emu.open_bus()
-    with can.Bus(**{**emu.bus_kwargs, "channel": ch_b}) as bus_b, emu.capture() as cap:
+    with can.Bus(**{**emu.bus_kwargs, "channel": emu.channels["b"]}) as bus_b, emu.capture() as cap:
         _drive_a(emu, bus_a, 10)
         heard_b = _drain(bus_b)
     a, b = emu.ground_truth(robot="a"), emu.ground_truth(robot="b")
@@ -139,12 +141,6 @@ def test_child_team_on_one_channel_by_id_offset_and_control_by_name(
     assert [(e["kind"], e.get("control")) for e in controls] == [("control", "fault")]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=EmulatorError,
-    reason="child.py sends the un-offset Sync (0x080) on the first robot's channel: a first "
-    "robot with @ID_OFFSET alone on its channel never sees a Sync; time does not advance",
-)
 def test_child_team_whose_first_robot_has_an_id_offset_advances(
     omnid_emulator: EmulatorFactory, new_channel: Callable[[], str]
 ) -> None:
@@ -172,11 +168,26 @@ def test_child_team_of_bare_names_is_refused_before_any_child_starts(
     [
         (("A=ch1", "b=ch2"), r'robot name "A": lower-case letters'),
         (("a=ch1", "b=ch1@-1"), r"b=ch1@-1.*an integer >= 0"),
-        (("a=ch1", "b=ch1"), r"robot b and robot a on channel ch1 both use frame ID\(s\) 0x080"),
     ],
 )
-def test_child_team_invalid_items_are_refused_with_the_childs_reason(
-    omnid_emulator: EmulatorFactory, team: tuple[str, ...], message: str
+def test_child_team_bad_items_are_config_errors_before_any_child_starts(
+    omnid_emulator: EmulatorFactory,
+    monkeypatch: pytest.MonkeyPatch,
+    team: tuple[str, ...],
+    message: str,
 ) -> None:
-    with pytest.raises(EmulatorError, match=rf"(?s)did not start:.*{message}"):
+    def no_child(*args: Any, **kwargs: Any) -> None:
+        raise AssertionError(f"a child was started: {args}")
+
+    monkeypatch.setattr(subprocess, "Popen", no_child)
+    with pytest.raises(ConfigError, match=message):
         omnid_emulator(process=True, team=team)
+    assert omnid_emulator.started == []
+
+
+def test_child_team_colliding_ids_are_refused_with_the_childs_reason(
+    omnid_emulator: EmulatorFactory,
+) -> None:
+    message = r"robot b and robot a on channel ch1 both use frame ID\(s\) 0x080"
+    with pytest.raises(EmulatorError, match=rf"(?s)did not start:.*{message}"):
+        omnid_emulator(process=True, team=("a=ch1", "b=ch1"))
