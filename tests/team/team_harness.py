@@ -31,6 +31,15 @@ def team_config(
     return load_config(preset=None, files=[path], env={}, sets=[*base, *sets])
 
 
+def cia402_pair_config(tmp_path: Path, bus: str) -> Config:
+    """Two CiA 402 robots on channel ``bus``: a on nodes 1-3, b on nodes 4-6."""
+    toml = (
+        f'[team.robots.a]\nchannel = "{bus}"\n'
+        f'[team.robots.b]\nchannel = "{bus}"\ncia402.node_ids = [4, 5, 6]\n'
+    )
+    return team_config(tmp_path, toml, ['protocol.profile="cia402"'])
+
+
 def protocol(id_offset: int = 0) -> Protocol:
     """omnid.dbc with every ID moved by ``id_offset`` (a robot's host-side codec)."""
     return Protocol.from_dbc_text(default_dbc_text(), None, id_offset)

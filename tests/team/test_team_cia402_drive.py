@@ -16,7 +16,7 @@ from pathlib import Path
 
 import can
 import pytest
-from team_harness import TeamRun, team_config
+from team_harness import TeamRun, cia402_pair_config
 
 canopen = pytest.importorskip("canopen")
 
@@ -104,11 +104,7 @@ def step_counting(master: Master, cycles: int, tpdos: int) -> None:
 def team(tmp_path: Path, new_channel: Callable[[], str]) -> Iterator[Team]:
     """Robots a (1-3) and b (4-6) on one channel; b's drives operation enabled, SYNC stepped."""
     bus = new_channel()
-    toml = (
-        f'[team.robots.a]\nchannel = "{bus}"\n'
-        f'[team.robots.b]\nchannel = "{bus}"\ncia402.node_ids = [4, 5, 6]\n'
-    )
-    config = team_config(tmp_path, toml, ['protocol.profile="cia402"'])
+    config = cia402_pair_config(tmp_path, bus)
     with TeamRun(config) as run:
         a_initial = drive_states(run, 0)
         master = Master({"interface": "virtual", "channel": bus}, node_ids=B_IDS)

@@ -9,7 +9,7 @@ from typing import Any
 
 import numba
 import pytest
-from team_harness import TeamRun, drive, team_config
+from team_harness import TeamRun, cia402_pair_config, drive, team_config
 
 from omnid.config import ConfigError
 from omnid.daemon.runner import setup_from_config
@@ -124,11 +124,7 @@ def test_team_cia402_robots_share_a_channel_by_node_ids(
     tmp_path: Path, new_channel: Callable[[], str]
 ) -> None:
     bus = new_channel()
-    toml = (
-        f'[team.robots.a]\nchannel = "{bus}"\n'
-        f'[team.robots.b]\nchannel = "{bus}"\ncia402.node_ids = [4, 5, 6]\n'
-    )
-    config = team_config(tmp_path, toml, ['protocol.profile="cia402"'])
+    config = cia402_pair_config(tmp_path, bus)
     with TeamRun(config) as run:
         boot = [m for m in run.received(bus) if 0x701 <= m.arbitration_id <= 0x77F]
         # CiA 301 SDO expedited upload of 0x1000:00 (device type) from node 5: robot b's
