@@ -324,13 +324,13 @@ class Emulator(abc.ABC):
         raises :class:`omnid.telemetry.requests.ControlError` and changes nothing.
         """
 
-    def friction(self, **changes: Any) -> dict[str, Any]:
-        """A change of carpet: any ``friction.*`` key (``mu_max=0.1``)."""
-        return self.control("friction", **changes)
+    def friction(self, robot: str | None = None, **changes: Any) -> dict[str, Any]:
+        """A change of carpet: any ``friction.*`` key (``mu_max=0.1``), of a team's ``robot``."""
+        return self.control("friction", robot, **changes)
 
-    def load(self, **changes: Any) -> dict[str, Any]:
-        """``extra_mass_kg=...`` and/or ``normal_forces_n=[n1, n2, n3]``."""
-        return self.control("load", **changes)
+    def load(self, robot: str | None = None, **changes: Any) -> dict[str, Any]:
+        """``extra_mass_kg=...`` and/or ``normal_forces_n=[n1, n2, n3]``, of ``robot``."""
+        return self.control("load", robot, **changes)
 
     def set_pose(
         self, x_m: float = 0.0, y_m: float = 0.0, heading_rad: float = 0.0, robot: str | None = None
@@ -338,21 +338,26 @@ class Emulator(abc.ABC):
         """Put the robot (a team's ``robot``) at a pose in the field (one frame for a team)."""
         return self.control("pose", robot, x_m=x_m, y_m=y_m, heading_rad=heading_rad)
 
-    def fault(self, kind: str, wheel: int | None = None, **params: Any) -> dict[str, Any]:
+    def fault(
+        self, kind: str, wheel: int | None = None, robot: str | None = None, **params: Any
+    ) -> dict[str, Any]:
         """Inject a fault: ``encoder_stuck``, ``encoder_noise`` (``noise_counts``),
-        ``open_circuit``, ``controller`` (per wheel 1..3, None = all three), ``frame_drop``
-        (``rate``), ``frame_delay`` (``delay_s``)."""
+        ``open_circuit``, ``controller`` (per wheel 1..3, None = all three; of a team's
+        ``robot``), ``frame_drop`` (``rate``), ``frame_delay`` (``delay_s``; both act on the
+        daemon's every channel)."""
         payload = {"kind": kind, **params}
         if wheel is not None:
             payload["wheel"] = wheel
-        change = self.control("fault", **payload)
+        change = self.control("fault", robot, **payload)
         if kind == "frame_drop":
             self._frame_drop = bool(params.get("active", True)) and params.get("rate", 0) > 0
         return change
 
-    def clear_fault(self, kind: str, wheel: int | None = None) -> dict[str, Any]:
+    def clear_fault(
+        self, kind: str, wheel: int | None = None, robot: str | None = None
+    ) -> dict[str, Any]:
         """Remove a fault injected with :meth:`fault`."""
-        return self.fault(kind, wheel, active=False)
+        return self.fault(kind, wheel, robot, active=False)
 
     @abc.abstractmethod
     def counters(self) -> dict[str, float]:
@@ -373,9 +378,9 @@ class Emulator(abc.ABC):
         """:meth:`advance` for asyncio tests."""
         return await asyncio.to_thread(self.advance, seconds)
 
-    async def ground_truth_async(self) -> GroundTruth:
+    async def ground_truth_async(self, robot: str | None = None) -> GroundTruth:
         """:meth:`ground_truth` for asyncio tests."""
-        return await asyncio.to_thread(self.ground_truth)
+        return await asyncio.to_thread(self.ground_truth, robot)
 
     async def wait_until_async(
         self,
@@ -402,9 +407,11 @@ class Emulator(abc.ABC):
         """:meth:`control` for asyncio tests."""
         return await asyncio.to_thread(lambda: self.control(name, **payload))
 
-    async def fault_async(self, kind: str, wheel: int | None = None, **params: Any) -> Any:
+    async def fault_async(
+        self, kind: str, wheel: int | None = None, robot: str | None = None, **params: Any
+    ) -> Any:
         """:meth:`fault` for asyncio tests."""
-        return await asyncio.to_thread(lambda: self.fault(kind, wheel, **params))
+        return await asyncio.to_thread(lambda: self.fault(kind, wheel, robot, **params))
 
     async def counters_async(self) -> dict[str, float]:
         """:meth:`counters` for asyncio tests."""

@@ -63,3 +63,20 @@ def test_team_plugin_single_robot_refuses_another_name(omnid_emulator: Any) -> N
     assert emu.ground_truth(robot="robot1").t_s == emu.ground_truth().t_s
     with pytest.raises(EmulatorError, match="runs one robot"):
         emu.ground_truth(robot="b")
+
+
+def test_team_plugin_fault_load_and_friction_address_one_robot(omnid_emulator: Any) -> None:
+    emu = omnid_emulator(team=("a", "b"))
+    assert emu.friction(robot="b", mu_max=0.2)["change"]["friction"]["mu_max"] == 0.2
+    emu.load(robot="b", normal_forces_n=[30.0, 31.0, 32.0])
+    emu.fault("encoder_stuck", wheel=2, robot="b")
+    emu.advance(0.002)
+    a, b = emu.ground_truth(robot="a"), emu.ground_truth(robot="b")
+    assert [w.errors for w in a.wheels] == [0, 0, 0]
+    assert [bool(w.errors & (1 << 5)) for w in b.wheels] == [False, True, False]
+    assert [w.normal_force_n for w in b.wheels] == [30.0, 31.0, 32.0]
+    assert [w.normal_force_n for w in a.wheels] != [30.0, 31.0, 32.0]
+    assert not [e for e in emu.events() if e["kind"] == "control"]  # a's history: none of b's
+    emu.clear_fault("encoder_stuck", wheel=2, robot="b")
+    emu.advance(0.002)
+    assert not emu.ground_truth(robot="b").wheels[1].errors & (1 << 5)
