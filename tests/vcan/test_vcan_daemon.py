@@ -200,6 +200,7 @@ def test_parameter_read_and_write(vcan0: str, robot: Callable[..., Robot]) -> No
 
 def test_bad_frame_flag_latches_until_cleared(vcan0: str, robot: Callable[..., Robot]) -> None:
     r = robot(vcan0)
+    wait_decoded(r.dump, "MC1_Status", 1)  # a status before the bad frame (a fast cansend beat it)
     cansend(vcan0, "201#0102")  # MC1_Command with 2 data bytes instead of 8
     time.sleep(wall_s(5 * FW.status_period_s) + 0.5)
     cansend(vcan0, request(1, OP_WRITE, INDEX_ERRORS, 0.0))
