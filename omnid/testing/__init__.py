@@ -14,8 +14,9 @@ from omnid.testing.truth import GroundTruth, Pose, Twist, WheelTruth
 
 if TYPE_CHECKING:
     from omnid.testing.capture import Capture, CapturedFrame
-    from omnid.testing.emulator import Emulator, EmulatorError, EmulatorOptions
+    from omnid.testing.emulator import Emulator
     from omnid.testing.factory import EmulatorFactory, start_emulator
+    from omnid.testing.options import EmulatorError, EmulatorOptions
 
 __all__ = [
     "Capture",
@@ -35,8 +36,8 @@ _LAZY = {
     "Capture": "omnid.testing.capture",
     "CapturedFrame": "omnid.testing.capture",
     "Emulator": "omnid.testing.emulator",
-    "EmulatorError": "omnid.testing.emulator",
-    "EmulatorOptions": "omnid.testing.emulator",
+    "EmulatorError": "omnid.testing.options",
+    "EmulatorOptions": "omnid.testing.options",
     "EmulatorFactory": "omnid.testing.factory",
     "start_emulator": "omnid.testing.factory",
 }

@@ -20,7 +20,8 @@ import tempfile
 import time
 from typing import IO, Any
 
-from omnid.testing.emulator import Emulator, EmulatorError, EmulatorOptions, unique_channel
+from omnid.testing.emulator import Emulator
+from omnid.testing.options import EmulatorError, EmulatorOptions
 from omnid.testing.truth import GroundTruth
 
 #: interfaces a child process can share with the test process
@@ -64,13 +65,9 @@ class ChildProcessEmulator(Emulator):
             )
         options.check()
         # the daemon's own bus: the vcan channel, or a fresh virtual channel served by socketcand
-        channel = options.channel or unique_channel()
-        first = options.team[0].partition("=") if options.team else None
-        if first is not None:  # a team: the first robot's channel carries the Syncs
-            channel = first[2].partition("@")[0]
-        super().__init__(options, channel, options.load(channel))
+        # (a team: the first robot's channel carries the Syncs)
+        super().__init__(options, options.load())
         self.interface = interface
-        self.robot = first[0] if first is not None else options.robot
         self.settle_s = 0.005 if interface == "socketcand" else 0.002
         self._t_s = 0.0
         self._proc: subprocess.Popen[bytes] | None = None

@@ -10,20 +10,15 @@ from __future__ import annotations
 
 import abc
 import asyncio
-import itertools
-import json
 import math
-import os
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import can
 
-from omnid.errors import OperationError
 from omnid.testing.capture import Capture
+from omnid.testing.options import EmulatorError, EmulatorOptions
 from omnid.testing.truth import GroundTruth
 
 if TYPE_CHECKING:
@@ -36,115 +31,19 @@ SYNC_CHUNK = 200
 #: (in-process; over TCP 20 times the settle time)
 _DROP_STALL_S = 0.02
 
-_channel_ids = itertools.count()
-
-
-def unique_channel() -> str:
-    """A virtual channel name no other emulator of this process (or another) uses.
-
-    At most 16 characters: socketcand refuses longer channel names.
-    """
-    return f"hil-{os.getpid()}-{next(_channel_ids)}"
-
-
-PROFILES = ("dbc", "cia402")
 #: lockstep time per Sync of the cia402 profile: the EDS default of 0x1006, s
 CIA402_CYCLE_S = 0.001
-
-
-class EmulatorError(OperationError, RuntimeError):
-    """The emulator cannot start, stopped unexpectedly, or did not answer in time."""
-
-
-@dataclass(frozen=True)
-class EmulatorOptions:
-    """How to start an emulator (the keyword arguments of the ``omnid_emulator`` factory)."""
-
-    preset: str = "paper"
-    profile: str = "dbc"  #: the protocol family: "dbc" or "cia402" (CANopen drives)
-    interface: str = "virtual"
-    channel: str | None = None  #: None: a unique virtual channel (required for other buses)
-    lockstep: bool = True
-    sets: tuple[str, ...] = ()  #: ``section.key=VALUE`` (TOML), applied after ``config``
-    config: Path | None = None  #: a TOML config file
-    process: bool = False  #: run ``omnid run`` as a child process
-    bus_args: dict[str, Any] = field(default_factory=dict)  #: extra ``can.Bus`` arguments
-    robot: str = "robot1"
-    #: a team (docs/team.md): ``NAME`` (in-process: a fresh virtual channel, or its [team]
-    #: table's) or ``NAME=CHANNEL[@ID_OFFSET]`` items; ``robot=`` of the calls below picks one
-    team: tuple[str, ...] = ()
-    start_timeout_s: float = 60.0  #: wall time to boot (the physics kernel may compile)
-    wait_timeout_s: float = 30.0  #: wall time bound of any single wait for the daemon
-
-    def check(self) -> None:
-        """Refuse what cannot work, with the fix."""
-        if self.profile not in PROFILES:
-            raise EmulatorError(
-                f"profile {self.profile!r}: not available; one of {', '.join(PROFILES)} "
-                "(dbc: omnid.dbc or your DBC; cia402: CANopen CiA 402 drives)"
-            )
-        bare = [item for item in self.team if "=" not in item]
-        if bare and (self.interface != "virtual" or self.process):
-            raise EmulatorError(
-                f"team robot {bare[0]!r}: on interface {self.interface!r} or in a child "
-                "process give each robot its channel, NAME=CHANNEL[@ID_OFFSET]"
-            )
-        if self.interface != "virtual" and not self.channel and not self.team:
-            raise EmulatorError(
-                f"interface {self.interface!r} needs a channel (--omnid-channel vcan0)"
-            )
-
-    def config_sets(self, channel: str) -> list[str]:
-        """The ``--set`` items that put the daemon on this bus and mode, then the test's own."""
-        return [
-            f"bus.interface={json.dumps(self.interface)}",
-            f"bus.channel={json.dumps(channel)}",
-            f"daemon.lockstep={'true' if self.lockstep else 'false'}",
-            f"protocol.profile={json.dumps(self.profile)}",
-            f"telemetry.robot_name={json.dumps(self.robot)}",
-            "telemetry.allow_control=true",
-            "telemetry.event_history=100000",
-            *self.sets,
-        ]
-
-    def load(self, channel: str) -> Config:
-        """The merged configuration (environment variables are ignored: tests repeat), with
-        :attr:`team` over its ``[team]``: a bare NAME takes its table's channel or a fresh
-        virtual one."""
-        from omnid.config import load_config
-        from omnid.config.team import TeamEntry, check_robot_name, merge_entries, parse_robot_option
-
-        config = load_config(
-            preset=self.preset,
-            files=[self.config] if self.config else [],
-            env={},
-            sets=self.config_sets(channel),
-        )
-        if not self.team:
-            return config
-        tables = {e.name: e for e in config.team}
-        entries = []
-        for item in self.team:
-            if "=" in item:
-                entries.append(parse_robot_option(item))
-                continue
-            name = check_robot_name(item, "omnid_emulator(team=...)")
-            table = tables.get(name)
-            ch = table.channel if table is not None and table.channel else unique_channel()
-            entries.append(TeamEntry(name, ch, {}, "omnid_emulator"))
-        return config.with_team(merge_entries(config.team, entries))
 
 
 class Emulator(abc.ABC):
     """One running emulator of the robot's three controllers (see the module doc)."""
 
-    def __init__(self, options: EmulatorOptions, channel: str, config: Config) -> None:
+    def __init__(self, options: EmulatorOptions, config: Config) -> None:
         from omnid.config.team import robot_configs
         from omnid.nodes import FirmwareParams
         from omnid.protocol import FrameKind, ProtocolParams, Sync, load_protocol
 
         self.options = options
-        self.channel = channel
         self.interface = options.interface
         self.lockstep = options.lockstep
         self.config = config
@@ -152,7 +51,8 @@ class Emulator(abc.ABC):
         #: each robot's channel by name (one entry without a team)
         self.channels = {name: str(robot.value("bus.channel")) for name, robot in robots}
         # a team: the emulator's own bus, protocol and Syncs are the first robot's (its offset)
-        first = robots[0][1]
+        self.robot, first = robots[0]
+        self.channel = str(first.value("bus.channel"))
         self.protocol: Protocol = load_protocol(first.build(ProtocolParams))
         firmware = first.build(FirmwareParams)
         self.feedback_period_s = float(firmware.feedback_period_s)

@@ -13,7 +13,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from omnid.testing.emulator import Emulator, EmulatorError, EmulatorOptions
+from omnid.testing.emulator import Emulator
+from omnid.testing.options import EmulatorError, EmulatorOptions
 
 _FIELDS = {f.name for f in dataclasses.fields(EmulatorOptions)}
 

@@ -17,7 +17,8 @@ import threading
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, TypeVar
 
-from omnid.testing.emulator import Emulator, EmulatorError, EmulatorOptions, unique_channel
+from omnid.testing.emulator import Emulator
+from omnid.testing.options import EmulatorError, EmulatorOptions
 from omnid.testing.truth import GroundTruth
 
 if TYPE_CHECKING:
@@ -101,9 +102,8 @@ class InProcessEmulator(Emulator):
 
     def __init__(self, options: EmulatorOptions) -> None:
         options.check()
-        channel = options.channel or unique_channel()
-        config = options.load(channel)
-        super().__init__(options, channel, config)
+        config = options.load()
+        super().__init__(options, config)
         from omnid.daemon.runner import setup_from_config
 
         self.team, self.telemetry = _telemetry(config)
@@ -115,14 +115,13 @@ class InProcessEmulator(Emulator):
             services=[self.team or self.telemetry, self.probe],
             bus_kwargs=dict(options.bus_args),
         )
-        self.channel = self.setup.members()[0].channel
         self._loop: asyncio.AbstractEventLoop | None = None
         self._stop: asyncio.Event | None = None
         self._pending: set[concurrent.futures.Future[Any]] = set()
         self._error: BaseException | None = None
         self._counters: dict[str, float] | None = None
         self._thread = threading.Thread(
-            target=self._main, name=f"omnid-testing-{channel}", daemon=True
+            target=self._main, name=f"omnid-testing-{self.channel}", daemon=True
         )
         self._thread.start()
         try:
@@ -130,7 +129,7 @@ class InProcessEmulator(Emulator):
         except concurrent.futures.TimeoutError:
             self.close()
             raise EmulatorError(
-                f"emulator on {channel} did not boot within {options.start_timeout_s:g} s"
+                f"emulator on {self.channel} did not boot within {options.start_timeout_s:g} s"
             ) from None
         except BaseException:
             self.close()
