@@ -23,7 +23,7 @@ import logging
 import time
 from collections.abc import Callable, Coroutine, Iterator
 from functools import partial
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numba
 
@@ -41,9 +41,6 @@ from omnid.physics import Robots
 from omnid.protocol import CanFrame
 from omnid.schema import ParameterError
 from omnid.sdnotify import SdNotifier
-
-if TYPE_CHECKING:
-    pass
 
 log = logging.getLogger("omnid.daemon")
 
@@ -319,11 +316,7 @@ class Daemon:
             else:
                 self.robots.tick()
             # frames for simulation time t_s go out when the wall clock reaches it: next tick
-            t_s = self.robots.t_s
-            for bank, transport in self._overrun_watch:
-                bank.report_rx_overrun(t_s, transport.rx_overflow)
-            for i, slot in enumerate(self.slots):
-                due[i] = slot.bank.on_tick(t_s)
+            due[:] = self._bank_frames(self.robots.t_s)
             self._after_tick()
             self.counters.inc("ticks")
             if self._watchdog and self._ready:
@@ -407,13 +400,17 @@ class Daemon:
     def _advance_lockstep(self, ticks: int) -> None:
         for _ in range(ticks):
             self.robots.tick()
-            t_s = self.robots.t_s
-            for bank, transport in self._overrun_watch:
-                bank.report_rx_overrun(t_s, transport.rx_overflow)
-            for i, slot in enumerate(self.slots):
-                self._send(i, slot.bank.on_tick(t_s))
+            for i, frames in enumerate(self._bank_frames(self.robots.t_s)):
+                self._send(i, frames)
             self._after_tick()
             self.counters.inc("ticks")
+
+    def _bank_frames(self, t_s: float) -> list[list[CanFrame]]:
+        """Every robot's frames due at ``t_s``; CiA 402 banks first report their channel's
+        receive-queue drops (EMCY 0x8110)."""
+        for bank, transport in self._overrun_watch:
+            bank.report_rx_overrun(t_s, transport.rx_overflow)
+        return [slot.bank.on_tick(t_s) for slot in self.slots]
 
     def _send(self, index: int, frames: list[CanFrame]) -> None:
         """Send robot ``index``'s frames; realtime: its feedback marks jitter (and READY)."""
