@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from omnid.errors import ConfigurationError
@@ -37,10 +37,14 @@ def param(
     ge: float | None = None,
     lt: float | None = None,
     le: float | None = None,
-    choices: Sequence[str] | None = None,
+    choices: Sequence[str] | Mapping[str, object] | None = None,
     length: int | None = None,
 ) -> Any:
-    """A dataclass field carrying its unit, documentation and allowed range."""
+    """A dataclass field carrying its unit, documentation and allowed range.
+
+    ``choices`` given as a mapping stays live: its keys at check time are the allowed values
+    (a table such as :data:`omnid.profiles.PROFILES` that may gain rows).
+    """
     meta = {
         "unit": unit,
         "doc": doc,
@@ -48,7 +52,7 @@ def param(
         "ge": ge,
         "lt": lt,
         "le": le,
-        "choices": tuple(choices) if choices is not None else None,
+        "choices": (choices if isinstance(choices, Mapping) or choices is None else tuple(choices)),
         "length": length,
     }
     return dataclasses.field(default=default, metadata=meta)

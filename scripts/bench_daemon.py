@@ -146,7 +146,7 @@ class DaemonThread:
 
     def start(self) -> None:
         self.thread.start()
-        while not (self.daemon and self.daemon.transport.attached and self.daemon._ready):
+        while not (self.daemon and self.daemon.transports[0].attached and self.daemon._ready):
             time.sleep(0.01)
 
     def cpu_s(self) -> float:

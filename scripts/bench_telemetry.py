@@ -34,10 +34,12 @@ from typing import Any
 import numpy as np
 
 from omnid.daemon.clock import new_event_loop
+from omnid.daemon.composition import RobotSetup
 from omnid.daemon.core import Daemon, DaemonSetup
 from omnid.daemon.params import BusParams, DaemonParams
 from omnid.nodes import FirmwareParams
 from omnid.physics import RobotParams
+from omnid.profiles.dbc import DbcDrive
 from omnid.protocol import load_default_protocol
 from omnid.telemetry.params import TelemetryParams
 from omnid.telemetry.service import TelemetryService
@@ -118,9 +120,11 @@ async def one_round(
     setup = DaemonSetup(
         bus=BusParams(interface="virtual", channel=channel),
         daemon=DaemonParams(jitter_window=100_000),
-        robot=RobotParams(),
-        firmware=FirmwareParams(),
-        protocol=load_default_protocol(),
+        robots=(
+            RobotSetup(
+                None, channel, RobotParams(), FirmwareParams(), DbcDrive(load_default_protocol())
+            ),
+        ),
         services=[service] if service else [],
     )
     daemon = Daemon(setup)
@@ -130,7 +134,7 @@ async def one_round(
         deadline = time.monotonic() + 10
         while not service.channels.signals.has_sinks() and time.monotonic() < deadline:
             await asyncio.sleep(0.01)  # the client process (re)connects and subscribes
-        daemon.first_sample = daemon.jitter.samples  # type: ignore[attr-defined]
+        daemon.first_sample = daemon.outbox.jitters[0].samples  # type: ignore[attr-defined]
     await asyncio.sleep(seconds)
     stop.set()
     await task
@@ -140,7 +144,7 @@ async def one_round(
 def samples_us(daemon: Daemon) -> np.ndarray:
     """The daemon's recorded |period - nominal| samples in us (its window of recent frames;
     read from the private ring so that rounds can be pooled)."""
-    jitter = daemon.jitter
+    jitter = daemon.outbox.jitters[0]
     count = min(jitter.samples, jitter._ring.shape[0])
     first = getattr(daemon, "first_sample", 0)
     return np.asarray(jitter._ring[first:count], dtype=float) * 1e6
@@ -153,7 +157,7 @@ def after_tick_cost_us(params: TelemetryParams, calls: int = 20_000) -> tuple[fl
     """
     from omnid.daemon.events import EventSink
     from omnid.daemon.faults import FaultKnobs
-    from omnid.daemon.service import ServiceContext
+    from omnid.daemon.service import RobotHandle, ServiceContext
     from omnid.daemon.stats import Counters
     from omnid.nodes import DriveView, NodeBank
     from omnid.physics import Robots
@@ -166,9 +170,9 @@ def after_tick_cost_us(params: TelemetryParams, calls: int = 20_000) -> tuple[fl
     bank.boot(0.0)
     loop = asyncio.new_event_loop()
     service = TelemetryService(params, SessionSpec(), robot)  # a session with no peer
-    ctx = ServiceContext(
-        loop, None, robots, bank, EventSink(Counters()), FaultKnobs(0), dict, False
-    )
+    events = EventSink(Counters())
+    member = RobotHandle(None, 0, bank, events, "bench")
+    ctx = ServiceContext(loop, None, robots, events, FaultKnobs(0), dict, False, (member,))
     loop.run_until_complete(service.start(ctx))
     times = np.empty(calls)
     for i in range(calls):
@@ -185,7 +189,7 @@ def foxglove_after_tick_cost_us(calls: int = 20_000) -> tuple[float, float]:
     """Median and p99 wall time of the bridge's ``after_tick`` (no client), us."""
     from omnid.daemon.events import EventSink
     from omnid.daemon.faults import FaultKnobs
-    from omnid.daemon.service import ServiceContext
+    from omnid.daemon.service import RobotHandle, ServiceContext
     from omnid.daemon.stats import Counters
     from omnid.foxglove.bridge import BridgeRobot, FoxgloveService
     from omnid.foxglove.params import FoxgloveParams
@@ -200,9 +204,9 @@ def foxglove_after_tick_cost_us(calls: int = 20_000) -> tuple[float, float]:
     bank.boot(0.0)
     loop = asyncio.new_event_loop()
     service = FoxgloveService(FoxgloveParams(listen="127.0.0.1:0"), [BridgeRobot("bench", robot)])
-    ctx = ServiceContext(
-        loop, None, robots, bank, EventSink(Counters()), FaultKnobs(0), dict, False
-    )
+    events = EventSink(Counters())
+    member = RobotHandle(None, 0, bank, events, "bench")
+    ctx = ServiceContext(loop, None, robots, events, FaultKnobs(0), dict, False, (member,))
     loop.run_until_complete(service.start(ctx))
     times = np.empty(calls)
     for i in range(calls):

@@ -84,9 +84,9 @@ def run_check(args: argparse.Namespace) -> int:
         changed = sum(1 for key in cfg if cfg.source(key).startswith("file:"))
         team = ""
         if cfg.team:  # each robot's keys and the channels' frame IDs (docs/team.md)
-            from omnid.daemon.runner import team_setups
+            from omnid.daemon.from_config import robot_setups
 
-            team = f", a team of {len(team_setups(cfg))} robots"
+            team = f", a team of {len(robot_setups(cfg))} robots"
         print(f"{file}: ok ({changed} key{'s' if changed != 1 else ''} set{team})")
     return 0
 

@@ -131,12 +131,11 @@ class _FrameTap:
     def __init__(self, config: Config) -> None:
         from omnid.daemon.busio import BusSpec
         from omnid.daemon.params import BusParams
-        from omnid.protocol import load_protocol
-        from omnid.protocol.roles import ProtocolParams
+        from omnid.profiles import resolve
 
         bus = config.build(BusParams)
-        proto: ProtocolParams = config.build(ProtocolParams)
-        self.protocol = load_protocol(proto) if proto.profile == "dbc" else None  # CiA 402: raw
+        drive = resolve(str(config.value("protocol.profile"))).configure(config)
+        self.protocol = drive.frame_decoder()  # None: the profile's frames are recorded raw
         try:
             self.bus = BusSpec(bus.interface, bus.channel, dict(bus.kwargs)).open()
         except (can.CanError, OSError, ValueError, ImportError) as exc:

@@ -9,11 +9,16 @@ from typing import Any
 
 from omnid.cli.options import add_command, add_config_args, config_from_args
 from omnid.config import Config, ConfigError
+from omnid.config.render import render_toml
 from omnid.config.team import merge_entries, parse_robot_option
+from omnid.daemon.from_config import robot_setups, setup_from_config
 from omnid.daemon.params import parse_bus_args
-from omnid.daemon.runner import run_daemon, setup_from_config
+from omnid.daemon.runner import run_daemon
 from omnid.daemon.service import ServiceProvider, load_providers
+from omnid.profiles import PROFILES
 from omnid.sdnotify import SdNotifier
+
+log = logging.getLogger("omnid.daemon")
 
 _EXAMPLES = [
     "omnid run                                   # socketcan vcan0, real time",
@@ -70,8 +75,8 @@ def add_parser(subparsers: Any) -> None:
     )
     parser.add_argument(
         "--profile",
-        choices=("dbc", "cia402"),
-        help="protocol family (override protocol.profile): dbc, or cia402 for CANopen drives",
+        choices=PROFILES,
+        help="drive profile (override protocol.profile): dbc, or cia402 for CANopen drives",
     )
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
     for provider in _providers():
@@ -79,15 +84,20 @@ def add_parser(subparsers: Any) -> None:
     parser.set_defaults(handler=run)
 
 
-def _overrides(args: argparse.Namespace) -> dict[str, object]:
-    pairs = {
+def _overrides(args: argparse.Namespace, providers: list[ServiceProvider]) -> dict[str, object]:
+    """Every config key the command line sets: the bus, clock and profile options, then each
+    service's (``--socketcand``, ``--foxglove``, ``--allow-control``, ``--robot NAME``)."""
+    pairs: dict[str, object] = {
         "bus.interface": args.interface,
         "bus.channel": args.channel,
         "daemon.time_scale": args.time_scale,
         "daemon.lockstep": args.lockstep,
         "protocol.profile": args.profile,
     }
-    return {k: v for k, v in pairs.items() if v is not None}
+    out = {k: v for k, v in pairs.items() if v is not None}
+    for provider in providers:
+        out.update(provider.overrides(args))
+    return out
 
 
 def _with_team_options(config: Config, items: list[str]) -> Config:
@@ -112,19 +122,20 @@ def run(args: argparse.Namespace) -> int:
     exits 1.
     """
     logging.getLogger("omnid").setLevel(logging.DEBUG if args.verbose else logging.INFO)
+    providers = _providers()
     config = config_from_args(args)
-    overrides = _overrides(args)
+    overrides = _overrides(args, providers)
     if overrides:
         config = config.override(overrides, "command line")
     config = _with_team_options(config, args.robot or [])
+    if log.isEnabledFor(logging.DEBUG):  # every value with its source
+        log.debug("configuration:\n%s", render_toml(config))
     bus_kwargs = parse_bus_args(args.bus_arg, "--bus-arg")
-    services = [
-        svc
-        for p in _providers()
-        if (svc := p.create(args, config, config.robot_params())) is not None
-    ]
+    robots = robot_setups(config)
+    services = [svc for p in providers if (svc := p.create(args, config, robots)) is not None]
     setup = setup_from_config(
         config,
+        robots=robots,
         bus_kwargs=bus_kwargs,
         services=services,
         notifier=SdNotifier.from_env(os.environ),

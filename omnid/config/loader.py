@@ -35,10 +35,10 @@ PRESET_DIR: Traversable = resources.files("omnid") / "presets"
 
 
 def schema_index() -> SchemaIndex:
-    """Index of the sections registered in :mod:`omnid.config.sections` right now."""
-    from omnid.config.sections import SECTIONS
+    """Index of the sections registered in :mod:`omnid.registry`."""
+    from omnid.registry import config_sections
 
-    return SchemaIndex(SECTIONS)
+    return SchemaIndex(list(config_sections()))
 
 
 def available_presets() -> list[str]:
@@ -247,9 +247,7 @@ class Config:
         try:
             return self._instances[cls]
         except KeyError:
-            raise KeyError(
-                f"{cls.__name__} is not registered in omnid/config/sections.py"
-            ) from None
+            raise KeyError(f"{cls.__name__} is not registered in omnid/registry.py") from None
 
     def robot_params(self) -> RobotParams:
         """The physics ``RobotParams`` aggregating the physics sections."""

@@ -56,18 +56,3 @@ def set_realtime_priority(priority: int) -> bool:
         return False
     log.info("control thread runs SCHED_FIFO priority %d", priority)
     return True
-
-
-def ticks_per_period(period_s: float, rate_hz: float) -> int:
-    """Whole controller ticks in one ``period_s`` (lockstep advance per Sync), at least 1.
-
-    Raises ValueError when the period is not a whole number of ticks (to 1e-6 relative).
-    """
-    exact = period_s * rate_hz
-    n = max(1, round(exact))
-    if abs(exact - n) > 1e-6 * max(1.0, exact):
-        raise ValueError(
-            f"feedback period {period_s:g} s is not a whole number of controller ticks "
-            f"at {rate_hz:g} Hz ({exact:g})"
-        )
-    return n

@@ -1,17 +1,16 @@
 """The daemon: composes physics, nodes and the bus; runs the clock; supervises; tears down.
 
-Per controller tick (realtime, one ``call_at`` wake-up at each absolute ``loop.time()``
-deadline): first send the frames computed for this instant at the previous tick, then take the
-frames a polled ``virtual`` bus received, then ``robots.tick()``, then keep ``bank.on_tick(t)``'s
-frames for the next wake-up (a frame leaves when the wall clock reaches its simulation time).
-Other buses hand received frames to ``bank.handle`` as they arrive. In lockstep mode nothing
-advances on its own: each received Sync advances time by one feedback period and sends at once,
-inline, so the same input frames give the same output frames.
+The jobs live in collaborators: :class:`~omnid.daemon.channels.ChannelRouter` (a transport per
+channel, received frames to the node groups owning their IDs), :class:`~omnid.daemon.outbox
+.Outbox` (each tick's frames, sent in order; node events and services after a tick),
+:class:`~omnid.daemon.realtime.RealtimeClock` (one wake-up per tick at absolute deadlines) and
+:class:`~omnid.daemon.reporting.Reporter` (counters, status line). In lockstep mode nothing
+advances on its own: each received Sync advances time by its robot's Sync period and sends at
+once, inline, so the same input frames give the same output frames.
 
 A team (``[team]``, ``omnid run --robot``) is the same loop over several robots: one physics
-batch and one clock, a bank per robot on ``DriveView(robots, i)``, one transport per distinct
-channel whose received frames go to the banks on it (by frame ID when robots share a channel).
-A single robot is the team of one. Lockstep: a Sync of any robot advances the whole batch.
+batch and one clock, a slot per robot on ``DriveView(robots, i)``. A single robot is the team
+of one. Lockstep: a Sync of any robot advances the whole batch.
 """
 
 from __future__ import annotations
@@ -22,23 +21,23 @@ import gc
 import logging
 import time
 from collections.abc import Callable, Coroutine, Iterator
-from functools import partial
 from typing import Any
 
 import numba
 
+from omnid.daemon.channels import Channel, ChannelRouter
 from omnid.daemon.clock import set_realtime_priority
+from omnid.daemon.composition import DaemonSetup, Notifier
 from omnid.daemon.events import DaemonEvent, EventSink
 from omnid.daemon.faults import FaultKnobs
-from omnid.daemon.profile import DriveSlot, own_ids
-from omnid.daemon.report import start_line, status_line
+from omnid.daemon.outbox import Outbox
+from omnid.daemon.realtime import RealtimeClock
+from omnid.daemon.report import start_line
+from omnid.daemon.reporting import Reporter
+from omnid.daemon.robot_slot import RobotSlot
 from omnid.daemon.service import CountingService, RobotHandle, ServiceContext
-from omnid.daemon.setup import DaemonSetup, Notifier
-from omnid.daemon.stats import Counters, JitterStats, LateTicks
-from omnid.daemon.transport import BusTransport
-from omnid.nodes.seam import DriveBank
+from omnid.daemon.stats import Counters
 from omnid.physics import Robots
-from omnid.protocol import CanFrame
 from omnid.schema import ParameterError
 from omnid.sdnotify import SdNotifier
 
@@ -63,18 +62,6 @@ def serial_kernel() -> Iterator[None]:
         numba.set_num_threads(threads)
 
 
-class _Channel:
-    """The robots on one channel, its transport, and where a received frame ID goes."""
-
-    def __init__(self, slots: list[DriveSlot]) -> None:
-        self.slots = tuple(slots)
-        self.transport: BusTransport | None = None
-        #: frame ID -> the one robot that owns it; other IDs (broadcasts) go to every robot
-        self.route: dict[int, tuple[DriveSlot, ...]] = {}
-        if len(slots) > 1:
-            self.route = {i: (s,) for s in slots for i in own_ids(s.setup)}
-
-
 class Daemon:
     """The robots' controllers on their buses. ``await run(stop)`` until ``stop`` is set."""
 
@@ -84,82 +71,70 @@ class Daemon:
         self.counters = Counters()
         self.faults = FaultKnobs(p.fault_seed)
         self.events = EventSink(self.counters)
-        members = setup.members()
-        self.named = bool(setup.team)
-        self.robots = Robots([m.robot for m in members])
-        self.rate_hz = float(members[0].robot.controller.rate_hz)
-        self.wall_tick_s = 1.0 / (self.rate_hz * p.time_scale)
-        self.slots = [DriveSlot(m, self.robots, i, self.counters) for i, m in enumerate(members)]
-        self._jitters = [
-            JitterStats(s.jitter_period_s / p.time_scale, p.jitter_window) for s in self.slots
+        self.named = setup.named
+        self.robots = Robots([m.robot for m in setup.robots])
+        rate_hz = float(setup.robots[0].robot.controller.rate_hz)
+        self.slots = [
+            RobotSlot(m, self.robots, i, self.counters) for i, m in enumerate(setup.robots)
         ]
-        self._due: list[list[CanFrame]] = [[] for _ in self.slots]
-        first = self.slots[0]
-        self.bank: DriveBank = first.bank
-        self.feedback_keys = first.feedback_keys
-        self.sync_key = first.sync_key
-        self.jitter = self._jitters[0]
-        if p.lockstep and any(s.sync_key is None for s in self.slots):
+        if p.lockstep and not all(s.drive.has_sync for s in self.slots):
             raise ParameterError("daemon.lockstep", True, "false: the protocol maps no Sync frame")
-        self.channels = self._group_channels()
-        self.transports = [self._open_channel(c) for c in self.channels]
-        self._slot_transport = [self._transport_of(s) for s in self.slots]
-        #: CiA 402 robots report their channel's receive-queue drops as EMCY 0x8110 (CAN overrun)
-        self._overrun_watch = [
-            (s.canopen, self._slot_transport[i])
-            for i, s in enumerate(self.slots)
-            if s.canopen is not None
-        ]
-        self.transport = self.transports[0]
-        self.notifier: Notifier = setup.notifier or SdNotifier(None)
-        self._watchdog = self.notifier.watchdog_interval_s is not None
-        self.services = list(setup.services)
-        self._counting = [s for s in self.services if isinstance(s, CountingService)]
-        self._loop: asyncio.AbstractEventLoop | None = None
-        self._ready = False
-        self._late = LateTicks(p.overrun_log_interval_s)
-        self._wall_start_s = 0.0
-        self._deadline_s = 0.0
-        self._tick_handle: asyncio.TimerHandle | None = None
-        self._tick_failed: asyncio.Future[None] | None = None
-        self._after_tick_waiter: asyncio.Future[None] | None = None
-
-    def _group_channels(self) -> list[_Channel]:
-        by_name: dict[str, list[DriveSlot]] = {}
-        for slot in self.slots:
-            by_name.setdefault(slot.channel, []).append(slot)
-        return [_Channel(group) for group in by_name.values()]
-
-    def _open_channel(self, channel: _Channel) -> BusTransport:
-        """The transport of ``channel``; its frames go to :meth:`_on_frame` for its robots."""
-        setup, p = self.setup, self.params
-        if setup.bus_factory is not None and len(self.channels) > 1:
-            raise ValueError("DaemonSetup.bus_factory serves one channel; the team has several")
-        # realtime: a virtual bus is read once per tick (BusTransport.poll), not by a thread;
-        # but CANopen answers a SYNC with its TPDOs at once, so a channel with CiA 402 drives
-        # is read by the transport's thread (SYNC to TPDO p99 0.66 ms instead of 1.35 ms, for
-        # about 11 % of a core more: docs/cia402.md)
-        syncs_answered = any(slot.canopen is not None for slot in channel.slots)
-        channel.transport = BusTransport(
-            setup.spec_for(channel.slots[0].channel),
-            p,
+        self.router = ChannelRouter(
+            setup,
+            self.slots,
             self.counters,
             self.faults,
-            partial(self._on_frame, channel),
-            partial(self._on_bus_state, channel),
-            setup.bus_factory,
-            poll_rx=not p.lockstep and not syncs_answered,
+            lambda: self.robots.t_s,
+            self._on_sync,
+            self._on_bus_state,
         )
-        return channel.transport
-
-    def _transport_of(self, slot: DriveSlot) -> BusTransport:
-        channel = next(c for c in self.channels if slot in c.slots)
-        assert channel.transport is not None
-        return channel.transport
+        self.transports = self.router.transports
+        self.notifier: Notifier = setup.notifier or SdNotifier(None)
+        self.services = list(setup.services)
+        self.outbox = Outbox(
+            self.slots,
+            self.router.of_slot,
+            self.robots,
+            p,
+            self.counters,
+            self.events,
+            self.services,
+            self._mark_ready,
+        )
+        self.clock = RealtimeClock(
+            self.robots,
+            self.outbox,
+            self.router,
+            p,
+            rate_hz,
+            self.counters,
+            self.events,
+            self.notifier,
+            lambda: self._ready,
+        )
+        counting = [s for s in self.services if isinstance(s, CountingService)]
+        self.reporter = Reporter(
+            self.slots,
+            self.router,
+            self.robots,
+            self.counters,
+            self.outbox.jitters,
+            counting,
+            p.lockstep,
+            self.named,
+        )
+        self._ready = False
 
     def handles(self) -> tuple[RobotHandle, ...]:
         """What services see of each robot (name, batch row, bank, its events, channel)."""
-        return tuple(RobotHandle(s.name, s.index, s.bank, s.events, s.channel) for s in self.slots)
+        return tuple(
+            RobotHandle(s.name, s.index, s.bank, s.events, s.channel, s.auxiliary)
+            for s in self.slots
+        )
+
+    def snapshot(self) -> dict[str, float]:
+        """Daemon, transport and node counters plus time and jitter figures."""
+        return self.reporter.snapshot()
 
     # -- lifecycle ---------------------------------------------------------------------------
 
@@ -169,13 +144,14 @@ class Daemon:
         Raises :class:`omnid.daemon.transport.BusAttachError` when the bus cannot be opened.
         """
         stop = stop if stop is not None else asyncio.Event()
-        loop = self._loop = asyncio.get_running_loop()
+        loop = asyncio.get_running_loop()
+        self.outbox.loop = self.reporter.loop = loop
         async with contextlib.AsyncExitStack() as stack:
             stack.enter_context(serial_kernel())
             self._warm_up()
             set_realtime_priority(self.params.rt_priority)
-            self._wall_start_s = loop.time()
-            self._late.restart(self._wall_start_s)
+            self.reporter.wall_start_s = loop.time()
+            self.clock.late.restart(self.reporter.wall_start_s)
             for transport in self.transports:
                 await transport.attach()
                 stack.push_async_callback(self._bounded, "bus", transport.aclose)
@@ -183,7 +159,6 @@ class Daemon:
                 loop,
                 self.setup.config,
                 self.robots,
-                self.bank,
                 self.events,
                 self.faults,
                 self.snapshot,
@@ -197,7 +172,7 @@ class Daemon:
             try:
                 async with asyncio.TaskGroup() as tg:
                     tg.create_task(self._control(stop), name="omnid-control")
-                    tg.create_task(self._status_loop(stop), name="omnid-status")
+                    tg.create_task(self._status(stop), name="omnid-status")
             finally:
                 self.notifier.stopping()
                 self.events.emit(DaemonEvent(self.robots.t_s, "stopping"))
@@ -209,7 +184,7 @@ class Daemon:
     def _warm_up(self) -> None:
         """Compile the physics kernel on a scratch robot so the first real tick is on time."""
         t0 = time.perf_counter()
-        Robots([m.robot for m in self.setup.members()]).tick()
+        Robots([m.robot for m in self.setup.robots]).tick()
         # Everything loaded so far (numpy, numba, cantools) is long-lived: keep it out of the
         # cyclic GC, whose full collections would otherwise stall a tick for tens of ms.
         gc.collect()
@@ -232,15 +207,13 @@ class Daemon:
 
     def _boot(self) -> None:
         t_s = self.robots.t_s
-        for slot, transport in zip(self.slots, self._slot_transport, strict=True):
-            for frame in slot.bank.boot(t_s):
-                transport.send(frame)
+        self.outbox.boot(t_s)
         log.info("%s", self.start_line())
-        detail: dict[str, object] = {"bus": self.transport.spec.describe()}
+        detail: dict[str, object] = {"bus": self.transports[0].spec.describe()}
         if self.named:
             detail["robots"] = {
                 s.name: t.spec.describe()
-                for s, t in zip(self.slots, self._slot_transport, strict=True)
+                for s, t in zip(self.slots, self.router.of_slot, strict=True)
             }
         self.events.emit(DaemonEvent(t_s, "started", detail))
         if self.params.lockstep:
@@ -248,13 +221,14 @@ class Daemon:
 
     def start_line(self) -> str:
         """The one start line: bus, nodes, protocol and rates."""
+        rate_hz = self.clock.rate_hz
         mode = (
-            f"lockstep ({self._ticks_per_sync()} tick(s) per Sync)"
+            f"lockstep ({self.slots[0].drive.ticks_per_sync(rate_hz)} tick(s) per Sync)"
             if self.params.lockstep
             else f"realtime x{self.params.time_scale:g}"
         )
-        buses = [t.spec.describe() for t in self._slot_transport]
-        return start_line(self.slots, buses, self.named, self.rate_hz, mode)
+        buses = [t.spec.describe() for t in self.router.of_slot]
+        return start_line(self.slots, buses, self.named, rate_hz, mode)
 
     def _mark_ready(self) -> None:
         if not self._ready:
@@ -265,127 +239,10 @@ class Daemon:
     # -- time --------------------------------------------------------------------------------
 
     async def _control(self, stop: asyncio.Event) -> None:
-        if self.params.lockstep:
-            await self._lockstep_idle(stop)
-        else:
-            await self._realtime(stop)
-
-    async def _realtime(self, stop: asyncio.Event) -> None:
-        """Tick against absolute deadlines until ``stop``; a failing tick ends the daemon.
-
-        Each tick is a plain ``call_at`` callback (:meth:`_tick`): one loop iteration and one
-        wake-up per tick, no task switch or future in between.
-        """
-        loop = asyncio.get_running_loop()
-        failed: asyncio.Future[None] = loop.create_future()
-        self._tick_failed = failed
-        self._deadline_s = loop.time() + self.wall_tick_s
-        self._tick_handle = loop.call_at(self._deadline_s, self._tick)
-        stopped = loop.create_task(stop.wait())
-        try:
-            await asyncio.wait((stopped, failed), return_when=asyncio.FIRST_COMPLETED)
-        finally:
-            if self._tick_handle is not None:
-                self._tick_handle.cancel()
-            self._tick_handle = None
-            stopped.cancel()
-            waiter, self._after_tick_waiter = self._after_tick_waiter, None
-            if waiter is not None and not waiter.done():
-                waiter.set_result(None)  # no more ticks: release a waiting status line
-        if failed.done():
-            raise failed.exception() or RuntimeError("control tick failed")
-
-    def _tick(self) -> None:
-        """One realtime tick; after an overrun skip to the next deadline (never drift)."""
-        assert self._loop is not None
-        loop = self._loop
-        try:
-            now = loop.time()
-            period = self.wall_tick_s
-            deadline = self._deadline_s
-            behind = int((now - deadline) / period)
-            due = self._due
-            self._send_due()  # right at the wake-up: the tick's work adds no send jitter
-            for transport in self.transports:
-                transport.poll()  # frames received since the last tick, before it uses them
-            if behind > 0:
-                catchup = self.params.max_catchup_ticks
-                self._overrun(behind, now, now - deadline, catchup)
-                deadline += behind * period
-                self.robots.tick(1 + min(behind, catchup))
-            else:
-                self.robots.tick()
-            # frames for simulation time t_s go out when the wall clock reaches it: next tick
-            due[:] = self._bank_frames(self.robots.t_s)
-            self._after_tick()
-            self.counters.inc("ticks")
-            if self._watchdog and self._ready:
-                self.notifier.watchdog_if_due(now)
-        except Exception as exc:
-            failed = self._tick_failed
-            if failed is not None and not failed.done():
-                failed.set_exception(exc)
+        if not self.params.lockstep:
+            await self.clock.run(stop)
             return
-        self._deadline_s = deadline = deadline + period
-        self._tick_handle = loop.call_at(deadline, self._tick)
-        waiter = self._after_tick_waiter
-        if waiter is not None:
-            self._after_tick_waiter = None
-            if not waiter.done():
-                waiter.set_result(None)
-
-    def _send_due(self) -> None:
-        """Send the frames due now. A team sends every robot's leading feedback frames first,
-        then the rest: each robot's feedback leaves at the same offset from the wake-up every
-        tick, whatever status or heartbeat frames the robots before it have due."""
-        due = self._due
-        if len(due) == 1:
-            if due[0]:
-                frames, due[0] = due[0], []
-                self._send(0, frames)
-            return
-        rest: list[tuple[int, list[CanFrame]]] = []
-        for i, frames in enumerate(due):
-            if frames:
-                due[i] = []
-                keys, n = self.slots[i].feedback_keys, 0
-                while n < len(frames) and (frames[n].can_id, frames[n].is_extended) in keys:
-                    n += 1
-                self._send(i, frames[:n])
-                rest.append((i, frames[n:]))
-        for i, frames in rest:
-            self._send(i, frames)
-
-    def _overrun(self, behind: int, now: float, late_s: float, catchup: int) -> None:
-        c = self.counters
-        c.inc("overruns")
-        c.inc("missed_ticks", behind)
-        if behind > catchup:
-            c.inc("slipped_ticks", behind - catchup)
-        if self._late.add(now, late_s, behind):
-            self._warn_late(now)
-
-    def _warn_late(self, now: float) -> None:
-        """One summary line of the late wake-ups since the last one, naming the remedies."""
-        late, missed, worst_s, span_s = self._late.take(now)
-        log.warning(
-            "control loop behind real time: %d late wake-up(s), %d tick(s) missed in the last "
-            "%.1f s, worst %.2f ms late (%d overruns in all; at most one such line per %g s). "
-            "This machine cannot tick %g times per wall second: try --time-scale 0.5 (slow "
-            "motion), a quieter machine, or --lockstep (time advances on Sync frames only)",
-            late,
-            missed,
-            span_s,
-            worst_s * 1e3,
-            self.counters.get("overruns"),
-            self._late.interval_s,
-            self.rate_hz * self.params.time_scale,
-        )
-        detail = {"late_wakeups": late, "missed_ticks": missed, "worst_late_ms": worst_s * 1e3}
-        self.events.emit(DaemonEvent(self.robots.t_s, "overrun", detail))
-
-    async def _lockstep_idle(self, stop: asyncio.Event) -> None:
-        """Lockstep: time moves in :meth:`_on_frame`; this task only feeds the watchdog."""
+        # lockstep: time moves in _on_sync; this task only feeds the watchdog
         loop = asyncio.get_running_loop()
         interval = self.notifier.watchdog_interval_s or 0.5
         while not stop.is_set():
@@ -393,137 +250,28 @@ class Daemon:
                 await asyncio.wait_for(stop.wait(), interval / 2.0)
             self.notifier.watchdog_if_due(loop.time())
 
-    def _ticks_per_sync(self) -> int:
-        """Lockstep ticks per Sync of the first robot (see :meth:`DriveSlot.ticks_per_sync`)."""
-        return self.slots[0].ticks_per_sync()
+    def _on_sync(self, slot: RobotSlot) -> None:
+        self.counters.inc("syncs")
+        self.outbox.advance_lockstep(slot.drive.ticks_per_sync(self.clock.rate_hz))
 
-    def _advance_lockstep(self, ticks: int) -> None:
-        for _ in range(ticks):
-            self.robots.tick()
-            for i, frames in enumerate(self._bank_frames(self.robots.t_s)):
-                self._send(i, frames)
-            self._after_tick()
-            self.counters.inc("ticks")
-
-    def _bank_frames(self, t_s: float) -> list[list[CanFrame]]:
-        """Every robot's frames due at ``t_s``; CiA 402 banks first report their channel's
-        receive-queue drops (EMCY 0x8110)."""
-        for bank, transport in self._overrun_watch:
-            bank.report_rx_overrun(t_s, transport.rx_overflow)
-        return [slot.bank.on_tick(t_s) for slot in self.slots]
-
-    def _send(self, index: int, frames: list[CanFrame]) -> None:
-        """Send robot ``index``'s frames; realtime: its feedback marks jitter (and READY)."""
-        if not frames:
-            return
-        first = frames[0]
-        if (
-            not self.params.lockstep
-            and (first.can_id, first.is_extended) in self.slots[index].feedback_keys
-        ):
-            assert self._loop is not None
-            self._jitters[index].mark(self._loop.time())
-            if not self._ready:
-                self._mark_ready()
-        self._slot_transport[index].send_many(frames)
-
-    def _after_tick(self) -> None:
-        """Hand out the firmware's events, run the services' after_tick."""
-        for slot in self.slots:
-            if slot.bank.has_events():
-                for event in slot.bank.drain_events():
-                    log.debug("node event %s%s", f"{slot.name}: " if slot.name else "", event)
-                    slot.events.emit(event)
-                    self.events.emit(event)
-        if not self.services:
-            return
-        t_s = self.robots.t_s
-        for svc in self.services:
-            try:
-                svc.after_tick(t_s)
-            except Exception:
-                self.counters.inc("service_errors")
-                log.exception("service %s failed in after_tick", svc.name)
-
-    # -- bus ---------------------------------------------------------------------------------
-
-    def _on_frame(self, channel: _Channel, frame: CanFrame) -> None:
-        t_s = self.robots.t_s
-        transport = channel.transport
-        assert transport is not None
-        for slot in channel.route.get(frame.can_id, channel.slots):
-            for out in slot.bank.handle(frame, t_s):
-                transport.send(out)
-        if self.params.lockstep:
-            for slot in channel.slots:
-                if slot.is_sync(frame):
-                    self.counters.inc("syncs")
-                    self._advance_lockstep(slot.ticks_per_sync())
-                    break
-
-    def _on_bus_state(self, channel: _Channel, kind: str, reason: str) -> None:
+    def _on_bus_state(self, channel: Channel, kind: str, reason: str) -> None:
         for slot in channel.slots:
-            self._jitters[slot.index].restart()
+            self.outbox.jitters[slot.index].restart()
         detail: dict[str, object] = {"reason": reason}
         if self.named:
-            assert channel.transport is not None
-            detail["channel"] = channel.transport.spec.channel
+            detail["channel"] = channel.name
             detail["robots"] = [s.name for s in channel.slots]
         self.events.emit(DaemonEvent(self.robots.t_s, kind, detail))
 
-    # -- reporting ---------------------------------------------------------------------------
-
-    def snapshot(self) -> dict[str, float]:
-        """Daemon, transport and node counters plus time and jitter figures."""
-        out: dict[str, float] = dict(self.counters.snapshot())
-        out["rx_overflow"] = sum(t.rx_overflow for t in self.transports)
-        nodes: dict[str, float] = {}
-        for slot in self.slots:
-            for k, v in slot.bank.counters.items():
-                nodes[k] = nodes.get(k, 0) + v
-                if self.named:
-                    out[f"{slot.name}.node.{k}"] = v
-        out.update({f"node.{k}": v for k, v in sorted(nodes.items())})
-        for svc in self._counting:
-            out.update({f"{svc.name}.{k}": v for k, v in svc.service_counters().items()})
-        out["sim_time_s"] = round(float(self.robots.t_s), 6)
-        if self._loop is not None:
-            out["wall_time_s"] = round(self._loop.time() - self._wall_start_s, 3)
-        if not self.params.lockstep:
-            summaries = [j.summary_us() for j in self._jitters]
-            # a team: each figure is the worst robot's (each robot's own under its name)
-            for k in summaries[0]:
-                out[f"jitter_{k}"] = max(s[k] for s in summaries)
-            if self.named:
-                for slot, summary in zip(self.slots, summaries, strict=True):
-                    out.update({f"{slot.name}.jitter_{k}": v for k, v in summary.items()})
-        return out
-
-    async def _status_loop(self, stop: asyncio.Event) -> None:
-        """About once per status interval: STATUS= line (sd_notify) and a debug line.
-
-        Skipped while neither has a reader (no notify socket, no debug log); otherwise done
-        right after a tick, in the slack before the next one (the percentiles take ~0.1 ms).
-        """
+    async def _status(self, stop: asyncio.Event) -> None:
         interval = self.params.status_interval_s
-        last = self.snapshot()
-        while not stop.is_set():
-            with contextlib.suppress(TimeoutError):
-                await asyncio.wait_for(stop.wait(), interval)
-            if not self.notifier.enabled and not log.isEnabledFor(logging.DEBUG):
-                continue
-            await self._tick_done()
-            now = self.snapshot()
-            text = status_line(last, now, interval, all(t.attached for t in self.transports))
-            last = now
-            self.notifier.status(text)
-            log.debug("%s", text)
+        tick_done = self.clock.tick_done if not self.params.lockstep else _at_once
+        await self.reporter.status_loop(stop, interval, self.notifier, tick_done)
 
-    async def _tick_done(self) -> None:
-        """Return right after the next realtime tick (at once in lockstep or when stopped)."""
-        if self.params.lockstep or self._tick_handle is None or self._loop is None:
-            return
-        if self._after_tick_waiter is None:
-            self._after_tick_waiter = self._loop.create_future()
-        with contextlib.suppress(TimeoutError):
-            await asyncio.wait_for(asyncio.shield(self._after_tick_waiter), 0.1)
+
+async def _at_once() -> None:
+    return None
+
+
+# re-exported: ``from omnid.daemon.core import Daemon, DaemonSetup``
+__all__ = ["Daemon", "DaemonSetup", "serial_kernel"]

@@ -4,37 +4,26 @@ line (sd_notify STATUS= and the debug log), built from the slots and counter sna
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
-from omnid.daemon.profile import DriveSlot
+if TYPE_CHECKING:
+    from omnid.daemon.robot_slot import RobotSlot
 
 
 def start_line(
-    slots: Sequence[DriveSlot], buses: Sequence[str], named: bool, rate_hz: float, mode: str
+    slots: Sequence[RobotSlot], buses: Sequence[str], named: bool, rate_hz: float, mode: str
 ) -> str:
     """``omnid run: bus virtual:vcan0, nodes 1,2,3, protocol omnid.dbc, ...``; ``buses`` is
     each slot's bus description, ``mode`` the clock (lockstep or realtime)."""
     if named:
         robots = "; ".join(
-            f"{s.name} on {bus}: {s.nodes_text()}, {s.setup.protocol_name}"
+            f"{s.name} on {bus}: {s.drive.nodes_text()}, {s.setup.drive.description}"
             for s, bus in zip(slots, buses, strict=True)
         )
         return (
             f"omnid run: team of {len(slots)} robot(s): {robots}; controller {rate_hz:g} Hz, {mode}"
         )
-    slot, bus = slots[0], buses[0]
-    if slot.canopen is not None:
-        ids = ",".join(str(n.node_id) for n in slot.canopen.nodes.values())
-        return (
-            f"omnid run: bus {bus}, CANopen CiA 402 drives, node IDs {ids}, object dictionary "
-            f"cia402.eds, controller {rate_hz:g} Hz, {mode}"
-        )
-    fw = slot.setup.firmware
-    nodes = ",".join(str(n) for n in sorted(slot.bank.states()))
-    return (
-        f"omnid run: bus {bus}, nodes {nodes}, protocol {slot.setup.protocol_name}, controller "
-        f"{rate_hz:g} Hz, feedback {fw.feedback_period_s * 1e3:g} ms, status "
-        f"{fw.status_period_s * 1e3:g} ms, heartbeat {fw.heartbeat_period_s * 1e3:g} ms, {mode}"
-    )
+    return f"omnid run: bus {buses[0]}, {slots[0].drive.start_text(rate_hz)}, {mode}"
 
 
 def status_line(last: dict[str, float], now: dict[str, float], dt_s: float, bus_up: bool) -> str:

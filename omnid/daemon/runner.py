@@ -11,15 +11,11 @@ import logging
 import os
 import signal
 import sys
-from typing import TYPE_CHECKING, Any
 
 from omnid.daemon.clock import new_event_loop
-from omnid.daemon.core import Daemon, DaemonSetup
-from omnid.daemon.params import BusParams, DaemonParams
-from omnid.daemon.profile import RobotSetup, check_channels
-
-if TYPE_CHECKING:
-    from omnid.config import Config
+from omnid.daemon.composition import DaemonSetup
+from omnid.daemon.core import Daemon
+from omnid.daemon.from_config import setup_from_config
 
 log = logging.getLogger("omnid.daemon")
 
@@ -72,61 +68,4 @@ def run_daemon(
         loop.close()
 
 
-def robot_setup(config: Config, name: str | None = None) -> RobotSetup:
-    """One robot's :class:`RobotSetup` from its configuration (``bus.channel`` its channel)."""
-    from omnid.nodes import FirmwareParams
-    from omnid.protocol import ProtocolParams, load_protocol
-
-    params = config.build(ProtocolParams)
-    protocol_name = params.dbc or "omnid.dbc"
-    cia402 = None
-    if params.profile == "cia402":
-        from omnid.nodes.cia402 import Cia402Params
-
-        cia402, protocol_name = config.build(Cia402Params), "cia402.eds"
-    return RobotSetup(
-        name,
-        str(config.value("bus.channel")),
-        config.robot_params(),
-        config.build(FirmwareParams),
-        load_protocol(params),
-        protocol_name,
-        params.profile,
-        cia402,
-    )
-
-
-def team_setups(config: Config) -> tuple[RobotSetup, ...]:
-    """The team's robots (``config.team``; empty for a single robot).
-
-    Raises :class:`~omnid.config.ConfigError` for a bad robot key or two robots whose frame
-    IDs collide on one channel.
-    """
-    from omnid.config import ConfigError
-    from omnid.config.team import robot_configs
-
-    team = tuple(robot_setup(robot, name) for name, robot in robot_configs(config))
-    try:
-        check_channels(team)
-    except ValueError as exc:
-        raise ConfigError(f"[team]: {exc}", key="team.robots") from exc
-    return team
-
-
-def setup_from_config(config: Config, **extra: Any) -> DaemonSetup:
-    """A :class:`DaemonSetup` from a loaded config (its ``[team]`` too); ``extra`` sets the
-    other fields."""
-    single = robot_setup(config)
-    fields: dict[str, Any] = {
-        "bus": config.build(BusParams),
-        "daemon": config.build(DaemonParams),
-        "robot": single.robot,
-        "firmware": single.firmware,
-        "protocol": single.protocol,
-        "protocol_name": single.protocol_name,
-        "config": config,
-        "profile": single.profile,
-        "cia402": single.cia402,
-        "team": team_setups(config),
-    }
-    return DaemonSetup(**{**fields, **extra})
+__all__ = ["EXIT_FORCED", "run_daemon", "setup_from_config"]

@@ -3,7 +3,7 @@
 A :class:`Service` is started once the bus is attached and closed, in reverse order, at
 shutdown. ``after_tick`` runs on the control loop after every advance of time: it must be cheap
 and must never block (hand heavy work to a thread or a bounded queue). A provider module listed
-in :data:`PROVIDER_MODULES` adds a service's options to ``omnid run`` and builds it.
+in :data:`omnid.registry.PROVIDER_MODULES` adds a service's options to ``omnid run`` and builds it.
 """
 
 from __future__ import annotations
@@ -22,8 +22,10 @@ from omnid.errors import OperationError
 
 if TYPE_CHECKING:
     from omnid.config import Config
+    from omnid.daemon.composition import RobotSetup
     from omnid.nodes.seam import DriveBank
-    from omnid.physics import RobotParams, Robots
+    from omnid.physics import Robots
+    from omnid.profiles.base import NodeGroup
 
 log = logging.getLogger(__name__)
 
@@ -41,32 +43,26 @@ class RobotHandle:
     bank: DriveBank
     events: EventSink  #: this robot's node events only (the daemon's sink has every event)
     channel: str
+    auxiliary: tuple[NodeGroup, ...] = ()  #: its node groups beside the drive
 
 
 @dataclass
 class ServiceContext:
-    """What a service may use. ``robots`` and ``bank`` are live: read them in ``after_tick``.
-
-    ``bank`` is the first robot's; ``team`` holds every robot (one for a single robot).
-    """
+    """What a service may use. ``robots`` (the physics batch) and each member's bank are live:
+    read them in ``after_tick``."""
 
     loop: asyncio.AbstractEventLoop
     config: Config | None  #: the loaded config, None when the setup was built directly
     robots: Robots
-    bank: DriveBank
-    events: EventSink
+    events: EventSink  #: every event (nodes of every robot, and the daemon's)
     faults: FaultKnobs
     counters: Callable[[], dict[str, float]]  #: snapshot of the daemon's counters
     lockstep: bool
-    team: tuple[RobotHandle, ...] = ()  #: every robot, in batch order
+    members: tuple[RobotHandle, ...]  #: every robot, in batch order (one for a single robot)
 
     def robot(self, index: int) -> RobotHandle:
-        """Robot ``index`` (a context built without ``team`` has robot 0: ``bank``, ``events``)."""
-        if self.team:
-            return self.team[index]
-        if index != 0:
-            raise IndexError(f"robot {index}: this daemon has one robot")
-        return RobotHandle(None, 0, self.bank, self.events, "")
+        """Robot ``index`` of the batch."""
+        return self.members[index]
 
 
 @runtime_checkable
@@ -98,35 +94,37 @@ class Service(Protocol):
 
 
 class ServiceProvider(Protocol):
-    """Adds a service's options to ``omnid run`` and builds the service from them.
+    """Adds a service's options to ``omnid run`` and builds the service from the config.
 
-    A provider module listed in :data:`PROVIDER_MODULES` exposes one as ``PROVIDER``.
+    A provider module listed in :data:`omnid.registry.PROVIDER_MODULES` exposes one as
+    ``PROVIDER``. An option that stands for a config key is returned by :meth:`overrides`, and
+    ``omnid run`` lays it over the configuration (source "command line") before anything is
+    built, so the merged configuration says where every value came from.
     """
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         """Add options to the ``omnid run`` parser; every option gets a default."""
 
+    def overrides(self, args: argparse.Namespace) -> dict[str, object]:
+        """The config keys the given options set (``{"socketcand.listen": ...}``)."""
+        ...
+
     def create(
-        self, args: argparse.Namespace, config: Config, robot_params: RobotParams
+        self, args: argparse.Namespace, config: Config, robots: tuple[RobotSetup, ...]
     ) -> Service | None:
-        """The service for these options and config, or None when it is switched off.
+        """The service for this config and these robots, or None when it is switched off.
 
         May raise ``ParameterError`` or ``omnid.config.ConfigError`` (exit code 2).
         """
 
 
-#: Modules whose ``PROVIDER`` plugs a service into ``omnid run``; a missing module is skipped.
-PROVIDER_MODULES: tuple[str, ...] = (
-    "omnid.telemetry.provider",
-    "omnid.socketcand.provider",
-    "omnid.foxglove.provider",
-)
+def load_providers(modules: tuple[str, ...] | None = None) -> list[ServiceProvider]:
+    """Import the provider modules that exist (:data:`omnid.registry.PROVIDER_MODULES` by
+    default; an error inside one propagates)."""
+    from omnid.registry import PROVIDER_MODULES
 
-
-def load_providers(modules: tuple[str, ...] = PROVIDER_MODULES) -> list[ServiceProvider]:
-    """Import the provider modules that exist (an error inside one propagates)."""
     out: list[ServiceProvider] = []
-    for name in modules:
+    for name in PROVIDER_MODULES if modules is None else modules:
         try:
             module = importlib.import_module(name)
         except ModuleNotFoundError as exc:
@@ -137,3 +135,16 @@ def load_providers(modules: tuple[str, ...] = PROVIDER_MODULES) -> list[ServiceP
         provider: ServiceProvider = module.PROVIDER
         out.append(provider)
     return out
+
+
+def provider_service(
+    provider: ServiceProvider, args: argparse.Namespace, config: Config
+) -> Service | None:
+    """``provider``'s service as ``omnid run`` builds it: its options laid over ``config``
+    (source "command line"), then created for the configuration's robots."""
+    from omnid.daemon.from_config import robot_setups
+
+    overrides = provider.overrides(args)
+    if overrides:
+        config = config.override(overrides, "command line")
+    return provider.create(args, config, robot_setups(config))

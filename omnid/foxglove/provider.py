@@ -7,23 +7,19 @@ bridge is asked for and ``foxglove-sdk`` is missing.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 from typing import TYPE_CHECKING
 
-from omnid.config.team import robot_configs
 from omnid.daemon.busio import BusSpec
 from omnid.daemon.params import BusParams, parse_bus_args
 from omnid.daemon.service import Service, ServiceProvider
 from omnid.errors import OperationError
 from omnid.foxglove.params import DEFAULT_LISTEN, FoxgloveParams
-from omnid.protocol import ProtocolParams, load_protocol
-from omnid.telemetry.client import robot_name
 from omnid.telemetry.params import TelemetryParams
 
 if TYPE_CHECKING:
     from omnid.config import Config
+    from omnid.daemon.composition import RobotSetup
     from omnid.foxglove.bridge import BridgeRobot
-    from omnid.physics import RobotParams
 
 INSTALL_HINT = "pip install 'omnid[foxglove]'"
 
@@ -48,14 +44,15 @@ class FoxgloveProvider:
             "value); loopback unless another address is given; no authentication",
         )
 
+    def overrides(self, args: argparse.Namespace) -> dict[str, object]:
+        """``foxglove.listen`` when ``--foxglove`` is given."""
+        return {} if args.foxglove is None else {"foxglove.listen": args.foxglove}
+
     def create(
-        self, args: argparse.Namespace, config: Config, robot_params: RobotParams
+        self, args: argparse.Namespace, config: Config, robots: tuple[RobotSetup, ...]
     ) -> Service | None:
-        """The bridge, or None when ``foxglove.listen`` is empty and ``--foxglove`` not given."""
+        """The bridge, or None when ``foxglove.listen`` is empty."""
         params: FoxgloveParams = config.build(FoxgloveParams)
-        if args.foxglove is not None:
-            params = dataclasses.replace(params, listen=args.foxglove)
-            params.validate()
         if not params.listen:
             return None
         try:
@@ -65,29 +62,24 @@ class FoxgloveProvider:
                 f"--foxglove needs the foxglove extra ({exc.name} is missing): {INSTALL_HINT}"
             ) from None
         extra = parse_bus_args(getattr(args, "bus_arg", []), "--bus-arg")
-        if config.team:  # every team robot in the one server, under its name
-            members = [
-                _bridge_robot(name, robot, robot.robot_params(), i, extra)
-                for i, (name, robot) in enumerate(robot_configs(config))
-            ]
-        else:
-            name = robot_name(args, config.build(TelemetryParams))
-            members = [_bridge_robot(name, config, robot_params, 0, extra)]
+        single = config.build(TelemetryParams).robot_name  # the unnamed robot's topic name
+        members = [
+            _bridge_robot(robot.name or single, config, robot, i, extra)
+            for i, robot in enumerate(robots)
+        ]
         return FoxgloveService(params, members)
 
 
 def _bridge_robot(
-    name: str, config: Config, robot_params: RobotParams, index: int, extra: dict[str, object]
+    name: str, config: Config, robot: RobotSetup, index: int, extra: dict[str, object]
 ) -> BridgeRobot:
-    """One robot of the bridge: its bus (for the raw frames) and its decoding protocol."""
+    """One robot of the bridge: its bus (for the raw frames) and its decoding protocol (None
+    for a profile whose frames are served raw, not misread by a DBC)."""
     from omnid.foxglove.bridge import BridgeRobot
 
     bus: BusParams = config.build(BusParams)
-    spec = BusSpec(bus.interface, bus.channel, {**bus.kwargs, **extra})
-    proto_params: ProtocolParams = config.build(ProtocolParams)
-    # frames of another profile (CANopen CiA 402) are served raw, not misread by the DBC
-    protocol = load_protocol(proto_params) if proto_params.profile == "dbc" else None
-    return BridgeRobot(name, robot_params, index, spec, protocol)
+    spec = BusSpec(bus.interface, robot.channel, {**bus.kwargs, **extra})
+    return BridgeRobot(name, robot.robot, index, spec, robot.drive.frame_decoder())
 
 
 PROVIDER: ServiceProvider = FoxgloveProvider()  # mypy checks it against the seam

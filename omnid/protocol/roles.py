@@ -18,6 +18,7 @@ import typing
 from dataclasses import dataclass
 
 from omnid.errors import OmnidError
+from omnid.profiles import PROFILES
 from omnid.protocol.frames import MESSAGE_KINDS, FrameKind
 from omnid.schema import ParameterError, check_fields, param
 
@@ -101,8 +102,8 @@ class ProtocolParams:
     profile: str = param(
         "dbc",
         unit="-",
-        choices=("dbc", "cia402"),
-        doc="protocol family: dbc (the DBC and roles below) or cia402 (CANopen CiA 402 drives, "
+        choices=PROFILES,
+        doc="drive profile: dbc (the DBC and roles below) or cia402 (CANopen CiA 402 drives, "
         "section [cia402])",
     )
     dbc: str = param("", unit="-", doc="path of the DBC file; empty = the shipped omnid.dbc")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 from typing import TYPE_CHECKING
 
 from omnid.daemon.busio import BusSpec
@@ -13,7 +12,7 @@ from omnid.socketcand.service import SocketcandService
 
 if TYPE_CHECKING:
     from omnid.config import Config
-    from omnid.physics import RobotParams
+    from omnid.daemon.composition import RobotSetup
 
 
 class SocketcandProvider:
@@ -30,25 +29,21 @@ class SocketcandProvider:
             "loopback unless another address is given; no authentication",
         )
 
+    def overrides(self, args: argparse.Namespace) -> dict[str, object]:
+        """``socketcand.listen`` when ``--socketcand`` is given."""
+        return {} if args.socketcand is None else {"socketcand.listen": args.socketcand}
+
     def create(
-        self, args: argparse.Namespace, config: Config, robot_params: RobotParams
+        self, args: argparse.Namespace, config: Config, robots: tuple[RobotSetup, ...]
     ) -> SocketcandService | None:
-        """The service for the daemon's bus, or None when ``socketcand.listen`` is empty."""
+        """The service for the robots' buses (each distinct channel a bus by name), or None
+        when ``socketcand.listen`` is empty."""
         params: SocketcandParams = config.build(SocketcandParams)
-        if args.socketcand is not None:
-            params = dataclasses.replace(params, listen=args.socketcand)
-            params.validate()
         if not params.listen:
             return None
         bus: BusParams = config.build(BusParams)
         extra = parse_bus_args(getattr(args, "bus_arg", []), "--bus-arg")
-        channels = [bus.channel]
-        if config.team:  # every robot's channel, a bus by name
-            from omnid.config.team import robot_configs
-
-            channels = list(
-                dict.fromkeys(str(c.value("bus.channel")) for _, c in robot_configs(config))
-            )
+        channels = list(dict.fromkeys(r.channel for r in robots))
         specs = [BusSpec(bus.interface, ch, {**bus.kwargs, **extra}) for ch in channels]
         return SocketcandService(params, specs[0], specs[1:])
 

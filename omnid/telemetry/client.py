@@ -62,8 +62,9 @@ def add_zenoh_args(parser: argparse.ArgumentParser, *, daemon: bool = False) -> 
     )
 
 
-def robot_name(args: argparse.Namespace, params: TelemetryParams) -> str:
-    """The robot name from ``--robot`` or the config; a bad name is a ConfigError (exit 2)."""
+def given_robot_name(args: argparse.Namespace) -> str | None:
+    """The robot name given by ``--robot NAME`` (None: not given); a bad name is a
+    ConfigError (exit 2)."""
     from omnid.config import ConfigError
 
     given = args.robot
@@ -72,12 +73,18 @@ def robot_name(args: argparse.Namespace, params: TelemetryParams) -> str:
         if len(names) > 1:
             raise ConfigError(f"--robot {names[1]}: one robot name at most", key="--robot")
         given = names[0] if names else None
-    name: str = given or params.robot_name
+    if not given:
+        return None
     try:
-        check_robot_name("--robot", name)
+        check_robot_name("--robot", given)
     except ParameterError as exc:
-        raise ConfigError(str(exc), key="--robot", value=name) from exc
-    return name
+        raise ConfigError(str(exc), key="--robot", value=given) from exc
+    return str(given)
+
+
+def robot_name(args: argparse.Namespace, params: TelemetryParams) -> str:
+    """The robot name from ``--robot`` or the config; a bad name is a ConfigError (exit 2)."""
+    return given_robot_name(args) or params.robot_name
 
 
 def session_spec(args: argparse.Namespace, params: TelemetryParams, *, daemon: bool) -> SessionSpec:

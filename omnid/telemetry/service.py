@@ -210,7 +210,7 @@ class TelemetryService:
     def snapshot(self) -> StateSnapshot:
         """The current state of the robot (physics arrays plus node states and flags)."""
         ctx = self.ctx
-        bank = self._bank or ctx.bank
+        bank = self._bank or ctx.robot(self.index).bank
         by_node, flags = bank.states(), bank.errors()
         states = [by_node[n].name.lower() for n in (1, 2, 3)]
         errors = [flags[n] for n in (1, 2, 3)]

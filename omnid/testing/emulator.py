@@ -31,9 +31,6 @@ SYNC_CHUNK = 200
 #: (in-process; over TCP 20 times the settle time)
 _DROP_STALL_S = 0.02
 
-#: lockstep time per Sync of the cia402 profile: the EDS default of 0x1006, s
-CIA402_CYCLE_S = 0.001
-
 
 class Emulator(abc.ABC):
     """One running emulator of the robot's three controllers (see the module doc)."""
@@ -41,6 +38,7 @@ class Emulator(abc.ABC):
     def __init__(self, options: EmulatorOptions, config: Config) -> None:
         from omnid.config.team import robot_configs
         from omnid.nodes import FirmwareParams
+        from omnid.profiles import resolve
         from omnid.protocol import FrameKind, ProtocolParams, Sync, load_protocol
 
         self.options = options
@@ -55,9 +53,9 @@ class Emulator(abc.ABC):
         self.channel = str(first.value("bus.channel"))
         self.protocol: Protocol = load_protocol(first.build(ProtocolParams))
         firmware = first.build(FirmwareParams)
-        self.feedback_period_s = float(firmware.feedback_period_s)
-        if options.profile == "cia402":  # a SYNC advances the cycle period 0x1006
-            self.feedback_period_s = CIA402_CYCLE_S
+        drive = resolve(str(first.value("protocol.profile"))).configure(first)
+        #: simulation time one Sync advances (cia402: the cycle period 0x1006)
+        self.feedback_period_s = drive.sync_period_s(firmware)
         self.time_scale = float(first.value("daemon.time_scale"))
         self.sync_frame: CanFrame | None = (
             self.protocol.encode(Sync(None)) if self.protocol.supports(FrameKind.SYNC) else None

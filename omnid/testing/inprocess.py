@@ -23,6 +23,7 @@ from omnid.testing.truth import GroundTruth
 
 if TYPE_CHECKING:
     from omnid.config import Config
+    from omnid.daemon.composition import RobotSetup
     from omnid.daemon.service import ServiceContext
     from omnid.telemetry.service import TelemetryService
     from omnid.telemetry.team import TeamTelemetry
@@ -104,14 +105,16 @@ class InProcessEmulator(Emulator):
         options.check()
         config = options.load()
         super().__init__(options, config)
-        from omnid.daemon.runner import setup_from_config
+        from omnid.daemon.from_config import robot_setups, setup_from_config
 
-        self.team, self.telemetry = _telemetry(config)
+        robots = robot_setups(config)
+        self.team, self.telemetry = _telemetry(config, robots)
         self.probe = Probe()
         if self.interface != "virtual":  # kernel or network buses deliver a moment later
             self.settle_s = 0.002
         self.setup = setup_from_config(
             config,
+            robots=robots,
             services=[self.team or self.telemetry, self.probe],
             bus_kwargs=dict(options.bus_args),
         )
@@ -276,14 +279,16 @@ class InProcessEmulator(Emulator):
             )
 
 
-def _telemetry(config: Config) -> tuple[TeamTelemetry | None, TelemetryService]:
+def _telemetry(
+    config: Config, robots: tuple[RobotSetup, ...]
+) -> tuple[TeamTelemetry | None, TelemetryService]:
     """The telemetry without zenoh: a team's (and its first robot's), or the one robot's."""
     from omnid.telemetry.params import TelemetryParams
     from omnid.telemetry.provider import team_service
     from omnid.telemetry.service import TelemetryService
 
     params = config.build(TelemetryParams)
-    if config.team:
-        team = team_service(config, params, None, None)
+    if robots[0].name is not None:
+        team = team_service(robots, params, None, None)
         return team, team.members[0]
-    return None, TelemetryService(params, None, config.robot_params())
+    return None, TelemetryService(params, None, robots[0].robot)

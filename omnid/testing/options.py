@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from omnid.errors import OperationError
+from omnid.profiles import PROFILES
 
 if TYPE_CHECKING:
     from omnid.config import Config
@@ -26,9 +27,6 @@ def unique_channel() -> str:
     return f"hil-{os.getpid()}-{next(_channel_ids)}"
 
 
-PROFILES = ("dbc", "cia402")
-
-
 class EmulatorError(OperationError, RuntimeError):
     """The emulator cannot start, stopped unexpectedly, or did not answer in time."""
 
@@ -38,7 +36,7 @@ class EmulatorOptions:
     """How to start an emulator (the keyword arguments of the ``omnid_emulator`` factory)."""
 
     preset: str = "paper"
-    profile: str = "dbc"  #: the protocol family: "dbc" or "cia402" (CANopen drives)
+    profile: str = "dbc"  #: a row of omnid.profiles.PROFILES: "dbc", "cia402" (CANopen drives)
     interface: str = "virtual"
     channel: str | None = None  #: None: a unique virtual channel (required for other buses)
     lockstep: bool = True

@@ -7,13 +7,14 @@ from pathlib import Path
 import pytest
 from sample_sections import TEST_SECTIONS
 
-from omnid.config import loader, sections
+from omnid import registry
+from omnid.config import loader
 
 
 @pytest.fixture
 def test_schema(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> Path:
     """Install TEST_SECTIONS and a preset folder holding ``grippy.toml``; returns that folder."""
-    monkeypatch.setattr(sections, "SECTIONS", TEST_SECTIONS)
+    monkeypatch.setattr(registry, "config_sections", lambda: tuple(TEST_SECTIONS))
     presets = tmp_path / "presets"
     presets.mkdir()
     (presets / "grippy.toml").write_text("[friction]\nmu_max = 0.5\n", encoding="utf-8")

@@ -59,7 +59,7 @@ class RunningDaemon:
         self._thread.start()
         self._started.wait(60)
         deadline = time.monotonic() + 60
-        while self.error is None and not (self.daemon and self.daemon.transport.attached):
+        while self.error is None and not (self.daemon and self.daemon.transports[0].attached):
             if time.monotonic() > deadline:
                 raise TimeoutError("daemon did not attach")
             time.sleep(0.005)

@@ -49,7 +49,7 @@ def test_feedback_rate_within_5_percent(channel: str, host: can.BusABC, time_sca
 
 def test_encoder_counts_follow_commanded_speed(channel: str, host: can.BusABC) -> None:
     setup = make_setup(channel, ["daemon.lockstep=true"])
-    counts_per_rev = setup.robot.encoder.counts_per_rev
+    counts_per_rev = setup.robots[0].robot.encoder.counts_per_rev
     with RunningDaemon(setup):
         collect_until_quiet(host, 0.2)  # boot heartbeats
         for i in range(1000):  # 1 s of simulated time, a command every 20 ms
@@ -135,7 +135,7 @@ def test_graceful_shutdown_closes_everything(channel: str, host: can.BusABC) -> 
         collect(host, 0.2)
     assert d.stopped_in_s < 1.0
     assert d.counters["ticks"] > 0 and d.counters["tx_frames"] > 0
-    assert not d.daemon.transport.attached  # type: ignore[union-attr]
+    assert not d.daemon.transports[0].attached  # type: ignore[union-attr]
 
 
 def random_frame(rng: random.Random) -> can.Message:
@@ -169,7 +169,7 @@ def test_alive_and_answering_after_10000_random_frames(channel: str, host: can.B
                 time.sleep(0.01)  # let the daemon keep up, as a real bus would pace it
         time.sleep(0.3)
         collect(host, 0.05)
-        period_wall_s = setup.firmware.feedback_period_s / 0.1
+        period_wall_s = setup.robots[0].firmware.feedback_period_s / 0.1
         t0 = time.monotonic()
         host.send(request(1, 0x40, 0x13))  # read the encoder count
         answer = None

@@ -51,7 +51,7 @@ def test_64_overruns_in_11_s_give_two_summary_lines(
     times = [i * 11.0 / 63 for i in range(64)]
     for i, now in enumerate(times):
         late_s = 0.0011 + (0.006 if i == 40 else 0.0)  # one bad stall of 7.1 ms
-        daemon._overrun(1 + (i == 40) * 6, now, late_s, catchup=5)
+        daemon.clock._overrun(1 + (i == 40) * 6, now, late_s, catchup=5)
     lines = warnings_of(caplog)
     assert len(lines) == 2, lines
     first, second = (LINE.match(line) for line in lines)

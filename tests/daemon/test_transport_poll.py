@@ -129,7 +129,7 @@ def test_realtime_daemon_reads_virtual_without_a_thread_and_commands_work(
     channel: str, host: can.BusABC
 ) -> None:
     with RunningDaemon(make_setup(channel)) as d:
-        assert d.daemon is not None and d.daemon.transport.polling
+        assert d.daemon is not None and d.daemon.transports[0].polling
         assert not [t for t in threading.enumerate() if t.name == "omnid-can-rx"]
         host.send(
             can.Message(
@@ -149,7 +149,7 @@ def test_realtime_daemon_reads_virtual_without_a_thread_and_commands_work(
 
 def test_lockstep_daemon_keeps_the_reader_thread(channel: str, host: can.BusABC) -> None:
     with RunningDaemon(make_setup(channel, ["daemon.lockstep=true"])) as d:
-        assert d.daemon is not None and not d.daemon.transport.polling
+        assert d.daemon is not None and not d.daemon.transports[0].polling
         assert [t for t in threading.enumerate() if t.name == "omnid-can-rx"]
         d.stop()
 
@@ -161,7 +161,7 @@ def test_a_failing_tick_ends_the_run_with_its_error(channel: str) -> None:
     async def main() -> None:
         daemon = Daemon(make_setup(channel))
         calls = [0]
-        on_tick = daemon.bank.on_tick
+        on_tick = daemon.slots[0].bank.on_tick
 
         def failing(t_s: float) -> list[CanFrame]:
             calls[0] += 1
@@ -169,7 +169,7 @@ def test_a_failing_tick_ends_the_run_with_its_error(channel: str) -> None:
                 raise Boom("tick 50")
             return on_tick(t_s)
 
-        daemon.bank.on_tick = failing  # type: ignore[method-assign]
+        daemon.slots[0].bank.on_tick = failing  # type: ignore[method-assign]
         await asyncio.wait_for(daemon.run(asyncio.Event()), 5.0)
 
     loop = asyncio.new_event_loop()

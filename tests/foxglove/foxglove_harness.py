@@ -15,6 +15,7 @@ from typing import Any
 import can
 
 from omnid.daemon.busio import BusSpec
+from omnid.daemon.composition import RobotSetup
 from omnid.daemon.core import Daemon, DaemonSetup
 from omnid.daemon.params import BusParams, DaemonParams
 from omnid.daemon.service import Service, ServiceContext
@@ -22,6 +23,7 @@ from omnid.foxglove.bridge import BridgeRobot, FoxgloveService
 from omnid.foxglove.params import FoxgloveParams
 from omnid.nodes import FirmwareParams
 from omnid.physics import RobotParams, body_to_motor_radps
+from omnid.profiles.dbc import DbcDrive
 from omnid.protocol import CommandAll, Mode, Sync, load_default_protocol
 
 _ids = itertools.count()
@@ -116,9 +118,15 @@ async def running(extra: list[Service] | None = None, **changes: Any) -> AsyncIt
     setup = DaemonSetup(
         bus=BusParams(interface="virtual", channel=channel),
         daemon=DaemonParams(lockstep=True),
-        robot=RobotParams(),
-        firmware=FirmwareParams(feedback_period_s=SYNC_PERIOD_S),
-        protocol=load_default_protocol(),
+        robots=(
+            RobotSetup(
+                None,
+                channel,
+                RobotParams(),
+                FirmwareParams(feedback_period_s=SYNC_PERIOD_S),
+                DbcDrive(protocol),
+            ),
+        ),
         services=services,
     )
     daemon = Daemon(setup)
@@ -126,7 +134,7 @@ async def running(extra: list[Service] | None = None, **changes: Any) -> AsyncIt
     host = can.Bus(interface="virtual", channel=channel)
     task = asyncio.create_task(daemon.run(stop))
     try:
-        await until(lambda: daemon.bank.booted or task.done())
+        await until(lambda: daemon.slots[0].bank.booted or task.done())
         if task.done():
             task.result()
         yield Harness(daemon, bridge, truth, host, channel)

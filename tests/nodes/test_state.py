@@ -7,7 +7,6 @@ import math
 
 import pytest
 
-from omnid.config.sections import SECTIONS
 from omnid.nodes import (
     LATCHED_FLAGS,
     TRANSITIONS,
@@ -19,6 +18,7 @@ from omnid.nodes import (
     wrap_int32,
 )
 from omnid.nodes.node import Deadline
+from omnid.registry import SECTIONS
 from omnid.schema import ParameterError
 
 S, E = NodeState, NodeEvent

@@ -56,7 +56,7 @@ class TeamRun:
 
     def __init__(self, config: Config, services: Iterable[Any] = ()) -> None:
         self.setup = setup_from_config(config, services=list(services))
-        self.channels = sorted({m.channel for m in self.setup.members()})
+        self.channels = sorted({m.channel for m in self.setup.robots})
         self.hosts = {ch: can.Bus(interface="virtual", channel=ch) for ch in self.channels}
         self.daemon: Daemon | None = None
         self.error: BaseException | None = None

@@ -47,13 +47,13 @@ class Team:
 
 def drive_states(run: TeamRun, index: int) -> dict[int, DriveState]:
     """Robot ``index``'s CiA 402 state per wheel (1..3), from the daemon."""
-    return run.call(lambda: run.daemon.slots[index].canopen.drive_states())  # type: ignore[union-attr]
+    return run.call(lambda: run.daemon.slots[index].bank.drive_states())  # type: ignore[union-attr]
 
 
 def nmt_states(run: TeamRun, index: int) -> dict[int, NmtState]:
     """Robot ``index``'s NMT state per node ID, from the daemon."""
     return run.call(
-        lambda: {n.node_id: n.nmt for n in run.daemon.slots[index].canopen.nodes.values()}  # type: ignore[union-attr]
+        lambda: {n.node_id: n.nmt for n in run.daemon.slots[index].bank.nodes.values()}  # type: ignore[union-attr]
     )
 
 

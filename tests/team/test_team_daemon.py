@@ -149,8 +149,8 @@ def test_team_cia402_robots_share_a_channel_by_node_ids(
 def test_team_of_none_is_the_single_robot(tmp_path: Path, new_channel: Callable[[], str]) -> None:
     ch = new_channel()
     setup = setup_from_config(team_config(tmp_path, "", [f'bus.channel="{ch}"']))
-    (only,) = setup.members()
-    assert only.name is None and only.channel == ch and setup.team == ()
+    (only,) = setup.robots
+    assert only.name is None and only.channel == ch and not setup.named
 
 
 def test_team_realtime_ticks_every_robot_on_its_channel(

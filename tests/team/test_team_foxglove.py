@@ -21,6 +21,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "foxglove"))
 from foxglove_ws import FoxgloveClient, Received  # noqa: E402
 from team_harness import TeamRun, drive, team_config  # noqa: E402
 
+from omnid.daemon.service import provider_service
 from omnid.foxglove.provider import FoxgloveProvider  # noqa: E402
 
 
@@ -35,7 +36,7 @@ async def test_every_robot_of_a_team_in_one_foxglove_server(
     toml = f'[team.robots.a]\nchannel = "{ch_a}"\n[team.robots.b]\nchannel = "{ch_b}"\n'
     config = team_config(tmp_path, toml, sets=['foxglove.listen="127.0.0.1:0"'])
     args = argparse.Namespace(foxglove=None, bus_arg=[])
-    bridge = FoxgloveProvider().create(args, config, config.robot_params())
+    bridge = provider_service(FoxgloveProvider(), args, config)
     assert bridge is not None
     with TeamRun(config, services=[bridge]) as run:
         port = bridge.port  # type: ignore[attr-defined]

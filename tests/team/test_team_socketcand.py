@@ -10,6 +10,7 @@ from pathlib import Path
 import can
 from team_harness import TeamRun, drive, team_config
 
+from omnid.daemon.service import provider_service
 from omnid.socketcand.provider import SocketcandProvider
 from omnid.socketcand.service import SocketcandService
 
@@ -34,7 +35,7 @@ def test_team_socketcand_serves_each_robot_channel_by_name(
     toml = f'[team.robots.a]\nchannel = "{ch_a}"\n[team.robots.b]\nchannel = "{ch_b}"\n'
     config = team_config(tmp_path, toml)
     args = argparse.Namespace(socketcand="127.0.0.1:0", bus_arg=[])
-    service = SocketcandProvider().create(args, config, config.robot_params())
+    service = provider_service(SocketcandProvider(), args, config)
     assert service is not None and service.server.channels == (ch_a, ch_b)
     with TeamRun(config, [service]) as run:
         assert service.server.wait_ready(10.0)

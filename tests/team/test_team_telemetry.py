@@ -16,6 +16,7 @@ from team_harness import TeamRun, drive, team_config
 
 from omnid.cli import main
 from omnid.config import ConfigError
+from omnid.daemon.service import provider_service
 from omnid.telemetry.client import decode_value
 from omnid.telemetry.provider import TelemetryProvider
 from omnid.telemetry.session import SessionSpec, open_session
@@ -60,7 +61,7 @@ def test_team_telemetry_keys_queries_and_control_per_robot(
     ch_a, ch_b = new_channel(), new_channel()
     toml = f'[team.robots.a]\nchannel = "{ch_a}"\n[team.robots.b]\nchannel = "{ch_b}"\n'
     config = team_config(tmp_path, toml)
-    service = TelemetryProvider().create(_args(endpoint), config, config.robot_params())
+    service = provider_service(TelemetryProvider(), _args(endpoint), config)
     assert isinstance(service, TeamTelemetry)
     with TeamRun(config, [service]) as run, open_session(SessionSpec(connect=(endpoint,))) as c:
         deadline = time.monotonic() + 10
@@ -115,7 +116,7 @@ def test_team_scenario_addresses_robots_by_name(
         "[[event]]\nt_s = 0.004\ncontrol = 'pose'\nrobot = 'b'\nx_m = 2.0\n"
         "[[event]]\nt_s = 0.002\ncontrol = 'pose'\ny_m = 3.0\n"
     )
-    service = TelemetryProvider().create(_args(None, scenario), config, config.robot_params())
+    service = provider_service(TelemetryProvider(), _args(None, scenario), config)
     assert isinstance(service, TeamTelemetry)
     with TeamRun(config, [service]) as run:
         run.step(ch_a, 10)
@@ -125,4 +126,4 @@ def test_team_scenario_addresses_robots_by_name(
     bad = tmp_path / "bad.toml"
     bad.write_text("[[event]]\nt_s = 0.0\ncontrol = 'pose'\nrobot = 'zz'\n")
     with pytest.raises(ConfigError, match="event 1: robot = 'zz': one of a, b"):
-        TelemetryProvider().create(_args(None, bad), config, config.robot_params())
+        provider_service(TelemetryProvider(), _args(None, bad), config)

@@ -16,10 +16,12 @@ from typing import Any
 import can
 import zenoh
 
+from omnid.daemon.composition import RobotSetup
 from omnid.daemon.core import Daemon, DaemonSetup
 from omnid.daemon.params import BusParams, DaemonParams
 from omnid.nodes import FirmwareParams
 from omnid.physics import RobotParams
+from omnid.profiles.dbc import DbcDrive
 from omnid.protocol import CommandAll, Mode, Sync, load_default_protocol
 from omnid.telemetry.params import TelemetryParams
 from omnid.telemetry.scenario import Scenario
@@ -106,9 +108,15 @@ async def running(
     setup = DaemonSetup(
         bus=BusParams(interface="virtual", channel=channel),
         daemon=DaemonParams(lockstep=lockstep),
-        robot=robot or RobotParams(),
-        firmware=FirmwareParams(feedback_period_s=SYNC_PERIOD_S),
-        protocol=load_default_protocol(),
+        robots=(
+            RobotSetup(
+                None,
+                channel,
+                robot or RobotParams(),
+                FirmwareParams(feedback_period_s=SYNC_PERIOD_S),
+                DbcDrive(load_default_protocol()),
+            ),
+        ),
         services=[service] if service else [],
     )
     daemon = Daemon(setup)
@@ -116,10 +124,10 @@ async def running(
     host = can.Bus(interface="virtual", channel=channel)
     task = asyncio.create_task(daemon.run(stop))
     try:
-        await until(lambda: daemon.bank.booted or task.done())
+        await until(lambda: daemon.slots[0].bank.booted or task.done())
         if task.done():
             task.result()
-        yield Harness(daemon, service, host, setup.protocol)
+        yield Harness(daemon, service, host, setup.robots[0].drive.frame_decoder())
     finally:
         stop.set()
         await asyncio.wait_for(task, 5.0)
