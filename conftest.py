@@ -1,13 +1,12 @@
-"""Root of the pytest run: doctests are collected from the package only, and ``tests/`` is on
-the path for the helpers every layer shares (``leak_check``).
+"""Root of the pytest run: doctests are collected from the package only.
 
-``--doctest-modules`` (pyproject.toml) would also import every module under ``tests/`` as a
-doctest module, and the per-layer ``conftest.py`` files (same basename, no packages) then clash.
+``--doctest-modules`` (pyproject.toml) would also collect every module under ``tests/`` and
+``examples/`` as a doctest module. ``tests/`` is a package tree: a test imports the helpers it
+shares as ``tests.<folder>.<module>`` (``tests.support`` for the ones every folder uses).
 """
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Generator
 from pathlib import Path
 
@@ -15,8 +14,6 @@ import pytest
 from _pytest.doctest import DoctestModule
 
 _PACKAGE = Path(__file__).parent / "omnid"
-# helpers shared by the layers' tests (tests/leak_check.py) import as top-level modules
-sys.path.insert(0, str(Path(__file__).parent / "tests"))
 
 
 @pytest.hookimpl(wrapper=True)

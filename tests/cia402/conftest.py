@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import pytest
-from cia402_rig import Rig
+
+from tests.cia402.cia402_rig import Rig
 
 
 @pytest.fixture

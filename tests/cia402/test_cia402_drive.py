@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import pytest
-from cia402_rig import Rig, h
 
 from omnid.nodes import NodeState
 from omnid.nodes.cia402.drive import TRANSITIONS
 from omnid.physics import MODE_FREE, MODE_SPEED
 from omnid.protocol.canopen.ds402 import Command, DriveState, command
+from tests.cia402.cia402_rig import Rig, h
 
 
 def cw(rig: Rig, value: int) -> None:

@@ -5,9 +5,8 @@ An EMCY due within the inhibit time of the previous one waits (in order) until i
 
 from __future__ import annotations
 
-from cia402_rig import Rig, h
-
 from omnid.nodes.cia402 import Cia402Params
+from tests.cia402.cia402_rig import Rig, h
 
 OVERRUN = h("10 81 11 00 00 00 00 00")
 #: 0x6100 internal software (the injected controller fault), register generic | comm. | manuf.

@@ -6,9 +6,8 @@ zero manufacturer bytes; when the error is gone, error code 0x0000 with the rema
 
 from __future__ import annotations
 
-from cia402_rig import Rig, h
-
 from omnid.nodes.cia402 import Cia402Params
+from tests.cia402.cia402_rig import Rig, h
 
 OVERRUN = h("10 81 11 00 00 00 00 00")
 RESET = h("00 00 00 00 00 00 00 00")

@@ -16,10 +16,10 @@ import pytest
 canopen = pytest.importorskip("canopen")
 
 from canopen.sdo import SdoAbortedError  # noqa: E402
-from canopen_master import Master  # noqa: E402
 
 from omnid.protocol.canopen.datatypes import DataType, size_bytes  # noqa: E402
 from omnid.testing import Emulator  # noqa: E402
+from tests.cia402.canopen_master import Master  # noqa: E402
 
 #: objects whose value is live (measured, computed, or changed by the node): not the EDS default
 LIVE = {0x1001, 0x1003, 0x6041, 0x603F, 0x6064, 0x606B, 0x606C, 0x6077, 0x6078, 0x2003}

@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-from cia402_rig import Rig, h
-
 from omnid.nodes.cia402 import Cia402Params
+from tests.cia402.cia402_rig import Rig, h
 
 UPLOAD_1017 = "40 17 10 00 00 00 00 00"
 

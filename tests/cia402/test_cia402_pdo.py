@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import pytest
-from cia402_rig import Rig, h
+
+from tests.cia402.cia402_rig import Rig, h
 
 OK_1800_1 = "60 00 18 01 00 00 00 00"
 

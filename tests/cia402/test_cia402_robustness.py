@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import random
 
-from cia402_rig import Rig, h
+from tests.cia402.cia402_rig import Rig, h
 
 NODE_IDS = [0x000, 0x080, 0x081, 0x181, 0x201, 0x301, 0x581, 0x601, 0x602, 0x603, 0x701, 0x77F]
 

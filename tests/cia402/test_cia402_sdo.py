@@ -8,7 +8,8 @@ or abort code LE.
 from __future__ import annotations
 
 import pytest
-from cia402_rig import Rig, h
+
+from tests.cia402.cia402_rig import Rig, h
 
 EXPEDITED = [
     # upload device type 0x1000 (UNSIGNED32): 0x43, 4 bytes

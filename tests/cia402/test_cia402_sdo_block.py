@@ -11,9 +11,9 @@ blksize; segments; server ack ``A2`` ackseq blksize; client end ``C1 | n << 2`` 
 from __future__ import annotations
 
 import pytest
-from cia402_rig import Frame, Rig, h
 
 from omnid.nodes.cia402 import Cia402Params
+from tests.cia402.cia402_rig import Frame, Rig, h
 
 NAME = b"omnid CiA 402 drive"  # 0x1008, 19 bytes: 7 + 7 + 5
 

@@ -15,10 +15,10 @@ canopen = pytest.importorskip("canopen")
 
 from canopen import RemoteNode  # noqa: E402
 from canopen.sdo import SdoAbortedError, SdoCommunicationError  # noqa: E402
-from canopen_master import EDS, Master  # noqa: E402
-from cia402_rig import Rig  # noqa: E402
 
 from omnid.testing import Emulator  # noqa: E402
+from tests.cia402.canopen_master import EDS, Master  # noqa: E402
+from tests.cia402.cia402_rig import Rig  # noqa: E402
 
 NAME = "omnid CiA 402 drive"
 #: 1000 bytes: 143 segments, a sub-block of 127 then one of 16 (the last segment holds 6)

@@ -5,9 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from sample_sections import TEST_SECTIONS
 
 from omnid.config import loader, sections
+from tests.config.sample_sections import TEST_SECTIONS
 
 
 @pytest.fixture

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import pytest
-from sample_sections import ControllerB, FrictionT, WheelsT
 
 from omnid.config import ConfigError, load_config
+from tests.config.sample_sections import ControllerB, FrictionT, WheelsT
 
 pytestmark = pytest.mark.usefixtures("test_schema")
 

@@ -6,8 +6,9 @@ import itertools
 from collections.abc import Iterator
 
 import can
-import leak_check
 import pytest
+
+from tests.support import leak_check
 
 _ids = itertools.count()
 

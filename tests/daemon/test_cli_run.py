@@ -12,11 +12,11 @@ import time
 
 import can
 import pytest
-from daemon_harness import make_setup
 
 from omnid.cli import exit_code, main
 from omnid.daemon.busio import BusAttachError
 from omnid.daemon.runner import run_daemon
+from tests.daemon.daemon_harness import make_setup
 
 START_TIMEOUT_S = 120.0  # imports and the physics JIT on a loaded machine
 

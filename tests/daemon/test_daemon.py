@@ -13,7 +13,9 @@ from typing import Any
 
 import can
 import pytest
-from daemon_harness import (
+
+from omnid.sdnotify import SdNotifier
+from tests.daemon.daemon_harness import (
     FEEDBACK_IDS,
     RunningDaemon,
     collect,
@@ -24,8 +26,6 @@ from daemon_harness import (
     request,
     sync,
 )
-
-from omnid.sdnotify import SdNotifier
 
 
 def by_id(msgs: list[can.Message], can_id: int) -> list[can.Message]:

@@ -9,11 +9,11 @@ from typing import Any
 
 import can
 import pytest
-from daemon_harness import RunningDaemon, collect, make_setup
 
 from omnid.daemon.core import Daemon
 from omnid.daemon.events import DaemonEvent
 from omnid.daemon.stats import LateTicks
+from tests.daemon.daemon_harness import RunningDaemon, collect, make_setup
 
 LINE = re.compile(
     r"control loop behind real time: (\d+) late wake-up\(s\), (\d+) tick\(s\) missed in the "

@@ -9,12 +9,12 @@ import time
 
 import can
 import pytest
-from daemon_harness import FEEDBACK_IDS, RunningDaemon, make_setup
-from test_transport import FlakyBus, drain_host, make
 
 from omnid.daemon.core import Daemon
 from omnid.daemon.params import DaemonParams
 from omnid.protocol import CanFrame
+from tests.daemon.daemon_harness import FEEDBACK_IDS, RunningDaemon, make_setup
+from tests.daemon.test_transport import FlakyBus, drain_host, make
 
 
 def _frames(host: can.BusABC, n: int) -> None:

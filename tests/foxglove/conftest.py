@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
-import leak_check
 import pytest
+
+from tests.support import leak_check
 
 
 @pytest.fixture(autouse=True)

@@ -8,8 +8,9 @@ import json
 import math
 
 import pytest
-from foxglove_harness import SYNC_PERIOD_S, running, until
-from foxglove_ws import FoxgloveClient, Received
+
+from tests.foxglove.foxglove_harness import SYNC_PERIOD_S, running, until
+from tests.foxglove.foxglove_ws import FoxgloveClient, Received
 
 TOPICS = {
     "/omnid/robot1/pose": ("foxglove.PoseInFrame", "protobuf"),

@@ -7,7 +7,6 @@ import asyncio
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -15,8 +14,6 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from foxglove_harness import Harness, running
-from foxglove_ws import protobuf_decoder
 from mcap.reader import make_reader
 
 from omnid.cli import main
@@ -24,7 +21,10 @@ from omnid.foxglove.mcap_file import McapDamaged, read_summary, recovered_path
 from omnid.telemetry.params import TelemetryParams
 from omnid.telemetry.service import TelemetryService
 from omnid.telemetry.session import SessionSpec
+from omnid.testing.child import free_port
 from omnid.trace import read_trace
+from tests.foxglove.foxglove_harness import Harness, running
+from tests.foxglove.foxglove_ws import protobuf_decoder
 
 
 def _read(path: Path) -> tuple[dict[str, str], dict[str, list[tuple[int, Any]]]]:
@@ -78,12 +78,6 @@ def test_simulate_writes_a_trace_mcap_matching_its_csv(tmp_path: Path) -> None:
     assert pose["pose"]["position"]["x"] == pytest.approx(csv["x_m"][k], rel=1e-8)
 
 
-def _free_endpoint() -> str:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return f"tcp/127.0.0.1:{s.getsockname()[1]}"
-
-
 def _telemetry(endpoint: str) -> TelemetryService:
     from omnid.physics import RobotParams
 
@@ -99,7 +93,7 @@ async def _drive_while(h: Harness, busy: Any) -> None:
 
 
 async def test_record_mcap_from_a_running_daemon(tmp_path: Path) -> None:
-    endpoint = _free_endpoint()
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
     out = tmp_path / "live.mcap"
     async with running([_telemetry(endpoint)]) as h:
         argv = ["record", "--format", "mcap", str(out), "--count", "40", "--duration", "30"]
@@ -125,7 +119,7 @@ async def test_record_mcap_from_a_running_daemon(tmp_path: Path) -> None:
 async def test_record_mcap_with_can_frames_puts_bus_and_truth_on_one_time_axis(
     tmp_path: Path,
 ) -> None:
-    endpoint = _free_endpoint()
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
     out = tmp_path / "bus.mcap"
     async with running([_telemetry(endpoint)]) as h:
         argv = ["record", str(out), "--count", "30", "--duration", "30", "--can-frames"]
@@ -156,7 +150,7 @@ def _start_recorder(endpoint: str, out: Path) -> subprocess.Popen[bytes]:
 
 async def _record_then(sig: int, tmp_path: Path) -> tuple[Path, subprocess.Popen[bytes]]:
     """Run a recorder process until it has flushed data, then send it ``sig``."""
-    endpoint = _free_endpoint()
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
     out = tmp_path / "run.mcap"
     async with running([_telemetry(endpoint)]) as h:
         proc = _start_recorder(endpoint, out)

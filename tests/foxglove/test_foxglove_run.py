@@ -11,15 +11,10 @@ import subprocess
 import sys
 import time
 
-from foxglove_ws import FoxgloveClient
+from omnid.testing.child import free_port
+from tests.foxglove.foxglove_ws import FoxgloveClient
 
 POSE, SIGNALS = "/omnid/robot1/pose", "/omnid/robot1/signals"
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 async def _wait_listening(port: int, proc: subprocess.Popen[bytes], timeout_s: float) -> None:
@@ -36,7 +31,7 @@ async def _wait_listening(port: int, proc: subprocess.Popen[bytes], timeout_s: f
 
 async def test_run_foxglove_serves_a_client_that_sees_the_robot_move() -> None:
     # socketcand channel names are at most 16 characters
-    fox, scd, channel = _free_port(), _free_port(), f"fgrun{os.getpid()}"
+    fox, scd, channel = free_port(), free_port(), f"fgrun{os.getpid()}"
     run = [sys.executable, "-m", "omnid", "run", "--interface", "virtual"]
     run += ["--channel", channel, "--no-telemetry"]
     run += ["--foxglove", f"127.0.0.1:{fox}", "--socketcand", f"127.0.0.1:{scd}"]

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import pytest
-from nodes_rig import Rig
+
+from tests.nodes.nodes_rig import Rig
 
 
 @pytest.fixture

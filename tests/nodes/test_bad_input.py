@@ -5,10 +5,10 @@ from __future__ import annotations
 import random
 
 import pytest
-from nodes_rig import STATUS_REST, Rig
 
 from omnid.nodes import NodeState
 from omnid.protocol import CanFrame
+from tests.nodes.nodes_rig import STATUS_REST, Rig
 
 H = bytes.fromhex
 CMD_ENABLE = H("00 00 00 00 01 00 00 00")

@@ -6,11 +6,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from nodes_rig import TX, Rig, with_firmware
 
 from omnid.config import load_config
 from omnid.nodes import NodeState
 from omnid.protocol import CanFrame, Feedback, Protocol, ProtocolParams, load_protocol
+from tests.nodes.nodes_rig import TX, Rig, with_firmware
 
 DATA = Path(__file__).parents[1] / "protocol" / "data"
 H = bytes.fromhex

@@ -5,10 +5,9 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from nodes_rig import Rig, feedback_fields, with_firmware
-
 from omnid.nodes import ErrorFlag, NodeState
 from omnid.physics import RobotParams
+from tests.nodes.nodes_rig import Rig, feedback_fields, with_firmware
 
 H = bytes.fromhex
 CPR = 2000  # 500 lines x 4 (encoder defaults)

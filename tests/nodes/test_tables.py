@@ -7,12 +7,12 @@ The rig runs the firmware with feedback and status every 50 ms and the heartbeat
 from __future__ import annotations
 
 import pytest
-from nodes_rig import RX, STATUS_REST, TX, Rig, with_firmware
 
 from omnid.nodes import NodeState
 from omnid.nodes import node as node_module
 from omnid.physics import MODE_BRAKE, MODE_FREE, MODE_SPEED
 from omnid.protocol import Mode
+from tests.nodes.nodes_rig import RX, STATUS_REST, TX, Rig, with_firmware
 
 H = bytes.fromhex
 ZERO8 = bytes(8)

@@ -23,16 +23,11 @@ from pathlib import Path
 
 import pytest
 
+from omnid.testing.child import free_port
+
 WATCHDOG_USEC = 1_000_000
 STARTUP_TIMEOUT_S = 90.0  # first run compiles the numba kernels
 _ids = itertools.count()
-
-
-def free_port() -> int:
-    """A TCP port on 127.0.0.1 nobody listens on right now."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 @dataclass

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import pytest
-from physics_rig import Trace, drive
 
 from omnid.physics import RobotParams
+from tests.physics.physics_rig import Trace, drive
 
 
 @pytest.fixture(scope="session")

@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-from physics_rig import drive
 
 from omnid.physics import (
     FRICTION_MODELS,
@@ -16,6 +15,7 @@ from omnid.physics import (
     motor_to_body,
     static_normal_forces_n,
 )
+from tests.physics.physics_rig import drive
 
 V = np.linspace(-3.0, 3.0, 6001)
 

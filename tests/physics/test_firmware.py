@@ -6,9 +6,9 @@ import math
 
 import numpy as np
 import pytest
-from physics_rig import Trace, drive, record
 
 from omnid.physics import MODE_SPEED, RobotParams, Robots
+from tests.physics.physics_rig import Trace, drive, record
 
 
 def test_voltage_never_exceeds_supply_and_current_limit_holds(paper_trace: Trace) -> None:

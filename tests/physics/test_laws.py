@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from physics_rig import Trace, drive, record
 
 from omnid.physics import (
     MODE_BRAKE,
@@ -13,6 +12,7 @@ from omnid.physics import (
     Robots,
     body_to_motor_radps,
 )
+from tests.physics.physics_rig import Trace, drive, record
 
 EQUAL = RobotParams().replace(**{"robot.compute_normal_forces": True})
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from physics_rig import Trace
 
 from omnid.physics import RobotParams
+from tests.physics.physics_rig import Trace
 
 
 def test_reaches_set_velocity_within_one_percent(paper_trace: Trace) -> None:

@@ -3,15 +3,11 @@
 from __future__ import annotations
 
 import itertools
-import sys
 from collections.abc import Iterator
-from pathlib import Path
 
-import leak_check
 import pytest
 
-# the daemon tests' harness (RunningDaemon, frame builders) is reused, not copied
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "daemon"))
+from tests.support import leak_check
 
 _ids = itertools.count()
 

@@ -11,11 +11,11 @@ from collections.abc import Iterator
 from typing import Any
 
 import can
-from daemon_harness import RunningDaemon, make_setup
 
 from omnid.daemon.busio import BusSpec
 from omnid.socketcand.params import SocketcandParams
 from omnid.socketcand.service import SocketcandService
+from tests.daemon.daemon_harness import RunningDaemon, make_setup
 
 FEEDBACK_IDS = (0x181, 0x182, 0x183)
 STATUS_IDS = (0x281, 0x282, 0x283)

@@ -15,13 +15,13 @@ import time
 import can
 import pytest
 from can.interfaces.socketcand import socketcand as pycan
-from socketcand_harness import RawClient, collect, served
 
 from omnid.daemon.busio import BusSpec
 from omnid.daemon.service import ServiceStartError
 from omnid.socketcand import lines, params
 from omnid.socketcand.params import SocketcandParams
 from omnid.socketcand.service import SocketcandService
+from tests.socketcand.socketcand_harness import RawClient, collect, served
 
 
 def test_bcm_subscription_delivers_only_that_id_throttled(channel: str) -> None:

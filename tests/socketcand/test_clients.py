@@ -5,7 +5,8 @@ from __future__ import annotations
 import time
 
 import can
-from socketcand_harness import RawClient, collect, served, wait_for_id
+
+from tests.socketcand.socketcand_harness import RawClient, collect, served, wait_for_id
 
 
 def test_two_clients_both_see_the_bus_and_each_others_frames(channel: str) -> None:

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import struct
 
-from daemon_harness import command, feedback, request
-from socketcand_harness import (
+from omnid.physics import RobotParams
+from tests.daemon.daemon_harness import command, feedback, request
+from tests.socketcand.socketcand_harness import (
     FEEDBACK_IDS,
     HEARTBEAT_IDS,
     STATUS_IDS,
@@ -13,8 +14,6 @@ from socketcand_harness import (
     served,
     wait_for_id,
 )
-
-from omnid.physics import RobotParams
 
 
 def test_client_receives_feedback_status_heartbeats(channel: str) -> None:

@@ -7,7 +7,8 @@ import os
 
 import can
 import pytest
-from socketcand_harness import RawClient, served, wait_for_id
+
+from tests.socketcand.socketcand_harness import RawClient, served, wait_for_id
 
 BAD_COMMANDS = [
     (b"< frobnicate >", b"< error unknown command >"),

@@ -4,20 +4,13 @@ from __future__ import annotations
 
 import itertools
 import os
-import socket
 from collections.abc import Callable, Iterator
 
-import leak_check
 import pytest
 
+from tests.support import leak_check
+
 _ids = itertools.count()
-
-
-def free_port() -> int:
-    """A TCP port on 127.0.0.1 nobody listens on right now."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 @pytest.fixture(autouse=True)
@@ -25,12 +18,6 @@ def no_bus_left_open() -> Iterator[None]:
     """Fail any test that leaves a python-can virtual bus or a daemon reader thread behind."""
     with leak_check.nothing_left_open(("omnid-can-rx", "omnid-zenoh"), join_s=1.0):
         yield
-
-
-@pytest.fixture
-def endpoint() -> str:
-    """A free loopback endpoint for the daemon's zenoh session."""
-    return f"tcp/127.0.0.1:{free_port()}"
 
 
 @pytest.fixture

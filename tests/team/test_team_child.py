@@ -14,7 +14,6 @@ from typing import Any
 
 import can
 import pytest
-from team_harness import drive, to_message
 
 from omnid.config import ConfigError
 from omnid.protocol import CanFrame
@@ -22,6 +21,7 @@ from omnid.telemetry.requests import ControlError
 from omnid.testing import EmulatorError
 from omnid.testing.emulator import Emulator
 from omnid.testing.factory import EmulatorFactory
+from tests.team.team_harness import drive, to_message
 
 FEEDBACK_IDS = (0x181, 0x182, 0x183)  #: MC1..3_Feedback at ID offset 0
 COMMAND_IDS = (0x201, 0x202, 0x203)  #: MC1..3_Command at ID offset 0

@@ -16,15 +16,15 @@ from pathlib import Path
 
 import can
 import pytest
-from team_harness import TeamRun, cia402_pair_config
+
+from tests.team.team_harness import TeamRun, cia402_pair_config
 
 canopen = pytest.importorskip("canopen")
-
-from cia402.canopen_master import CYCLE_TIMEOUT_S, RADPS_TO_RPM, Master  # noqa: E402
 
 from omnid.protocol import CanFrame  # noqa: E402
 from omnid.protocol.canopen.cobid import NmtState  # noqa: E402
 from omnid.protocol.canopen.ds402 import DriveState  # noqa: E402
+from tests.cia402.canopen_master import CYCLE_TIMEOUT_S, RADPS_TO_RPM, Master  # noqa: E402
 
 A_IDS = (1, 2, 3)
 B_IDS = (4, 5, 6)

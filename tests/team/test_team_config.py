@@ -5,11 +5,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from team_harness import team_config
 
 from omnid.config import ConfigError
 from omnid.config.team import TeamEntry, merge_entries, parse_robot_option, robot_configs
 from omnid.daemon.runner import setup_from_config
+from tests.team.team_harness import team_config
 
 
 def test_team_table_gives_robots_in_file_order_with_their_keys(tmp_path: Path) -> None:

@@ -9,12 +9,12 @@ from typing import Any
 
 import numba
 import pytest
-from team_harness import TeamRun, cia402_pair_config, drive, team_config
 
 from omnid.config import ConfigError
 from omnid.daemon.runner import setup_from_config
 from omnid.physics.robots import runs_parallel
 from omnid.protocol import CanFrame
+from tests.team.team_harness import TeamRun, cia402_pair_config, drive, team_config
 
 
 def _team_toml(channels: dict[str, str], extra: dict[str, str] | None = None) -> str:

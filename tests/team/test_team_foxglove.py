@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import sys
 import threading
 from collections.abc import Callable
 from pathlib import Path
@@ -16,12 +15,10 @@ from pathlib import Path
 import pytest
 
 pytest.importorskip("foxglove")
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "foxglove"))
-
-from foxglove_ws import FoxgloveClient, Received  # noqa: E402
-from team_harness import TeamRun, drive, team_config  # noqa: E402
 
 from omnid.foxglove.provider import FoxgloveProvider  # noqa: E402
+from tests.foxglove.foxglove_ws import FoxgloveClient, Received  # noqa: E402
+from tests.team.team_harness import TeamRun, drive, team_config  # noqa: E402
 
 
 def _poses(got: list[Received], robot: str) -> list[Received]:

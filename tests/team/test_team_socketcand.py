@@ -8,10 +8,10 @@ from collections.abc import Callable
 from pathlib import Path
 
 import can
-from team_harness import TeamRun, drive, team_config
 
 from omnid.socketcand.provider import SocketcandProvider
 from omnid.socketcand.service import SocketcandService
+from tests.team.team_harness import TeamRun, drive, team_config
 
 
 def _client(service: SocketcandService, channel: str) -> can.BusABC:

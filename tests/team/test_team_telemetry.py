@@ -12,7 +12,6 @@ from typing import Any
 
 import pytest
 import zenoh
-from team_harness import TeamRun, drive, team_config
 
 from omnid.cli import main
 from omnid.config import ConfigError
@@ -20,6 +19,7 @@ from omnid.telemetry.client import decode_value
 from omnid.telemetry.provider import TelemetryProvider
 from omnid.telemetry.session import SessionSpec, open_session
 from omnid.telemetry.team import TeamTelemetry
+from tests.team.team_harness import TeamRun, drive, team_config
 
 
 def _args(endpoint: str | None, scenario: Path | None = None) -> argparse.Namespace:

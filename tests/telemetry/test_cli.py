@@ -7,10 +7,10 @@ import json
 from pathlib import Path
 
 import pytest
-from telemetry_harness import Harness, running, telemetry_service
 
 from omnid.cli import main
 from omnid.trace import TRACE_COLUMNS, read_trace
+from tests.telemetry.telemetry_harness import Harness, running, telemetry_service
 
 
 def _cli(endpoint: str, *args: str) -> list[str]:

@@ -5,9 +5,9 @@ from __future__ import annotations
 import logging
 
 import pytest
-from telemetry_harness import running, telemetry_service
 
 from omnid.telemetry.requests import ControlError
+from tests.telemetry.telemetry_harness import running, telemetry_service
 
 LOGGER = "omnid.telemetry.service"
 

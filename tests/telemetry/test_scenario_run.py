@@ -7,10 +7,10 @@ import asyncio
 
 import can
 import pytest
-from telemetry_harness import Harness, running, telemetry_service
 
 from omnid.physics import FrictionParams
 from omnid.telemetry.scenario import parse_scenario
+from tests.telemetry.telemetry_harness import Harness, running, telemetry_service
 
 SCENARIO = """
 name = "carpet then bump"

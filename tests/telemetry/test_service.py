@@ -7,9 +7,9 @@ import json
 import math
 
 import zenoh
-from telemetry_harness import ask, running, telemetry_service, wait_alive, wait_for
 
 from omnid.physics import RobotParams, body_to_motor_radps
+from tests.telemetry.telemetry_harness import ask, running, telemetry_service, wait_alive, wait_for
 
 
 async def test_state_published_and_queried_after_motion(

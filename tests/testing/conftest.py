@@ -6,7 +6,8 @@ from collections.abc import Iterator
 
 import can.interfaces.virtual as virtual
 import pytest
-from hil_helpers import omnid_threads
+
+from tests.testing.hil_helpers import omnid_threads
 
 
 @pytest.fixture(autouse=True)

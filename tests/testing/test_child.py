@@ -4,12 +4,12 @@ and zenoh on a free port."""
 from __future__ import annotations
 
 import pytest
-from hil_helpers import command
 
 from omnid.config import ConfigError
 from omnid.telemetry.requests import ControlError
 from omnid.testing import EmulatorError
 from omnid.testing.factory import EmulatorFactory
+from tests.testing.hil_helpers import command
 
 
 def test_child_process_emulator_end_to_end(omnid_emulator: EmulatorFactory) -> None:

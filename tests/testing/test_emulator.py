@@ -7,12 +7,12 @@ import time
 
 import can
 import pytest
-from hil_helpers import command, omnid_threads
 
 from omnid.protocol import Command, FrameKind, Status
 from omnid.telemetry.requests import ControlError
 from omnid.testing import Emulator, EmulatorError, GroundTruth
 from omnid.testing.factory import EmulatorFactory, merge_options
+from tests.testing.hil_helpers import command, omnid_threads
 
 
 @pytest.fixture

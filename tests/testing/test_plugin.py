@@ -11,7 +11,6 @@ import can.interfaces.virtual as virtual
 import numpy  # noqa: F401
 import pytest
 import zenoh  # noqa: F401
-from hil_helpers import omnid_threads
 
 import omnid.config  # noqa: F401
 import omnid.daemon.core  # noqa: F401
@@ -19,6 +18,7 @@ import omnid.daemon.runner  # noqa: F401
 import omnid.telemetry.service  # noqa: F401
 import omnid.testing.child  # noqa: F401
 import omnid.testing.inprocess  # noqa: F401
+from tests.testing.hil_helpers import omnid_threads
 
 pytest_plugins = ["pytester"]
 

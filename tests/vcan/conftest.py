@@ -19,10 +19,17 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-from vcan_harness import Candump, Daemon, Decoded, missing_tools, vcan_unavailable, wait_until
 
 from omnid.config import load_config
 from omnid.nodes import FirmwareParams
+from tests.vcan.vcan_harness import (
+    Candump,
+    Daemon,
+    Decoded,
+    missing_tools,
+    vcan_unavailable,
+    wait_until,
+)
 
 TOOLS = ("candump", "cansend", "cangen", "ip")
 #: simulated seconds per wall second for every daemon here: slow motion, so that a software-

@@ -11,7 +11,8 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from vcan_harness import Candump
+
+from tests.vcan.vcan_harness import Candump
 
 pytestmark = pytest.mark.vcan
 

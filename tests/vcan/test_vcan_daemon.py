@@ -14,7 +14,11 @@ import time
 from collections.abc import Callable
 
 import pytest
-from vcan_harness import (
+
+from omnid.config import load_config
+from omnid.nodes import FirmwareParams
+from tests.vcan.conftest import TIME_SCALE, Robot, settled_feedback, speed_tolerance_rpm, wall_s
+from tests.vcan.vcan_harness import (
     Candump,
     Client,
     Decoded,
@@ -27,10 +31,6 @@ from vcan_harness import (
     shipped_dbc_path,
     wait_until,
 )
-
-from conftest import TIME_SCALE, Robot, settled_feedback, speed_tolerance_rpm, wall_s
-from omnid.config import load_config
-from omnid.nodes import FirmwareParams
 
 pytestmark = pytest.mark.vcan
 

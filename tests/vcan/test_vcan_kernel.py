@@ -5,7 +5,8 @@ from __future__ import annotations
 import time
 
 import pytest
-from vcan_harness import Client, cansend, wait_until
+
+from tests.vcan.vcan_harness import Client, cansend, wait_until
 
 pytestmark = pytest.mark.vcan
 

@@ -8,10 +8,18 @@ import time
 from collections.abc import Callable, Iterator
 
 import pytest
-from vcan_harness import Candump, Client, Decoded, command, decode_frames, named, wait_until
 
-from conftest import TIME_SCALE, Robot, settled_feedback, speed_tolerance_rpm, wall_s
 from omnid.nodes import FirmwareParams
+from tests.vcan.conftest import TIME_SCALE, Robot, settled_feedback, speed_tolerance_rpm, wall_s
+from tests.vcan.vcan_harness import (
+    Candump,
+    Client,
+    Decoded,
+    command,
+    decode_frames,
+    named,
+    wait_until,
+)
 
 pytestmark = pytest.mark.vcan
 

@@ -10,9 +10,9 @@ import sys
 from collections.abc import Callable
 
 import pytest
-from vcan_harness import wait_until
 
-from conftest import Robot, wall_s
+from tests.vcan.conftest import Robot, wall_s
+from tests.vcan.vcan_harness import wait_until
 
 pytestmark = pytest.mark.vcan
 

@@ -10,11 +10,11 @@ import time
 from collections.abc import Callable
 
 import pytest
-from vcan_harness import Candump, Daemon, LoggedFrame, cansend, command
 
-from conftest import BASE_ARGS, _require, wait_for_feedback
 from omnid.protocol import CanFrame, Feedback, Protocol
 from omnid.protocol.files import default_dbc_text
+from tests.vcan.conftest import BASE_ARGS, _require, wait_for_feedback
+from tests.vcan.vcan_harness import Candump, Daemon, LoggedFrame, cansend, command
 
 pytestmark = pytest.mark.vcan
 

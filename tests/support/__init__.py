@@ -1,0 +1,1 @@
+"""Helpers the test folders share (``leak_check``)."""
