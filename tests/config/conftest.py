@@ -5,10 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from sample_sections import TEST_SECTIONS
 
 from omnid import registry
 from omnid.config import loader
+from tests.config.sample_sections import TEST_SECTIONS
 
 
 @pytest.fixture
