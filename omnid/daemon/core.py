@@ -36,7 +36,7 @@ from omnid.daemon.service import CountingService, RobotHandle, ServiceContext
 from omnid.daemon.setup import DaemonSetup, Notifier
 from omnid.daemon.stats import Counters, JitterStats, LateTicks
 from omnid.daemon.transport import BusTransport
-from omnid.nodes.seam import DriveBank
+from omnid.nodes.drive_bank import DriveBank
 from omnid.physics import Robots
 from omnid.protocol import CanFrame
 from omnid.schema import ParameterError

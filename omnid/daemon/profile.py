@@ -17,7 +17,7 @@ from omnid.daemon.clock import ticks_per_period
 from omnid.daemon.events import EventSink
 from omnid.daemon.stats import Counters
 from omnid.nodes import DriveView, FirmwareParams, NodeBank
-from omnid.nodes.seam import DriveBank
+from omnid.nodes.drive_bank import DriveBank
 from omnid.protocol import CanFrame, Feedback, FrameKind, Protocol, Sync
 
 if TYPE_CHECKING:

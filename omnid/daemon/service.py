@@ -22,7 +22,7 @@ from omnid.errors import OperationError
 
 if TYPE_CHECKING:
     from omnid.config import Config
-    from omnid.nodes.seam import DriveBank
+    from omnid.nodes.drive_bank import DriveBank
     from omnid.physics import RobotParams, Robots
 
 log = logging.getLogger(__name__)

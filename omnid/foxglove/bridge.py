@@ -37,7 +37,7 @@ from omnid.telemetry.publisher import QueuedPublisher
 from omnid.telemetry.record import TWIST_FIELDS, StateSnapshot, take_snapshot, to_record
 
 if TYPE_CHECKING:
-    from omnid.nodes.seam import DriveBank
+    from omnid.nodes.drive_bank import DriveBank
     from omnid.physics import RobotParams
 
 log = logging.getLogger("omnid.foxglove")

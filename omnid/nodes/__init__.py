@@ -1,11 +1,8 @@
 """Emulated motor-controller firmware: state machine, parameters, error flags; ``NodeBank``."""
 
-from omnid.nodes.bank import NodeBank
-from omnid.nodes.drive_view import DriveView
-from omnid.nodes.event_log import FirmwareEvent
-from omnid.nodes.firmware_params import FirmwareParams
-from omnid.nodes.node import Node, wrap_int32
-from omnid.nodes.state import (
+from omnid.nodes.dbc.bank import NodeBank
+from omnid.nodes.dbc.node import Node, wrap_int32
+from omnid.nodes.dbc.state import (
     LATCHED_FLAGS,
     TRANSITIONS,
     ErrorFlag,
@@ -14,6 +11,9 @@ from omnid.nodes.state import (
     NodeState,
     next_state,
 )
+from omnid.nodes.drive_view import DriveView
+from omnid.nodes.event_log import FirmwareEvent
+from omnid.nodes.firmware_params import FirmwareParams
 
 __all__ = [
     "LATCHED_FLAGS",

@@ -21,7 +21,7 @@ from omnid.telemetry.requests import (
 
 if TYPE_CHECKING:
     from omnid.daemon.faults import FaultKnobs
-    from omnid.nodes.seam import DriveBank
+    from omnid.nodes.drive_bank import DriveBank
     from omnid.physics import RobotParams, Robots
 
 #: faults the node bank injects (the firmware knows about them and sets its flags)

@@ -36,7 +36,7 @@ from omnid.telemetry.scenario import Scenario, ScenarioCursor
 from omnid.telemetry.session import SessionSpec, TelemetryConfigError, open_session
 
 if TYPE_CHECKING:
-    from omnid.nodes.seam import DriveBank
+    from omnid.nodes.drive_bank import DriveBank
     from omnid.physics import RobotParams
 
 log = logging.getLogger(__name__)

@@ -18,7 +18,7 @@ from omnid.nodes import (
     next_state,
     wrap_int32,
 )
-from omnid.nodes.node import Deadline
+from omnid.nodes.dbc.node import Deadline
 from omnid.schema import ParameterError
 
 S, E = NodeState, NodeEvent

@@ -10,7 +10,7 @@ import pytest
 from nodes_rig import RX, STATUS_REST, TX, Rig, with_firmware
 
 from omnid.nodes import NodeState
-from omnid.nodes import node as node_module
+from omnid.nodes.dbc import node as node_module
 from omnid.physics import MODE_BRAKE, MODE_FREE, MODE_SPEED
 from omnid.protocol import Mode
 

@@ -1,6 +1,6 @@
 """The three CiA 402 drives of one robot behind the daemon's ``(frame, time) -> frames`` seam.
 
-Same interface as :class:`omnid.nodes.NodeBank` (see :class:`omnid.nodes.seam.DriveBank`);
+Same interface as :class:`omnid.nodes.NodeBank` (see :class:`omnid.nodes.drive_bank.DriveBank`);
 ``nodes``, ``states()`` and ``errors()`` are keyed by wheel number 1..3 as there, and each
 node's CANopen ID is ``nodes[n].node_id`` (``cia402.node_ids[n - 1]``).
 """
@@ -14,10 +14,10 @@ from typing import TYPE_CHECKING
 from omnid.nodes.cia402.node import Cia402Node, Out
 from omnid.nodes.cia402.params import Cia402Params
 from omnid.nodes.cia402.pdo import Rpdo
+from omnid.nodes.dbc.node import RADPS_TO_RPM
+from omnid.nodes.dbc.state import ErrorFlag, FaultKind, NodeState
 from omnid.nodes.drive_view import WHEELS, DriveView
 from omnid.nodes.event_log import EventLog, FirmwareEvent
-from omnid.nodes.node import RADPS_TO_RPM
-from omnid.nodes.state import ErrorFlag, FaultKind, NodeState
 from omnid.protocol.canopen.cobid import (
     HEARTBEAT_BASE,
     NMT_COB_ID,
@@ -101,7 +101,7 @@ class Cia402Bank:
         self.now_s = 0.0
         self._rx_overrun_count = 0  #: the daemon's last reported count of dropped frames
 
-    # seam ----------------------------------------------------------------------------------
+    # daemon interface ----------------------------------------------------------------------
     @property
     def feedback_keys(self) -> frozenset[tuple[int, bool]]:
         """Frames that mark the daemon's realtime jitter and READY: the heartbeats."""

@@ -10,15 +10,15 @@ import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
-from omnid.nodes.drive_view import DriveView
-from omnid.nodes.firmware_params import FirmwareParams
-from omnid.nodes.parameter_table import (
+from omnid.nodes.dbc.parameter_table import (
     ERROR_FLAGS_INDEX,
     PARAMETERS,
     ParameterWriteError,
     replaced,
 )
-from omnid.nodes.state import LATCHED_FLAGS, ErrorFlag, NodeEvent, NodeState, next_state
+from omnid.nodes.dbc.state import LATCHED_FLAGS, ErrorFlag, NodeEvent, NodeState, next_state
+from omnid.nodes.drive_view import DriveView
+from omnid.nodes.firmware_params import FirmwareParams
 from omnid.physics import MODE_BRAKE, MODE_FREE, MODE_SPEED
 from omnid.protocol.fastpath import frame_builder
 from omnid.protocol.frames import ErrorCode, Feedback, Mode, Op

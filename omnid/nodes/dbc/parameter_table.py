@@ -17,7 +17,7 @@ from omnid.errors import OmnidError
 from omnid.protocol.frames import ErrorCode
 
 if TYPE_CHECKING:
-    from omnid.nodes.node import Node
+    from omnid.nodes.dbc.node import Node
 
 #: Index of the error flags; writing 0 clears them and leaves FAULT.
 ERROR_FLAGS_INDEX = 0x20

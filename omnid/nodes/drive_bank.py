@@ -8,8 +8,8 @@ from __future__ import annotations
 
 from typing import Protocol
 
+from omnid.nodes.dbc.state import FaultKind, NodeState
 from omnid.nodes.event_log import FirmwareEvent
-from omnid.nodes.state import FaultKind, NodeState
 from omnid.protocol.frames import CanFrame
 
 

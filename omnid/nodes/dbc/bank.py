@@ -6,11 +6,11 @@ from collections import Counter
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
+from omnid.nodes.dbc.node import DEFAULT_COUNTER_MODULUS, EPS_S, Node
+from omnid.nodes.dbc.state import FaultKind, NodeState
 from omnid.nodes.drive_view import WHEELS, DriveView
 from omnid.nodes.event_log import EventLog, FirmwareEvent
 from omnid.nodes.firmware_params import FirmwareParams
-from omnid.nodes.node import DEFAULT_COUNTER_MODULUS, EPS_S, Node
-from omnid.nodes.state import FaultKind, NodeState
 from omnid.protocol.frames import (
     CanFrame,
     Command,
