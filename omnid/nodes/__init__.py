@@ -1,12 +1,12 @@
 """Emulated motor-controller firmware: state machine, parameters, error flags; ``NodeBank``."""
 
+from omnid.nodes.bank_base import FaultKind
 from omnid.nodes.dbc.bank import NodeBank
-from omnid.nodes.dbc.node import Node, wrap_int32
+from omnid.nodes.dbc.node import Node
 from omnid.nodes.dbc.state import (
     LATCHED_FLAGS,
     TRANSITIONS,
     ErrorFlag,
-    FaultKind,
     NodeEvent,
     NodeState,
     next_state,
@@ -14,6 +14,7 @@ from omnid.nodes.dbc.state import (
 from omnid.nodes.drive_view import DriveView
 from omnid.nodes.event_log import FirmwareEvent
 from omnid.nodes.firmware_params import FirmwareParams
+from omnid.nodes.units import wrap_int32
 
 __all__ = [
     "LATCHED_FLAGS",

@@ -8,9 +8,10 @@ from __future__ import annotations
 
 from typing import Protocol
 
-from omnid.nodes.dbc.state import FaultKind, NodeState
+from omnid.nodes.bank_base import FaultKind
 from omnid.nodes.event_log import FirmwareEvent
 from omnid.protocol.frames import CanFrame
+from omnid.protocol.frames import State as NodeState
 
 
 class DriveBank(Protocol):

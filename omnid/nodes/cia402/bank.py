@@ -8,16 +8,14 @@ node's CANopen ID is ``nodes[n].node_id`` (``cia402.node_ids[n - 1]``).
 from __future__ import annotations
 
 import enum
-from collections import Counter
 from typing import TYPE_CHECKING
 
+from omnid.nodes.bank_base import BankBase
 from omnid.nodes.cia402.node import Cia402Node, Out
 from omnid.nodes.cia402.params import Cia402Params
 from omnid.nodes.cia402.pdo import Rpdo
-from omnid.nodes.dbc.node import RADPS_TO_RPM
-from omnid.nodes.dbc.state import ErrorFlag, FaultKind, NodeState
 from omnid.nodes.drive_view import WHEELS, DriveView
-from omnid.nodes.event_log import EventLog, FirmwareEvent
+from omnid.nodes.units import RADPS_TO_RPM
 from omnid.protocol.canopen.cobid import (
     HEARTBEAT_BASE,
     NMT_COB_ID,
@@ -28,7 +26,8 @@ from omnid.protocol.canopen.cobid import (
 from omnid.protocol.canopen.ds402 import DriveState
 from omnid.protocol.canopen.eds import ObjectDictionary
 from omnid.protocol.canopen.emcy import EmcyCode
-from omnid.protocol.frames import CanFrame
+from omnid.protocol.frames import CanFrame, ErrorFlag
+from omnid.protocol.frames import State as NodeState
 
 if TYPE_CHECKING:
     from omnid.nodes.firmware_params import FirmwareParams
@@ -66,10 +65,11 @@ ERROR_FLAG: dict[EmcyCode, ErrorFlag] = {
 }
 
 
-class Cia402Bank:
+class Cia402Bank(BankBase[Cia402Node]):
     """CANopen nodes ``params.node_ids`` of one robot; never raises on any frame."""
 
     profile = "cia402"
+    numbering = "wheels"
 
     def __init__(
         self,
@@ -81,13 +81,10 @@ class Cia402Bank:
         *,
         max_events: int = 1024,
     ) -> None:
+        super().__init__(view, max_events)
         self.params = params
-        self.view = view
         self.dt_s = 1.0 / float(controller_params.rate_hz)
         max_rpm = firmware_params.max_target_motor_radps * RADPS_TO_RPM
-        self._counts: Counter[str] = Counter()
-        self._log = EventLog(self._counts, max_events)
-        self.nodes: dict[int, Cia402Node] = {}
         for wheel, node_id in enumerate(params.node_ids[:WHEELS]):
             od = ObjectDictionary.from_eds_text(eds_text, node_id)
             self.nodes[wheel + 1] = Cia402Node(
@@ -97,8 +94,6 @@ class Cia402Bank:
         self._node_list = tuple(self.nodes.values())
         self._routes: dict[int, list[Target]] = {}
         self._route_version = -1
-        self.booted = False
-        self.now_s = 0.0
         self._rx_overrun_count = 0  #: the daemon's last reported count of dropped frames
 
     # daemon interface ----------------------------------------------------------------------
@@ -133,19 +128,11 @@ class Cia402Bank:
         period_s = self._node_list[0].store.get_int(0x1006) * 1e-6
         return max(1, round(period_s * rate_hz))
 
-    # events and counters -------------------------------------------------------------------
-    def has_events(self) -> bool:
-        """Whether :meth:`drain_events` has anything."""
-        return self._log.has_events()
-
-    def drain_events(self) -> list[FirmwareEvent]:
-        """Events since the last call, oldest first (bounded; overflow is counted)."""
-        return self._log.drain()
-
+    # counters and states --------------------------------------------------------------------
     @property
     def counters(self) -> dict[str, int]:
         """Frames by kind, SDO aborts, refused frames by reason, ..."""
-        out = dict(self._counts)
+        out = super().counters
         out["sdo_aborts"] = sum(n.sdo.aborts for n in self._node_list)
         emcy_dropped = sum(n.emcy.dropped for n in self._node_list)
         if emcy_dropped:
@@ -318,29 +305,3 @@ class Cia402Bank:
                 )
         self._routes = routes
         self._route_version = self._version()
-
-    # fault injection (telemetry) -------------------------------------------------------------
-    def inject_fault(self, node: int, kind: FaultKind | str) -> None:
-        """Inject a fault on wheel ``node`` (1..3); raises ValueError for an unknown one."""
-        target = self._node(node)
-        fault = FaultKind(kind)
-        if fault is FaultKind.CONTROLLER:
-            target.controller_fault = True
-        elif fault is FaultKind.ENCODER_STUCK:
-            self.view.set_encoder_stuck(target.wheel, True)
-        else:
-            self.view.set_open_circuit(target.wheel, True)
-        self._log.emit(self.now_s, node, "inject", fault.value)
-
-    def clear_fault(self, node: int) -> None:
-        """Remove the injected causes; the drive stays in FAULT until the master resets it."""
-        target = self._node(node)
-        target.controller_fault = False
-        self.view.set_encoder_stuck(target.wheel, False)
-        self.view.set_open_circuit(target.wheel, False)
-        self._log.emit(self.now_s, node, "inject", "cleared")
-
-    def _node(self, node: int) -> Cia402Node:
-        if node not in self.nodes:
-            raise ValueError(f"no node {node!r}; wheels are {', '.join(map(str, self.nodes))}")
-        return self.nodes[node]

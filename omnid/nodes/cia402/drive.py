@@ -7,10 +7,10 @@ other state leaves the wheel free (``MODE_FREE``), as a drive with its power sta
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
 from omnid.nodes.drive_view import DriveView
+from omnid.nodes.units import RADPS_TO_RPM, RPM_TO_RADPS
 from omnid.physics import MODE_FREE, MODE_SPEED
 from omnid.protocol.canopen.ds402 import (
     FAULT_RESET_BIT,
@@ -22,9 +22,6 @@ from omnid.protocol.canopen.ds402 import (
     Status,
     command,
 )
-
-RPM_TO_RADPS = 2.0 * math.pi / 60.0
-RADPS_TO_RPM = 60.0 / (2.0 * math.pi)
 
 D, C = DriveState, Command
 #: (state, command) -> next state (CiA 402 transitions 2-12, 16); others keep the state.

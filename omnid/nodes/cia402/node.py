@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from omnid.nodes.cia402.drive import RADPS_TO_RPM, Drive
+from omnid.nodes.cia402.drive import Drive
 from omnid.nodes.cia402.emergency import EmcyProducer, Errors
 from omnid.nodes.cia402.objects import wire_objects
 from omnid.nodes.cia402.params import Cia402Params
@@ -16,6 +16,7 @@ from omnid.nodes.cia402.pdo import PdoEngine, Rpdo
 from omnid.nodes.cia402.sdo_server import SdoServer
 from omnid.nodes.cia402.store import ObjectStore
 from omnid.nodes.drive_view import DriveView
+from omnid.nodes.units import RADPS_TO_RPM
 from omnid.protocol.canopen.cobid import (
     COB_ID_INVALID,
     HEARTBEAT_BASE,

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from omnid.nodes.dbc.node import wrap_int32
+from omnid.nodes.units import wrap_int32
 from omnid.protocol.canopen.datatypes import Value
 from omnid.protocol.canopen.ds402 import QUICK_STOP_OPTIONS, OpMode
 from omnid.protocol.canopen.sdo import SdoAbort, SdoAbortCode

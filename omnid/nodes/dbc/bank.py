@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-from collections import Counter
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
+from omnid.nodes.bank_base import BankBase
 from omnid.nodes.dbc.node import DEFAULT_COUNTER_MODULUS, EPS_S, Node
-from omnid.nodes.dbc.state import FaultKind, NodeState
+from omnid.nodes.dbc.state import NodeState
 from omnid.nodes.drive_view import WHEELS, DriveView
-from omnid.nodes.event_log import EventLog, FirmwareEvent
 from omnid.nodes.firmware_params import FirmwareParams
 from omnid.protocol.frames import (
     CanFrame,
@@ -38,7 +37,7 @@ NODE_NUMBERS = tuple(range(1, WHEELS + 1))
 NodeFrame = Feedback | Status | Heartbeat | Response
 
 
-class NodeBank:
+class NodeBank(BankBase[Node]):
     """Nodes 1..3 of one robot: route frames in, produce frames out, count bad input.
 
     ``handle`` and ``on_tick`` never raise on any frame; refused input is counted by reason
@@ -55,11 +54,9 @@ class NodeBank:
         max_events: int = 1024,
     ) -> None:
         _check_rates(firmware_params, controller_params)
+        super().__init__(view, max_events)
         self.protocol = protocol
-        self.view = view
-        self._counts: Counter[str] = Counter()
-        self._log = EventLog(self._counts, max_events)
-        self.nodes: dict[int, Node] = {
+        self.nodes = {
             n: Node(n, view, firmware_params, controller_params, self._log.emit)
             for n in NODE_NUMBERS
         }
@@ -73,22 +70,6 @@ class NodeBank:
             kind: protocol.counter_modulus(kind) or DEFAULT_COUNTER_MODULUS
             for kind in (FrameKind.COMMAND, FrameKind.COMMAND_ALL)
         }
-        self.booted = False
-        self.now_s = 0.0
-
-    # events and counters ------------------------------------------------------------------
-    def has_events(self) -> bool:
-        """Whether :meth:`drain_events` has anything (cheap; checked every tick)."""
-        return self._log.has_events()
-
-    def drain_events(self) -> list[FirmwareEvent]:
-        """Events since the last call, oldest first (bounded; overflow is counted)."""
-        return self._log.drain()
-
-    @property
-    def counters(self) -> dict[str, int]:
-        """Frames received/sent by kind, refused frames by reason, timeouts, faults, ..."""
-        return dict(self._counts)
 
     def states(self) -> dict[int, NodeState]:
         """Current state of each node."""
@@ -272,36 +253,6 @@ class NodeBank:
                 self._counts[f"request_{code.name.lower()}"] += 1
                 return self._response(Response(targets[0].number, int(Op.ERROR), 0, int(code), 0.0))
         return []
-
-    # fault injection (telemetry) ----------------------------------------------------------
-    def inject_fault(self, node: int, kind: FaultKind | str) -> None:
-        """Inject a fault on ``node``; raises ValueError for an unknown node or kind."""
-        target = self._node(node)
-        fault = FaultKind(kind)
-        if fault is FaultKind.CONTROLLER:
-            target.controller_fault = True
-        elif fault is FaultKind.ENCODER_STUCK:
-            self.view.set_encoder_stuck(target.wheel, True)
-        else:
-            self.view.set_open_circuit(target.wheel, True)
-        self._log.emit(self.now_s, node, "inject", fault.value)
-
-    def clear_fault(self, node: int) -> None:
-        """Remove every injected fault cause of ``node``.
-
-        A FAULT state stays until the host clears the error flags (writes 0 to index 0x20),
-        as on the real boards.
-        """
-        target = self._node(node)
-        target.controller_fault = False
-        self.view.set_encoder_stuck(target.wheel, False)
-        self.view.set_open_circuit(target.wheel, False)
-        self._log.emit(self.now_s, node, "inject", "cleared")
-
-    def _node(self, node: int) -> Node:
-        if node not in self.nodes:
-            raise ValueError(f"no node {node!r}; nodes are {', '.join(map(str, self.nodes))}")
-        return self.nodes[node]
 
 
 def _check_rates(firmware: FirmwareParams, controller: ControllerParams) -> None:

@@ -19,6 +19,7 @@ from omnid.nodes.dbc.parameter_table import (
 from omnid.nodes.dbc.state import LATCHED_FLAGS, ErrorFlag, NodeEvent, NodeState, next_state
 from omnid.nodes.drive_view import DriveView
 from omnid.nodes.firmware_params import FirmwareParams
+from omnid.nodes.units import RADPS_TO_RPM, RPM_TO_RADPS, wrap_int32
 from omnid.physics import MODE_BRAKE, MODE_FREE, MODE_SPEED
 from omnid.protocol.fastpath import frame_builder
 from omnid.protocol.frames import ErrorCode, Feedback, Mode, Op
@@ -28,8 +29,6 @@ if TYPE_CHECKING:
 
 #: Tolerance of deadline comparisons, s (simulation times are sums of float periods).
 EPS_S = 1e-9
-RPM_TO_RADPS = 2.0 * math.pi / 60.0
-RADPS_TO_RPM = 60.0 / (2.0 * math.pi)
 #: Modulus of the rolling command counter of the default protocol (uint8).
 DEFAULT_COUNTER_MODULUS = 256
 
@@ -43,11 +42,6 @@ BRIDGE_MODE: dict[int, int] = {
     int(Mode.BRAKE): MODE_BRAKE,
 }
 _new_feedback = frame_builder(Feedback)  # positional, skips the frozen __init__ (every tick)
-
-
-def wrap_int32(value: int) -> int:
-    """Two's-complement wrap of ``value`` to int32, as a 32-bit counter register does."""
-    return ((value + 0x8000_0000) & 0xFFFF_FFFF) - 0x8000_0000
 
 
 class Deadline:

@@ -19,7 +19,6 @@ __all__ = [
     "LATCHED_FLAGS",
     "TRANSITIONS",
     "ErrorFlag",
-    "FaultKind",
     "NodeEvent",
     "NodeState",
     "next_state",
@@ -61,11 +60,3 @@ def next_state(state: NodeState, event: NodeEvent) -> NodeState:
 
 #: Flags that stay set until the host clears them (writes 0 to index 0x20).
 LATCHED_FLAGS = ErrorFlag.BAD_FRAME | ErrorFlag.COUNTER_GAP
-
-
-class FaultKind(enum.Enum):
-    """Faults the telemetry side can inject with :meth:`NodeBank.inject_fault`."""
-
-    CONTROLLER = "controller"  #: the controller reports an internal fault -> FAULT
-    ENCODER_STUCK = "encoder_stuck"  #: the physics encoder stops counting -> ENCODER_FAULT flag
-    OPEN_CIRCUIT = "open_circuit"  #: the motor winding is disconnected (no flag; no current)
