@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 from omnid.nodes.cia402.store import ObjectStore
 from omnid.protocol.canopen.cobid import COB_ID_EXTENDED, COB_ID_INVALID
-from omnid.protocol.canopen.datatypes import DataType, encode
+from omnid.protocol.canopen.datatypes import INTEGER_TYPES, encode, struct_of
 from omnid.protocol.canopen.eds import Entry
 from omnid.protocol.canopen.pdo import (
     MAX_MAPPED,
@@ -30,15 +30,6 @@ from omnid.protocol.canopen.sdo import SdoAbort, SdoAbortCode
 RPDO_COMM, RPDO_MAP, TPDO_COMM, TPDO_MAP = 0x1400, 0x1600, 0x1800, 0x1A00
 PDO_COUNT = 4
 
-_FAST: dict[DataType, struct.Struct] = {
-    DataType.INTEGER8: struct.Struct("<b"),
-    DataType.INTEGER16: struct.Struct("<h"),
-    DataType.INTEGER32: struct.Struct("<i"),
-    DataType.UNSIGNED8: struct.Struct("<B"),
-    DataType.UNSIGNED16: struct.Struct("<H"),
-    DataType.UNSIGNED32: struct.Struct("<I"),
-}
-
 
 @dataclass(slots=True)
 class Tpdo:
@@ -50,6 +41,8 @@ class Tpdo:
     inhibit_s: float
     event_s: float
     entries: tuple[Entry, ...]
+    #: per entry, the struct that packs an int value directly (None: :func:`encode` it)
+    packers: tuple[struct.Struct | None, ...]
     sync_count: int = 0
     last_sent_s: float = -1e9
     last_data: bytes | None = None
@@ -180,6 +173,7 @@ class PdoEngine:
         for k in range(PDO_COUNT):
             comm, mapping = TPDO_COMM + k, TPDO_MAP + k
             if self._valid(comm):
+                entries = self._entries(mapping)
                 self.tpdos.append(
                     Tpdo(
                         k + 1,
@@ -187,7 +181,8 @@ class PdoEngine:
                         st.get_int(comm, 2),
                         st.get_int(comm, 3) * 100e-6,
                         st.get_int(comm, 5) * 1e-3,
-                        self._entries(mapping),
+                        entries,
+                        tuple(map(_int_packer, entries)),
                     )
                 )
             comm, mapping = RPDO_COMM + k, RPDO_MAP + k
@@ -222,14 +217,13 @@ class PdoEngine:
         """Sample the mapped objects of ``tpdo``."""
         get = self.store.get
         parts = []
-        for e in tpdo.entries:
+        for e, packer in zip(tpdo.entries, tpdo.packers, strict=True):
             value = get(e.index, e.subindex)
-            fast = _FAST.get(e.data_type)
-            if fast is not None and isinstance(value, int):
+            if packer is not None and isinstance(value, int):
                 try:
-                    parts.append(fast.pack(value))
+                    parts.append(packer.pack(value))
                     continue
-                except struct.error:
+                except struct.error:  # out of range: encode saturates
                     pass
             parts.append(encode(e.data_type, value))
         return b"".join(parts)
@@ -311,3 +305,8 @@ class PdoEngine:
                 if r.timed_out:
                     out.append(r)
         return out
+
+
+def _int_packer(entry: Entry) -> struct.Struct | None:
+    """The struct of an integer entry (its in-range ints pack as they are), else None."""
+    return struct_of(entry.data_type) if entry.data_type in INTEGER_TYPES else None

@@ -38,8 +38,21 @@ _STRUCTS: dict[DataType, struct.Struct] = {
     DataType.UNSIGNED64: struct.Struct("<Q"),
 }
 _SIGNED = {DataType.INTEGER8, DataType.INTEGER16, DataType.INTEGER32, DataType.INTEGER64}
+#: the signed and unsigned integer types (an int in range packs as it is)
+INTEGER_TYPES = frozenset(
+    _SIGNED | {DataType.UNSIGNED8, DataType.UNSIGNED16, DataType.UNSIGNED32, DataType.UNSIGNED64}
+)
 
 Value = int | float | bytes
+
+
+def struct_of(dt: DataType) -> struct.Struct:
+    """The little-endian struct of a fixed-size type (KeyError for strings and domains).
+
+    >>> struct_of(DataType.INTEGER16).format, struct_of(DataType.REAL32).size
+    ('<h', 4)
+    """
+    return _STRUCTS[dt]
 
 
 def is_variable_length(dt: DataType) -> bool:
@@ -49,7 +62,7 @@ def is_variable_length(dt: DataType) -> bool:
 
 def size_bytes(dt: DataType) -> int:
     """Encoded size of a fixed-size type."""
-    return _STRUCTS[dt].size
+    return struct_of(dt).size
 
 
 def type_range(dt: DataType) -> tuple[float, float]:
@@ -74,7 +87,7 @@ def encode(dt: DataType, value: Value) -> bytes:
     """
     if isinstance(value, bytes):
         return value
-    s = _STRUCTS[dt]
+    s = struct_of(dt)
     if dt is DataType.REAL32:
         return s.pack(float(value))
     lo, hi = type_range(dt)
@@ -91,5 +104,5 @@ def decode(dt: DataType, data: bytes) -> Value:
     """
     if dt not in _STRUCTS:
         return bytes(data)
-    value: Value = _STRUCTS[dt].unpack(data)[0]
+    value: Value = struct_of(dt).unpack(data)[0]
     return value
