@@ -108,8 +108,8 @@ class Cia402Bank(BankBase[Cia402Node]):
         return frozenset((TPDO_BASES[0] + n.node_id, False) for n in self._node_list)
 
     def heartbeat_period_s(self) -> float:
-        """Producer heartbeat period 0x1017 of the first node, s (the EDS default 0.1 s)."""
-        return max(self._node_list[0].store.get_int(0x1017), 1) * 1e-3
+        """Producer heartbeat period of the first node, s (the EDS default 0.1 s; >= 1 ms)."""
+        return max(self._node_list[0].heartbeat_period_s(), 1e-3)
 
     def sync_cob_id(self) -> int:
         """COB-ID of SYNC (0x1005 of the first node)."""

@@ -24,6 +24,7 @@ from omnid.protocol.canopen.cobid import (
     NmtCommand,
     NmtState,
 )
+from omnid.protocol.canopen.datatypes import Value
 from omnid.protocol.canopen.ds402 import DriveState
 from omnid.protocol.canopen.eds import ObjectDictionary
 from omnid.protocol.canopen.emcy import EmcyCode
@@ -40,6 +41,8 @@ NMT_NEXT: dict[NmtCommand, NmtState] = {
     NmtCommand.RESET_NODE: NmtState.PRE_OPERATIONAL,
     NmtCommand.RESET_COMMUNICATION: NmtState.PRE_OPERATIONAL,
 }
+#: producer heartbeat time (CiA 301), ms; 0: no heartbeat
+HEARTBEAT_TIME = 0x1017
 #: fault causes that a fault reset clears by itself (nothing live keeps them)
 _COMM_FAULTS = (EmcyCode.HEARTBEAT, EmcyCode.RPDO_TIMEOUT)
 
@@ -87,6 +90,7 @@ class Cia402Node:
         self.pending: Out = []  #: frames produced outside handle/on_tick (EMCY of writes)
         self.pdo.install_hooks()
         wire_objects(self)
+        self.store.on_write(HEARTBEAT_TIME, 0, self._heartbeat_time_written)
 
     # events ------------------------------------------------------------------------------
     def _drive_state(self, old: DriveState, new: DriveState, why: str) -> None:
@@ -122,7 +126,7 @@ class Cia402Node:
         self.pdo.rebuild()
         self._consumer_last_s, self._consumer_lost = None, False
         self.nmt = NmtState.PRE_OPERATIONAL
-        self._schedule_heartbeat(t_s)
+        self._restart_heartbeat(t_s)
         self.bump_comm()
         self._emit(t_s, self.number, "state", "nmt boot-up -> pre-operational")
         return [(HEARTBEAT_BASE + self.node_id, bytes([NmtState.BOOTUP]))]
@@ -155,9 +159,20 @@ class Cia402Node:
             self.drive.disable("nmt stopped")
         return []
 
-    def _schedule_heartbeat(self, t_s: float) -> None:
-        period_ms = self.store.get_int(0x1017)
-        self._heartbeat_next_s = t_s + period_ms * 1e-3 if period_ms else float("inf")
+    # heartbeat --------------------------------------------------------------------------
+    def heartbeat_period_s(self) -> float:
+        """Producer heartbeat time 0x1017, s (0: no heartbeat)."""
+        return self.store.get_int(HEARTBEAT_TIME) * 1e-3
+
+    def _restart_heartbeat(self, t_s: float) -> None:
+        """The next heartbeat one period after ``t_s`` (none while 0x1017 is 0)."""
+        period_s = self.heartbeat_period_s()
+        self._heartbeat_next_s = t_s + period_s if period_s else float("inf")
+
+    def _heartbeat_time_written(self, value: Value) -> None:
+        """An accepted write of 0x1017: takes effect now (the period restarts)."""
+        self.store.put(HEARTBEAT_TIME, 0, value)
+        self._restart_heartbeat(self.now_s)
 
     # input -------------------------------------------------------------------------------
     def on_sdo(self, data: bytes, t_s: float) -> Out:
@@ -211,7 +226,7 @@ class Cia402Node:
         self.drive.tick(t_s, dt_s)
         if t_s >= self._heartbeat_next_s - 1e-9:
             out.append((HEARTBEAT_BASE + self.node_id, bytes([self.nmt])))
-            period_s = self.store.get_int(0x1017) * 1e-3
+            period_s = self.heartbeat_period_s()
             self._heartbeat_next_s += period_s
             if self._heartbeat_next_s <= t_s:
                 self._heartbeat_next_s = t_s + period_s

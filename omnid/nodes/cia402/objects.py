@@ -1,21 +1,23 @@
 """The live objects of a node: which entries read the physics or act on a write.
 
 Everything not wired here is a plain stored value of the EDS (communication parameters,
-windows, ...). Writers run after the store's length and range checks and may refuse a value
-with :class:`~omnid.protocol.canopen.sdo.SdoAbort`.
+windows, ...); the producer heartbeat time 0x1017 is the node's own, as it schedules the
+beat. Writers run after the store's length and range checks and may refuse a value with
+:class:`~omnid.protocol.canopen.sdo.SdoAbort`.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Protocol
 
+from omnid.nodes.cia402.drive import Drive
+from omnid.nodes.cia402.emergency import Errors
+from omnid.nodes.cia402.store import ObjectStore
+from omnid.nodes.drive_view import DriveView
 from omnid.nodes.units import wrap_int32
 from omnid.protocol.canopen.datatypes import Value
 from omnid.protocol.canopen.ds402 import QUICK_STOP_OPTIONS, OpMode
 from omnid.protocol.canopen.sdo import SdoAbort, SdoAbortCode
-
-if TYPE_CHECKING:
-    from omnid.nodes.cia402.node import Cia402Node
 
 #: 0x1010 / 0x1011 signatures: "save" and "load" in ASCII, little-endian
 SAVE_SIGNATURE = 0x65766173
@@ -30,14 +32,28 @@ def _float(value: Value) -> float:
     return float(value)
 
 
-def wire_objects(node: Cia402Node) -> None:
+class WiredNode(Protocol):
+    """What the live objects read and call of a node (a :class:`~.node.Cia402Node`)."""
+
+    store: ObjectStore
+    errors: Errors
+    drive: Drive
+    view: DriveView
+    wheel: int
+
+    def bump_comm(self) -> None: ...
+    def fault_cleared(self) -> bool: ...
+    def velocity_rpm(self) -> int: ...
+
+
+def wire_objects(node: WiredNode) -> None:
     """Install the readers and writers of ``node``'s live objects."""
     _communication(node)
     _manufacturer(node)
     _drive(node)
 
 
-def _communication(node: Cia402Node) -> None:
+def _communication(node: WiredNode) -> None:
     st, errors = node.store, node.errors
     st.on_read(0x1001, 0, lambda: errors.register)
     st.on_read(0x1003, 0, lambda: len(errors.history))
@@ -75,19 +91,13 @@ def _communication(node: Cia402Node) -> None:
     st.on_read(0x1011, 1, lambda: 1)
     st.on_write(0x1016, 1, lambda value: node.bump_comm())
 
-    def producer(value: Value) -> None:
-        st.put(0x1017, 0, value)
-        node._schedule_heartbeat(node.now_s)
-
-    st.on_write(0x1017, 0, producer)
-
 
 def _reject_extended(value: Value) -> None:
     if _int(value) & 0x2000_0000:
         raise SdoAbort(SdoAbortCode.VALUE_RANGE)
 
 
-def _manufacturer(node: Cia402Node) -> None:
+def _manufacturer(node: WiredNode) -> None:
     st, view, w = node.store, node.view, node.wheel
     for sub, name in ((1, "kp"), (2, "ki"), (3, "kd")):
         st.on_read(0x2000, sub, lambda name=name: view.gain(w, name))  # type: ignore[misc]
@@ -103,7 +113,7 @@ def _manufacturer(node: Cia402Node) -> None:
     st.on_read(0x2004, 0, lambda: round(view.current_a(w) * 1e3))
 
 
-def _drive(node: Cia402Node) -> None:
+def _drive(node: WiredNode) -> None:
     st, view, w, drive = node.store, node.view, node.wheel, node.drive
 
     st.on_write(0x6040, 0, lambda v: drive.write_controlword(_int(v), node.fault_cleared))
