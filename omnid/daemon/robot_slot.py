@@ -10,7 +10,7 @@ from omnid.nodes import DriveView
 if TYPE_CHECKING:
     from omnid.daemon.composition import RobotSetup
     from omnid.daemon.stats import Counters
-    from omnid.nodes.seam import DriveBank
+    from omnid.nodes.drive_bank import DriveBank
     from omnid.physics import Robots
     from omnid.profiles.base import DriveUnit, NodeGroup
     from omnid.protocol import CanFrame

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Protocol
 if TYPE_CHECKING:
     from omnid.config import Config
     from omnid.nodes import DriveView, FirmwareEvent, FirmwareParams
-    from omnid.nodes.seam import DriveBank
+    from omnid.nodes.drive_bank import DriveBank
     from omnid.physics.params import ControllerParams
     from omnid.protocol import CanFrame
     from omnid.protocol import Protocol as FrameProtocol

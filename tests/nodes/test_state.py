@@ -17,7 +17,7 @@ from omnid.nodes import (
     next_state,
     wrap_int32,
 )
-from omnid.nodes.node import Deadline
+from omnid.nodes.dbc.node import Deadline
 from omnid.registry import SECTIONS
 from omnid.schema import ParameterError
 

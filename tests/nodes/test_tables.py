@@ -9,7 +9,7 @@ from __future__ import annotations
 import pytest
 
 from omnid.nodes import NodeState
-from omnid.nodes import node as node_module
+from omnid.nodes.dbc import node as node_module
 from omnid.physics import MODE_BRAKE, MODE_FREE, MODE_SPEED
 from omnid.protocol import Mode
 from tests.nodes.nodes_rig import RX, STATUS_REST, TX, Rig, with_firmware
