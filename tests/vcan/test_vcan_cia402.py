@@ -10,6 +10,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+import progress
 import pytest
 from vcan_harness import Candump
 
@@ -23,7 +24,7 @@ TESTS = "test_bootup_nmt_and_heartbeat or test_drive_the_robot or test_fault_emc
 
 
 def test_canopen_master_drives_the_robot_on_vcan(
-    vcan0: str, capture: Callable[[str], Candump], artifacts: Path
+    vcan0: str, capture: Callable[[str], Candump], artifacts: Path, request: pytest.FixtureRequest
 ) -> None:
     pytest.importorskip("canopen")
     dump = capture(vcan0)
@@ -60,7 +61,8 @@ def test_canopen_master_drives_the_robot_on_vcan(
         "OMNID_CIA402_CYCLE_TIMEOUT_S": "60",
         "OMNID_CIA402_START_TIMEOUT_S": os.environ.get("OMNID_VCAN_START_TIMEOUT_S", "300"),
     }
-    done = subprocess.run(argv, capture_output=True, text=True, timeout=TIMEOUT_S, env=env)
+    with progress.reporting(request, f"child pytest ({TESTS})"):
+        done = subprocess.run(argv, capture_output=True, text=True, timeout=TIMEOUT_S, env=env)
     (artifacts / "pytest.log").write_text(done.stdout + done.stderr)
     assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-2000:]
     assert "3 passed" in done.stdout

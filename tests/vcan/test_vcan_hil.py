@@ -14,16 +14,20 @@ import subprocess
 import sys
 from pathlib import Path
 
+import progress
 import pytest
 
 pytestmark = pytest.mark.vcan
 
-EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "drive"
+ROOT = Path(__file__).resolve().parents[2]
+EXAMPLE = ROOT / "examples" / "drive"
 TIMEOUT_S = float(os.environ.get("OMNID_VCAN_HIL_TIMEOUT_S", "900"))
 
 
 @pytest.mark.parametrize("process", [False, True], ids=["in-process", "child-process"])
-def test_drive_example_passes_on_vcan(vcan0: str, process: bool, tmp_path: Path) -> None:
+def test_drive_example_passes_on_vcan(
+    vcan0: str, process: bool, tmp_path: Path, request: pytest.FixtureRequest
+) -> None:
     argv = [
         sys.executable,
         "-m",
@@ -40,7 +44,8 @@ def test_drive_example_passes_on_vcan(vcan0: str, process: bool, tmp_path: Path)
         *(["--omnid-process", "-k", "two_metres or own_process"] if process else []),
         str(EXAMPLE if process else EXAMPLE / "test_drive_hil.py"),
     ]
-    done = subprocess.run(argv, capture_output=True, text=True, timeout=TIMEOUT_S)
+    with progress.reporting(request, f"child pytest of {Path(argv[-1]).relative_to(ROOT)}"):
+        done = subprocess.run(argv, capture_output=True, text=True, timeout=TIMEOUT_S)
     (tmp_path / "pytest.log").write_text(done.stdout + done.stderr)
     assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-2000:]
     assert ("2 passed" if process else "4 passed") in done.stdout
