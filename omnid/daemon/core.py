@@ -31,7 +31,7 @@ from omnid.daemon.clock import set_realtime_priority
 from omnid.daemon.events import DaemonEvent, EventSink
 from omnid.daemon.faults import FaultKnobs
 from omnid.daemon.profile import DriveSlot, own_ids
-from omnid.daemon.report import start_line, status_line
+from omnid.daemon.report import late_line, start_line, status_line
 from omnid.daemon.service import CountingService, RobotHandle, ServiceContext
 from omnid.daemon.setup import DaemonSetup, Notifier
 from omnid.daemon.stats import Counters, JitterStats, LateTicks
@@ -117,7 +117,7 @@ class Daemon:
         self._counting = [s for s in self.services if isinstance(s, CountingService)]
         self._loop: asyncio.AbstractEventLoop | None = None
         self._ready = False
-        self._late = LateTicks(p.overrun_log_interval_s)
+        self._late = LateTicks(p.overrun_log_interval_s, self.rate_hz * p.time_scale)
         self._wall_start_s = 0.0
         self._deadline_s = 0.0
         self._tick_handle: asyncio.TimerHandle | None = None
@@ -366,23 +366,14 @@ class Daemon:
             self._warn_late(now)
 
     def _warn_late(self, now: float) -> None:
-        """One summary line of the late wake-ups since the last one, naming the remedies."""
-        late, missed, worst_s, span_s = self._late.take(now)
-        log.warning(
-            "control loop behind real time: %d late wake-up(s), %d tick(s) missed in the last "
-            "%.1f s, worst %.2f ms late (%d overruns in all; at most one such line per %g s). "
-            "This machine cannot tick %g times per wall second: try --time-scale 0.5 (slow "
-            "motion), a quieter machine, or --lockstep (time advances on Sync frames only)",
-            late,
-            missed,
-            span_s,
-            worst_s * 1e3,
-            self.counters.get("overruns"),
-            self._late.interval_s,
-            self.rate_hz * self.params.time_scale,
+        """The summary of the late wake-ups since the last one: a warning the first time and
+        when the missed fraction got worse, else a debug line (``LateTicks.take``)."""
+        late = self._late.take(now)
+        text = late_line(
+            late, self.counters.get("overruns"), self._late.ticks_per_s, self._late.worse_factor
         )
-        detail = {"late_wakeups": late, "missed_ticks": missed, "worst_late_ms": worst_s * 1e3}
-        self.events.emit(DaemonEvent(self.robots.t_s, "overrun", detail))
+        log.log(logging.WARNING if late.warn else logging.DEBUG, "%s", text)
+        self.events.emit(DaemonEvent(self.robots.t_s, "overrun", late.detail()))
 
     async def _lockstep_idle(self, stop: asyncio.Event) -> None:
         """Lockstep: time moves in :meth:`_on_frame`; this task only feeds the watchdog."""

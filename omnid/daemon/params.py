@@ -127,7 +127,7 @@ class DaemonParams:
         1.0, unit="s", gt=0.0, le=3600.0, doc="period of sd_notify STATUS lines and debug stats"
     )
     overrun_log_interval_s: float = param(
-        10.0, unit="s", gt=0.0, le=3600.0, doc="at most one overrun warning per this interval"
+        10.0, unit="s", gt=0.0, le=3600.0, doc="at most one overrun summary per this interval"
     )
     jitter_window: int = param(
         4096,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 
@@ -89,21 +91,64 @@ class RateLimiter:
         return False
 
 
+#: a later overrun summary is a warning only when its missed fraction is this many times the
+#: last warned one (else a debug line)
+WORSE_FACTOR = 2.0
+
+
+@dataclass(frozen=True)
+class LateSummary:
+    """One reporting window of late wake-ups, and whether it is worth a warning."""
+
+    late_wakeups: int
+    missed_ticks: int
+    worst_late_s: float
+    window_s: float
+    #: missed ticks / ticks due in the window (wall time x ticks per wall second), at most 1; a
+    #: first window shorter than the interval counts as a whole one (one late wake-up soon
+    #: after the start is not 100 %)
+    missed_fraction: float
+    #: the missed fraction of the last warning, None: this is the first summary
+    warned_fraction: float | None
+    #: True: log a warning (the first summary, or a missed fraction WORSE_FACTOR x the last
+    #: warned one); False: a debug line
+    warn: bool
+
+    def detail(self) -> dict[str, float]:
+        """The figures of the daemon's ``overrun`` event."""
+        return {
+            "late_wakeups": self.late_wakeups,
+            "missed_ticks": self.missed_ticks,
+            "worst_late_ms": self.worst_late_s * 1e3,
+            "missed_fraction": self.missed_fraction,
+        }
+
+
 class LateTicks:
-    """Late control wake-ups summed over a reporting window: one warning line per interval.
+    """Late control wake-ups summed over a reporting window: one summary per interval.
 
     :meth:`add` records one late wake-up and says whether a summary is due: at the first one,
     then at the first one ``interval_s`` or more after the last summary. :meth:`take` returns
-    the window's figures and starts the next window.
+    the window's figures and starts the next window; it marks as a warning the first summary
+    and then only those whose missed fraction is ``worse_factor`` times the last warned one.
     """
 
-    def __init__(self, interval_s: float, start_s: float = 0.0) -> None:
+    def __init__(
+        self,
+        interval_s: float,
+        ticks_per_s: float,
+        start_s: float = 0.0,
+        worse_factor: float = WORSE_FACTOR,
+    ) -> None:
         self.interval_s = interval_s
+        self.ticks_per_s = ticks_per_s
+        self.worse_factor = worse_factor
         self._limit = RateLimiter(interval_s)
         self._window_start_s = start_s
         self._overruns = 0
         self._missed = 0
         self._worst_s = 0.0
+        self._warned: float | None = None
 
     def restart(self, start_s: float) -> None:
         """Begin the first window at ``start_s`` (the daemon's start)."""
@@ -116,9 +161,26 @@ class LateTicks:
         self._worst_s = max(self._worst_s, late_s)
         return self._limit.ready(now_s)
 
-    def take(self, now_s: float) -> tuple[int, int, float, float]:
-        """``(late wake-ups, missed ticks, worst lateness s, window length s)``; resets."""
-        out = (self._overruns, self._missed, self._worst_s, now_s - self._window_start_s)
+    def take(self, now_s: float) -> LateSummary:
+        """The window's figures up to ``now_s``; starts the next window.
+
+        >>> late = LateTicks(10.0, ticks_per_s=1000.0)
+        >>> late.add(2.0, 0.004, 4)
+        True
+        >>> late.take(2.0)
+        LateSummary(late_wakeups=1, missed_ticks=4, worst_late_s=0.004, window_s=2.0, \
+missed_fraction=0.0004, warned_fraction=None, warn=True)
+        """
+        window_s = now_s - self._window_start_s
+        due = max(window_s, self.interval_s) * self.ticks_per_s
+        fraction = min(self._missed / due, 1.0) if due > 0 else 1.0
+        warned = self._warned
+        warn = self._missed > 0 and (warned is None or fraction >= warned * self.worse_factor)
+        out = LateSummary(
+            self._overruns, self._missed, self._worst_s, window_s, fraction, warned, warn
+        )
+        if warn:
+            self._warned = fraction
         self._window_start_s = now_s
         self._overruns = self._missed = 0
         self._worst_s = 0.0
