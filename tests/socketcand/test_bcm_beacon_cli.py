@@ -92,7 +92,7 @@ def test_omnid_run_socketcand_and_omnid_drive_as_processes(channel: str) -> None
             daemon.send_signal(signal.SIGINT)
             rest = daemon.communicate(timeout=20)[1]
     assert out.returncode == 0, out.stderr
-    speeds = [float(x) for x in re.findall(r"actual_speed_rpm=(-?[\d.]+)", out.stdout)]
+    speeds = [float(x) for x in re.findall(r"ActualSpeed: (-?[\d.]+) rpm", out.stdout)]
     assert len(speeds) > 500 and abs(sum(speeds[-100:]) / 100 - 1000) < 50
     assert daemon.returncode == 0
     assert re.search(r"frames_from_clients=(2[5-9]|3[0-2])\b", rest), rest[-2000:]
