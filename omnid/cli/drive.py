@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import logging
 import sys
 import time
 from typing import Any, TextIO
@@ -119,9 +118,6 @@ def command(proto: Protocol, node: int, rpm: float, counter: int) -> Command | C
 def run(args: argparse.Namespace) -> int:
     """Drive and print until Ctrl+C or ``--duration-s``."""
     spec = bus_spec(args)
-    # python-can's socketcand client logs "Got incomplete message" at every read that ends
-    # inside a frame (docs/socketcand.md): not an error
-    logging.getLogger("can.interfaces.socketcand").setLevel(logging.ERROR)
     ids = {int(x, 16) for x in args.ids.split(",") if x.strip()}
     proto, text = protocol_of(args)
     with spec.open() as bus, contextlib.suppress(KeyboardInterrupt):

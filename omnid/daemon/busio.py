@@ -7,6 +7,7 @@ the daemon as :class:`~omnid.protocol.CanFrame`.
 from __future__ import annotations
 
 import errno
+import logging
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -19,6 +20,27 @@ from omnid.protocol.fastpath import frame_builder
 _TRANSIENT_ERRNOS = {errno.ENOBUFS, errno.EAGAIN, errno.EINTR}
 _TRANSIENT_TEXT = ("buffer full", "one or more recipients", "timed out")
 _new_frame = frame_builder(CanFrame)  # positional, skips the frozen __init__ (hot path)
+
+
+#: the logger of python-can's socketcand client
+SOCKETCAND_CLIENT_LOGGER = "can.interfaces.socketcand.socketcand"
+
+
+class _NoIncompleteMessage(logging.Filter):
+    """Drops python-can's socketcand client's ``Got incomplete message => waiting for more
+    data``: a WARNING at every TCP read that ends inside a frame line, not an error (the client
+    keeps the part and completes it with the next read); its other warnings pass."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not str(record.msg).startswith("Got incomplete message")
+
+
+_NO_INCOMPLETE = _NoIncompleteMessage()
+
+
+def quiet_socketcand_client() -> None:
+    """Silence the socketcand client's ``Got incomplete message`` lines (idempotent)."""
+    logging.getLogger(SOCKETCAND_CLIENT_LOGGER).addFilter(_NO_INCOMPLETE)
 
 
 class BusAttachError(OperationError, RuntimeError):
@@ -34,7 +56,10 @@ class BusSpec:
     kwargs: dict[str, object] = field(default_factory=dict)
 
     def open(self) -> can.BusABC:
-        """Open the bus (raises whatever python-can raises)."""
+        """Open the bus (raises whatever python-can raises); a socketcand client's
+        ``Got incomplete message`` log lines are silenced (:func:`quiet_socketcand_client`)."""
+        if self.interface == "socketcand":
+            quiet_socketcand_client()
         extra: dict[str, Any] = dict(self.kwargs)
         return can.Bus(interface=self.interface, channel=self.channel, **extra)
 
