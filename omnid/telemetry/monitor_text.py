@@ -20,6 +20,20 @@ def _num(value: Any, width: int, digits: int) -> str:
     return f"{value:>{width}.{digits}f}"
 
 
+def wrapped_deg(angle_rad: float) -> float:
+    """An angle in degrees in (-180, 180]: the display form of the unwrapped ``heading_rad``.
+
+    >>> [round(wrapped_deg(math.radians(d)), 6) for d in (2912.1, 180.0, -180.0, -190.0, 540.0)]
+    [32.1, 180.0, 180.0, 170.0, 180.0]
+    """
+    deg = math.fmod(math.degrees(angle_rad), 360.0)
+    if deg > 180.0:
+        return deg - 360.0
+    if deg <= -180.0:
+        return deg + 360.0
+    return deg
+
+
 def render(
     robot: str,
     record: dict[str, Any] | None,
@@ -49,7 +63,8 @@ def render(
 def _state_lines(record: dict[str, Any], trail: Sequence[tuple[float, float]]) -> list[str]:
     pose, twist = record.get("pose", {}), record.get("twist", {})
     heading = pose.get("heading_rad")
-    heading_deg = math.degrees(heading) if isinstance(heading, (int, float)) else None
+    # the record keeps the integrated heading (turns add up); shown wrapped to (-180, 180]
+    heading_deg = wrapped_deg(heading) if isinstance(heading, (int, float)) else None
     lines = [
         f"t = {_num(record.get('t_s'), 0, 3).strip()} s",
         f"pose   x {_num(pose.get('x_m'), 8, 3)} m   y {_num(pose.get('y_m'), 8, 3)} m   "
