@@ -16,6 +16,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 from omnid.daemon.events import DaemonEvent
+from omnid.daemon.report import late_line
 from omnid.daemon.stats import LateTicks
 
 if TYPE_CHECKING:
@@ -52,7 +53,7 @@ class RealtimeClock:
         self._watchdog = notifier.watchdog_interval_s is not None
         self.rate_hz = rate_hz
         self.wall_tick_s = 1.0 / (rate_hz * params.time_scale)
-        self.late = LateTicks(params.overrun_log_interval_s)
+        self.late = LateTicks(params.overrun_log_interval_s, rate_hz * params.time_scale)
         self._loop: asyncio.AbstractEventLoop | None = None
         self._deadline_s = 0.0
         self._handle: asyncio.TimerHandle | None = None
@@ -127,23 +128,14 @@ class RealtimeClock:
             self._warn_late(now)
 
     def _warn_late(self, now: float) -> None:
-        """One summary line of the late wake-ups since the last one, naming the remedies."""
-        late, missed, worst_s, span_s = self.late.take(now)
-        log.warning(
-            "control loop behind real time: %d late wake-up(s), %d tick(s) missed in the last "
-            "%.1f s, worst %.2f ms late (%d overruns in all; at most one such line per %g s). "
-            "This machine cannot tick %g times per wall second: try --time-scale 0.5 (slow "
-            "motion), a quieter machine, or --lockstep (time advances on Sync frames only)",
-            late,
-            missed,
-            span_s,
-            worst_s * 1e3,
-            self._counters.get("overruns"),
-            self.late.interval_s,
-            self.rate_hz * self._params.time_scale,
+        """The summary of the late wake-ups since the last one: a warning the first time and
+        when the missed fraction got worse, else a debug line (``LateTicks.take``)."""
+        late = self.late.take(now)
+        text = late_line(
+            late, self._counters.get("overruns"), self.late.ticks_per_s, self.late.worse_factor
         )
-        detail = {"late_wakeups": late, "missed_ticks": missed, "worst_late_ms": worst_s * 1e3}
-        self._events.emit(DaemonEvent(self._robots.t_s, "overrun", detail))
+        log.log(logging.WARNING if late.warn else logging.DEBUG, "%s", text)
+        self._events.emit(DaemonEvent(self._robots.t_s, "overrun", late.detail()))
 
     async def tick_done(self) -> None:
         """Return right after the next tick (at once when not ticking)."""
