@@ -1,4 +1,4 @@
-"""tests/progress.py: a long test's progress lines, every interval, past pytest's capture."""
+"""tests/support/progress.py: a long test's progress lines, every interval, past capture."""
 
 from __future__ import annotations
 
@@ -9,10 +9,11 @@ import sys
 import time
 from pathlib import Path
 
-import progress
 import pytest
 
-HERE = Path(__file__).resolve().parent
+from tests.support import progress
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_a_line_per_interval_with_the_current_phase(request: pytest.FixtureRequest) -> None:
@@ -42,7 +43,7 @@ def test_no_line_for_a_step_shorter_than_the_interval(request: pytest.FixtureReq
 
 def test_the_lines_reach_the_terminal_under_output_capture(tmp_path: Path) -> None:
     (tmp_path / "test_long.py").write_text(
-        "import time, progress\n"
+        "import time\nfrom tests.support import progress\n"
         "def test_long(request):\n"
         "    print('captured, not shown')\n"
         "    with progress.reporting(request, 'waiting for the child', every_s=0.1) as r:\n"
@@ -52,7 +53,7 @@ def test_the_lines_reach_the_terminal_under_output_capture(tmp_path: Path) -> No
     )
     env = {
         **os.environ,
-        "PYTHONPATH": os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")]),
+        "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
     }
     done = subprocess.run(
         [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-p", "no:omnid"],

@@ -29,8 +29,8 @@ def add_parser(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print the EDS or its table to stdout."""
+    from omnid.cli.od_table import markdown_table
     from omnid.protocol.canopen.eds import ObjectDictionary
-    from omnid.protocol.canopen.od_table import markdown_table
     from omnid.protocol.files import cia402_eds_text
 
     text = cia402_eds_text()

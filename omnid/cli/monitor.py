@@ -21,8 +21,8 @@ from omnid.telemetry.client import (
     session_spec,
 )
 from omnid.telemetry.monitor_text import render
-from omnid.telemetry.record import flatten, state_code
 from omnid.telemetry.session import open_session
+from omnid.telemetry.state_record import flatten, state_code
 
 PLOTJUGGLER_DEFAULT = "127.0.0.1:9870"
 _CLEAR = "\x1b[H\x1b[J"

@@ -25,8 +25,8 @@ from omnid.telemetry.client import (
     session_spec,
 )
 from omnid.telemetry.params import TelemetryParams
-from omnid.telemetry.record import flatten
 from omnid.telemetry.session import open_session
+from omnid.telemetry.state_record import flatten
 from omnid.trace import TRACE_COLUMNS, TraceWriter
 
 _FOXGLOVE_HINT = "pip install 'omnid[foxglove]'"

@@ -34,7 +34,7 @@ from omnid.physics import motor_to_body
 from omnid.protocol import Protocol
 from omnid.telemetry.events import event_record
 from omnid.telemetry.publisher import QueuedPublisher
-from omnid.telemetry.record import TWIST_FIELDS, StateSnapshot, take_snapshot, to_record
+from omnid.telemetry.state_record import TWIST_FIELDS, StateSnapshot, take_snapshot, to_record
 
 if TYPE_CHECKING:
     from omnid.nodes.drive_bank import DriveBank

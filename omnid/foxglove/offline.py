@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from omnid.telemetry.record import POSE_FIELDS, TWIST_FIELDS
+from omnid.telemetry.state_record import POSE_FIELDS, TWIST_FIELDS
 from omnid.trace import WHEEL_COLUMNS
 
 if TYPE_CHECKING:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from omnid.telemetry.record import POSE_FIELDS, TWIST_FIELDS, WHEEL_FLOAT_FIELDS, state_code
+from omnid.telemetry.state_record import POSE_FIELDS, TWIST_FIELDS, WHEEL_FLOAT_FIELDS, state_code
 
 #: JSON-schema title of the signal channel
 SIGNALS_SCHEMA_NAME = "omnid.Signals"

@@ -15,6 +15,7 @@ from omnid.protocol.canopen.cobid import (
     SDO_TX_BASE,
     TPDO_BASES,
 )
+from omnid.protocol.files import CIA402_EDS_NAME
 
 if TYPE_CHECKING:
     from omnid.config import Config
@@ -63,7 +64,9 @@ class Cia402Unit:
 
     def start_text(self, rate_hz: float) -> str:
         """Nodes, object dictionary and controller rate."""
-        return f"{self.nodes_text()}, object dictionary cia402.eds, controller {rate_hz:g} Hz"
+        return (
+            f"{self.nodes_text()}, object dictionary {CIA402_EDS_NAME}, controller {rate_hz:g} Hz"
+        )
 
     def report_rx_overrun(self, t_s: float, count: int) -> None:
         """EMCY 0x8110 (CAN overrun) on every node while frames are dropped."""
@@ -75,7 +78,7 @@ class Cia402Drive:
     """One robot's CiA 402 drive: its ``[cia402]`` section."""
 
     params: Cia402Params = Cia402Params()
-    description: str = "cia402.eds"
+    description: str = CIA402_EDS_NAME
 
     def own_ids(self) -> frozenset[int]:
         """The COB-IDs of its node IDs."""

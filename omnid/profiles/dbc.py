@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 
 from omnid.nodes import NodeBank
 from omnid.protocol import CanFrame, Feedback, FrameKind, Protocol, Sync
+from omnid.protocol.files import DEFAULT_DBC_NAME
 
 if TYPE_CHECKING:
     from omnid.config import Config
@@ -93,7 +94,7 @@ class DbcDrive:
     """One robot's DBC drive: its compiled protocol and the DBC's name for the start line."""
 
     protocol: Protocol
-    description: str = "omnid.dbc"
+    description: str = DEFAULT_DBC_NAME
 
     def own_ids(self) -> frozenset[int]:
         """Every ID of its protocol (``protocol.id_offset`` moves them all, Sync and CommandAll
@@ -126,7 +127,7 @@ class DbcProfile:
         from omnid.protocol import ProtocolParams, load_protocol
 
         params = config.build(ProtocolParams)
-        return DbcDrive(load_protocol(params), params.dbc or "omnid.dbc")
+        return DbcDrive(load_protocol(params), params.dbc or DEFAULT_DBC_NAME)
 
 
 PROFILE = DbcProfile()

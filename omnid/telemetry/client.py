@@ -14,8 +14,8 @@ import zenoh
 
 from omnid.schema import ParameterError
 from omnid.telemetry.params import TelemetryParams, check_robot_name
-from omnid.telemetry.record import decode_state
 from omnid.telemetry.session import SessionSpec, client_spec, daemon_spec
+from omnid.telemetry.state_record import decode_state
 
 
 def add_zenoh_args(parser: argparse.ArgumentParser, *, daemon: bool = False) -> None:

@@ -6,7 +6,7 @@ import math
 from collections.abc import Iterable, Sequence
 from typing import Any
 
-from omnid.telemetry.record import flag_names
+from omnid.telemetry.state_record import flag_names
 
 _HEADER = (
     f"{'wheel':>5} {'slip m/s':>9} {'force N':>8} {'load N':>7} {'motor rad/s':>11} "

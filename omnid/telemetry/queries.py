@@ -13,14 +13,14 @@ from typing import Any, Protocol
 
 import zenoh
 
-from omnid.telemetry.record import (
+from omnid.telemetry.requests import ControlError
+from omnid.telemetry.state_record import (
     BINARY_ENCODING,
     JSON_ENCODING,
     StateSnapshot,
     encode_binary,
     encode_json,
 )
-from omnid.telemetry.requests import ControlError
 
 _JSON = zenoh.Encoding("application/json")
 

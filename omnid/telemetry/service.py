@@ -23,7 +23,10 @@ from omnid.telemetry.control import ControlTarget
 from omnid.telemetry.events import event_record
 from omnid.telemetry.params import TelemetryParams
 from omnid.telemetry.publisher import QueuedPublisher
-from omnid.telemetry.record import (
+from omnid.telemetry.requests import ControlError, ControlRequest, parse_request
+from omnid.telemetry.scenario import Scenario, ScenarioCursor
+from omnid.telemetry.session import SessionSpec, TelemetryConfigError, open_session
+from omnid.telemetry.state_record import (
     BINARY_ENCODING,
     JSON_ENCODING,
     StateSnapshot,
@@ -31,9 +34,6 @@ from omnid.telemetry.record import (
     encode_json,
     take_snapshot,
 )
-from omnid.telemetry.requests import ControlError, ControlRequest, parse_request
-from omnid.telemetry.scenario import Scenario, ScenarioCursor
-from omnid.telemetry.session import SessionSpec, TelemetryConfigError, open_session
 
 if TYPE_CHECKING:
     from omnid.nodes.drive_bank import DriveBank

@@ -234,7 +234,7 @@ class InProcessEmulator(Emulator):
 
     def ground_truth(self, robot: str | None = None) -> GroundTruth:
         """Taken on the daemon's loop, right now (not the latest 100 Hz record)."""
-        from omnid.telemetry.record import to_record
+        from omnid.telemetry.state_record import to_record
 
         service = self._service(robot)
         return self._call(lambda: GroundTruth.from_record(to_record(service.snapshot())))

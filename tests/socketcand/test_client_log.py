@@ -6,10 +6,10 @@ from __future__ import annotations
 import logging
 
 import pytest
-from socketcand_harness import collect, served
 
 from omnid.daemon import busio
 from omnid.daemon.busio import SOCKETCAND_CLIENT_LOGGER, BusSpec
+from tests.socketcand.socketcand_harness import collect, served
 
 INCOMPLETE = "Got incomplete message => waiting for more data"
 

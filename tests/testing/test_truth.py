@@ -6,7 +6,7 @@ import dataclasses
 
 import pytest
 
-from omnid.telemetry.record import POSE_FIELDS, TWIST_FIELDS, WHEEL_FLOAT_FIELDS, to_record
+from omnid.telemetry.state_record import POSE_FIELDS, TWIST_FIELDS, WHEEL_FLOAT_FIELDS, to_record
 from omnid.testing.truth import GroundTruth, Pose, Twist, WheelTruth
 
 
@@ -18,7 +18,7 @@ def test_field_names_are_the_record_layout() -> None:
 
 
 def _record() -> dict:
-    from omnid.telemetry.record import StateSnapshot, WheelSnapshot
+    from omnid.telemetry.state_record import StateSnapshot, WheelSnapshot
 
     wheels = tuple(
         WheelSnapshot(tuple(float(10 * w + i) for i in range(8)), 100 + w, "enabled", 1 << w)

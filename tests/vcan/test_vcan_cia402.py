@@ -10,9 +10,9 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-import progress
 import pytest
 
+from tests.support import progress
 from tests.vcan.vcan_harness import Candump
 
 pytestmark = pytest.mark.vcan

@@ -14,8 +14,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-import progress
 import pytest
+
+from tests.support import progress
 
 pytestmark = pytest.mark.vcan
 

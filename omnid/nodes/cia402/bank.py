@@ -68,7 +68,6 @@ ERROR_FLAG: dict[EmcyCode, ErrorFlag] = {
 class Cia402Bank(BankBase[Cia402Node]):
     """CANopen nodes ``params.node_ids`` of one robot; never raises on any frame."""
 
-    profile = "cia402"
     numbering = "wheels"
 
     def __init__(

@@ -8,7 +8,7 @@ import struct
 
 import pytest
 
-from omnid.telemetry.record import (
+from omnid.telemetry.state_record import (
     BINARY_ENCODING,
     BINARY_SIZE,
     JSON_ENCODING,
