@@ -54,7 +54,7 @@ import can
 import numpy as np
 from can.interfaces.virtual import VirtualBus
 
-from omnid.config import load_config, sections
+from omnid.config import load_config
 from omnid.daemon.clock import new_event_loop, set_realtime_priority
 from omnid.daemon.core import Daemon
 from omnid.daemon.runner import setup_from_config
@@ -65,13 +65,6 @@ SPEED_RPM = 1000.0
 
 
 def _config(channel: str, rt_priority: int) -> Any:
-    try:
-        from omnid.physics import PHYSICS_SECTIONS
-
-        known = {cls for _, cls in sections.SECTIONS}
-        sections.SECTIONS[:0] = [(s, c) for s, c in PHYSICS_SECTIONS if c not in known]
-    except ImportError:
-        pass
     # the window holds the whole run (percentiles are taken once, at the end: the status
     # loop computes none with no notify socket and no debug log)
     sets = [

@@ -18,7 +18,7 @@ if TYPE_CHECKING:
     from omnid.daemon.faults import FaultKnobs
     from omnid.daemon.robot_slot import RobotSlot
     from omnid.daemon.stats import Counters
-    from omnid.profiles.base import NodeGroup
+    from omnid.nodes.drive_bank import NodeGroup
     from omnid.protocol import CanFrame
 
 

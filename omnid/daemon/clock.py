@@ -8,12 +8,14 @@ lowered from the default 50 us to 1 us the wake-up lands within tens of microsec
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import ctypes
 import ctypes.util
 import logging
 import os
 import selectors
 import sys
+from collections.abc import Iterator
 
 log = logging.getLogger(__name__)
 
@@ -56,3 +58,21 @@ def set_realtime_priority(priority: int) -> bool:
         return False
     log.info("control thread runs SCHED_FIFO priority %d", priority)
     return True
+
+
+@contextlib.contextmanager
+def serial_kernel() -> Iterator[None]:
+    """This thread ticks the physics serially (numba's thread count 1 here, restored after).
+
+    A team is a few robots: microseconds of serial work per tick, where waking numba's
+    threads costs milliseconds on a busy machine (measured: 7 ms per catch-up tick of five
+    robots, which then overran the next tick, and so on).
+    """
+    import numba
+
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(threads)

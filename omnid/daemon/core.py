@@ -1,16 +1,12 @@
 """The daemon: composes physics, nodes and the bus; runs the clock; supervises; tears down.
 
-The jobs live in collaborators: :class:`~omnid.daemon.channels.ChannelRouter` (a transport per
-channel, received frames to the node groups owning their IDs), :class:`~omnid.daemon.outbox
-.Outbox` (each tick's frames, sent in order; node events and services after a tick),
-:class:`~omnid.daemon.realtime.RealtimeClock` (one wake-up per tick at absolute deadlines) and
-:class:`~omnid.daemon.reporting.Reporter` (counters, status line). In lockstep mode nothing
-advances on its own: each received Sync advances time by its robot's Sync period and sends at
-once, inline, so the same input frames give the same output frames.
-
-A team (``[team]``, ``omnid run --robot``) is the same loop over several robots: one physics
-batch and one clock, a slot per robot on ``DriveView(robots, i)``. A single robot is the team
-of one. Lockstep: a Sync of any robot advances the whole batch.
+Its jobs live in collaborators: :class:`~omnid.daemon.channels.ChannelRouter` (a transport per
+channel; frames to the node group owning their ID), :class:`~omnid.daemon.outbox.Outbox` (each
+tick's frames in order; events and services after a tick), :class:`~omnid.daemon.realtime
+.RealtimeClock` (a wake-up per tick at absolute deadlines) and :class:`~omnid.daemon.reporting
+.Reporter` (counters, status line). Lockstep: nothing advances on its own; each received Sync
+advances the batch by its robot's Sync period and sends at once, inline. A team is one batch
+and one clock, a slot per robot on ``DriveView(robots, i)``; a single robot is the team of one.
 """
 
 from __future__ import annotations
@@ -20,13 +16,11 @@ import contextlib
 import gc
 import logging
 import time
-from collections.abc import Callable, Coroutine, Iterator
+from collections.abc import Callable, Coroutine
 from typing import Any
 
-import numba
-
 from omnid.daemon.channels import Channel, ChannelRouter
-from omnid.daemon.clock import set_realtime_priority
+from omnid.daemon.clock import serial_kernel, set_realtime_priority
 from omnid.daemon.composition import DaemonSetup, Notifier
 from omnid.daemon.events import DaemonEvent, EventSink
 from omnid.daemon.faults import FaultKnobs
@@ -44,22 +38,6 @@ from omnid.sdnotify import SdNotifier
 log = logging.getLogger("omnid.daemon")
 
 _SERVICE_START_TIMEOUT_S = 10.0
-
-
-@contextlib.contextmanager
-def serial_kernel() -> Iterator[None]:
-    """This thread ticks the physics serially (numba's thread count 1 here, restored after).
-
-    A team is a few robots: microseconds of serial work per tick, where waking numba's
-    threads costs milliseconds on a busy machine (measured: 7 ms per catch-up tick of five
-    robots, which then overran the next tick, and so on).
-    """
-    threads = numba.get_num_threads()
-    numba.set_num_threads(1)
-    try:
-        yield
-    finally:
-        numba.set_num_threads(threads)
 
 
 class Daemon:
@@ -265,13 +243,7 @@ class Daemon:
 
     async def _status(self, stop: asyncio.Event) -> None:
         interval = self.params.status_interval_s
-        tick_done = self.clock.tick_done if not self.params.lockstep else _at_once
-        await self.reporter.status_loop(stop, interval, self.notifier, tick_done)
+        await self.reporter.status_loop(stop, interval, self.notifier, self.clock.tick_done)
 
 
-async def _at_once() -> None:
-    return None
-
-
-# re-exported: ``from omnid.daemon.core import Daemon, DaemonSetup``
-__all__ = ["Daemon", "DaemonSetup", "serial_kernel"]
+__all__ = ["Daemon", "DaemonSetup"]  # DaemonSetup re-exported

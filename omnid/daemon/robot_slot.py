@@ -10,9 +10,9 @@ from omnid.nodes import DriveView
 if TYPE_CHECKING:
     from omnid.daemon.composition import RobotSetup
     from omnid.daemon.stats import Counters
-    from omnid.nodes.drive_bank import DriveBank
+    from omnid.nodes.drive_bank import DriveBank, NodeGroup
     from omnid.physics import Robots
-    from omnid.profiles.base import DriveUnit, NodeGroup
+    from omnid.profiles.base import DriveUnit
     from omnid.protocol import CanFrame
 
 

@@ -23,9 +23,8 @@ from omnid.errors import OperationError
 if TYPE_CHECKING:
     from omnid.config import Config
     from omnid.daemon.composition import RobotSetup
-    from omnid.nodes.drive_bank import DriveBank
+    from omnid.nodes.drive_bank import DriveBank, NodeGroup
     from omnid.physics import Robots
-    from omnid.profiles.base import NodeGroup
 
 log = logging.getLogger(__name__)
 

@@ -1,5 +1,8 @@
-"""The interface the daemon and its services use of a bank of nodes, whatever the profile.
+"""The interfaces the daemon and its services use of a robot's nodes, whatever the profile.
 
+A :class:`NodeGroup` is any group of a robot's nodes on its bus (a drive, a kicker board): frames
+in, frames out as simulation time passes, events and counters. A :class:`DriveBank` is the
+group of the three wheel drives, with their states and fault injection for telemetry;
 :class:`omnid.nodes.NodeBank` (DBC profile) and :class:`omnid.nodes.cia402.Cia402Bank`
 (CANopen) both provide it.
 """
@@ -14,8 +17,8 @@ from omnid.protocol.frames import CanFrame
 from omnid.protocol.frames import State as NodeState
 
 
-class DriveBank(Protocol):
-    """The three nodes of one robot: frames in, frames out, states for telemetry."""
+class NodeGroup(Protocol):
+    """Nodes of one robot that answer frames and send their own as simulation time passes."""
 
     @property
     def counters(self) -> dict[str, int]: ...
@@ -24,6 +27,11 @@ class DriveBank(Protocol):
     def on_tick(self, t_s: float) -> list[CanFrame]: ...
     def has_events(self) -> bool: ...
     def drain_events(self) -> list[FirmwareEvent]: ...
+
+
+class DriveBank(NodeGroup, Protocol):
+    """The three drives of one robot: a node group with states and faults for telemetry."""
+
     def states(self) -> dict[int, NodeState]: ...
     def errors(self) -> dict[int, int]: ...
     def inject_fault(self, node: int, kind: FaultKind | str) -> None: ...

@@ -1,7 +1,8 @@
 """What a drive profile is, and what every group of nodes on a robot's bus offers the daemon.
 
-A robot's bus carries node groups ticked by one clock: its drive (the three wheel controllers of
-one :class:`DriveProfile`) and any auxiliary groups (a kicker board, a sensor node). Each group
+A robot's bus carries node groups (:class:`omnid.nodes.drive_bank.NodeGroup`) ticked by one
+clock: its drive (the three wheel controllers of one :class:`DriveProfile`) and any auxiliary
+groups (a kicker board, a sensor node). Each group
 owns its frame IDs: on a channel shared by several groups a frame goes to the group owning its
 ID, and a frame no group owns (a broadcast, or an unknown ID) goes to every group on the channel.
 """
@@ -12,26 +13,14 @@ from typing import TYPE_CHECKING, Protocol
 
 if TYPE_CHECKING:
     from omnid.config import Config
-    from omnid.nodes import DriveView, FirmwareEvent, FirmwareParams
-    from omnid.nodes.drive_bank import DriveBank
+    from omnid.nodes import DriveView, FirmwareParams
+    from omnid.nodes.drive_bank import DriveBank, NodeGroup
     from omnid.physics.params import ControllerParams
     from omnid.protocol import CanFrame
     from omnid.protocol import Protocol as FrameProtocol
 
 #: (CAN ID, extended) of a frame
 FrameKey = tuple[int, bool]
-
-
-class NodeGroup(Protocol):
-    """Nodes of one robot that answer frames and send their own as simulation time passes."""
-
-    @property
-    def counters(self) -> dict[str, int]: ...
-    def boot(self, t_s: float) -> list[CanFrame]: ...
-    def handle(self, frame: CanFrame, t_s: float) -> list[CanFrame]: ...
-    def on_tick(self, t_s: float) -> list[CanFrame]: ...
-    def has_events(self) -> bool: ...
-    def drain_events(self) -> list[FirmwareEvent]: ...
 
 
 class AuxiliaryNodes(Protocol):
