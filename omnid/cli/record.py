@@ -131,11 +131,11 @@ class _FrameTap:
     def __init__(self, config: Config) -> None:
         from omnid.daemon.busio import BusSpec
         from omnid.daemon.params import BusParams
-        from omnid.profiles import resolve
+        from omnid.profiles import configured_drive
 
         bus = config.build(BusParams)
-        drive = resolve(str(config.value("protocol.profile"))).configure(config)
-        self.protocol = drive.frame_decoder()  # None: the profile's frames are recorded raw
+        # None: the profile's frames are recorded raw
+        self.protocol = configured_drive(config).frame_decoder()
         try:
             self.bus = BusSpec(bus.interface, bus.channel, dict(bus.kwargs)).open()
         except (can.CanError, OSError, ValueError, ImportError) as exc:

@@ -15,15 +15,14 @@ if TYPE_CHECKING:
 def robot_setup(config: Config, name: str | None = None) -> RobotSetup:
     """One robot's :class:`RobotSetup` from its configuration (``bus.channel`` its channel)."""
     from omnid.nodes import FirmwareParams
-    from omnid.profiles import resolve
+    from omnid.profiles import configured_drive
 
-    profile = resolve(str(config.value("protocol.profile")))
     return RobotSetup(
         name,
         str(config.value("bus.channel")),
         config.robot_params(),
         config.build(FirmwareParams),
-        profile.configure(config),
+        configured_drive(config),
         config=config,
     )
 

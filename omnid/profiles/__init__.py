@@ -13,7 +13,8 @@ import importlib
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from omnid.profiles.base import DriveProfile
+    from omnid.config import Config
+    from omnid.profiles.base import DriveConfig, DriveProfile
 
 #: profile name -> (module, attribute) of its DriveProfile
 PROFILES: dict[str, tuple[str, str]] = {
@@ -33,4 +34,9 @@ def resolve(name: str) -> DriveProfile:
     return profile
 
 
-__all__ = ["PROFILES", "resolve"]
+def configured_drive(config: Config) -> DriveConfig:
+    """The drive of the robot whose configuration is ``config`` (its ``protocol.profile``)."""
+    return resolve(str(config.value("protocol.profile"))).configure(config)
+
+
+__all__ = ["PROFILES", "configured_drive", "resolve"]

@@ -38,7 +38,7 @@ class Emulator(abc.ABC):
     def __init__(self, options: EmulatorOptions, config: Config) -> None:
         from omnid.config.team import robot_configs
         from omnid.nodes import FirmwareParams
-        from omnid.profiles import resolve
+        from omnid.profiles import configured_drive
         from omnid.protocol import FrameKind, ProtocolParams, Sync, load_protocol
 
         self.options = options
@@ -53,9 +53,8 @@ class Emulator(abc.ABC):
         self.channel = str(first.value("bus.channel"))
         self.protocol: Protocol = load_protocol(first.build(ProtocolParams))
         firmware = first.build(FirmwareParams)
-        drive = resolve(str(first.value("protocol.profile"))).configure(first)
         #: simulation time one Sync advances (cia402: the cycle period 0x1006)
-        self.feedback_period_s = drive.sync_period_s(firmware)
+        self.feedback_period_s = configured_drive(first).sync_period_s(firmware)
         self.time_scale = float(first.value("daemon.time_scale"))
         self.sync_frame: CanFrame | None = (
             self.protocol.encode(Sync(None)) if self.protocol.supports(FrameKind.SYNC) else None
