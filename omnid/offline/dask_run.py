@@ -59,6 +59,9 @@ def dask_client(target: str, processes: bool = True) -> Iterator[Any]:
             processes=processes,
             dashboard_address=None,
             scheduler_port=0,
+            # the scheduler serves HTTP (health, metrics) even without a dashboard, on 8787
+            # unless told otherwise: a free port, so a cluster already running is no obstacle
+            scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
         )
     except Exception as error:  # noqa: BLE001 - distributed wraps any start failure
         raise LocalClusterError(

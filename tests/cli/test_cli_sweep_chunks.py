@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
+import socket
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +15,8 @@ from omnid.offline import chunks
 from omnid.offline.sweep_csv import read_sweep_csv
 
 BASE = ["sweep", "--preset", "none", "--duration", "0.3", "--no-figure"]
+#: the port a Dask scheduler serves HTTP on unless told otherwise
+DASK_DASHBOARD_PORT = 8787
 GRID = ["--set", "friction.mu_max=0.2:0.4:3", "--set", "controller.kp=0.03:0.06:3"]
 
 
@@ -29,10 +34,24 @@ def test_rows_do_not_depend_on_the_chunk_size(tmp_path: Path) -> None:
     assert cols["variant"].tolist() == list(range(9))
 
 
-def test_dask_local_cluster_gives_the_rows_of_the_local_run(tmp_path: Path) -> None:
+@contextlib.contextmanager
+def _port_held(port: int) -> Iterator[None]:
+    """Port ``port`` of 127.0.0.1 is taken while inside: by this socket, or already by another."""
+    with socket.socket() as held:
+        with contextlib.suppress(OSError):  # already taken: by another cluster, say
+            held.bind(("127.0.0.1", port))
+            held.listen()
+        yield
+
+
+def test_dask_local_cluster_gives_the_rows_of_the_local_run_beside_a_dashboard(
+    tmp_path: Path,
+) -> None:
+    """A local cluster needs no default port: Dask's dashboard port 8787 is held throughout."""
     pytest.importorskip("distributed")
     whole = _sweep(tmp_path, "whole")
-    assert _sweep(tmp_path, "dask", "--dask", "local:2", "--chunk-size", "2") == whole
+    with _port_held(DASK_DASHBOARD_PORT):
+        assert _sweep(tmp_path, "dask", "--dask", "local:2", "--chunk-size", "2") == whole
 
 
 def test_rows_stream_in_variant_order_whatever_order_chunks_finish(tmp_path: Path) -> None:
