@@ -67,5 +67,18 @@ def run(args: argparse.Namespace) -> int:
         if reply.ok is not None:
             print(json.dumps(decode_value(reply.ok)))
             return 0
-        raise OperationError(f"refused: {json.dumps(decode_value(reply.err))}")
+        raise OperationError(refusal_text(decode_value(reply.err)))
     raise OperationError(f"no reply to {key} (is omnid run up and reachable?)")
+
+
+def refusal_text(answer: Any) -> str:
+    """The daemon's reason for a refusal: its ``{"error": ...}`` text, else the answer as JSON.
+
+    >>> refusal_text({"error": "control is disabled"})
+    'control is disabled'
+    >>> refusal_text([1, 2])
+    'refused: [1, 2]'
+    """
+    if isinstance(answer, dict) and isinstance(answer.get("error"), str) and answer["error"]:
+        return str(answer["error"])
+    return f"refused: {json.dumps(answer)}"

@@ -44,7 +44,10 @@ async def test_control_exit_codes(endpoint: str, capsys) -> None:
     async with running(telemetry_service(endpoint)) as h:
         argv = _cli(endpoint, "control", "pose", "x_m=2.0")
         assert await asyncio.to_thread(main, argv) == 1
-        assert "control is disabled" in capsys.readouterr().err
+        assert capsys.readouterr().err == (
+            "omnid control: error: control is disabled: start omnid run with --allow-control "
+            "(or telemetry.allow_control = true)\n"
+        )
         assert float(h.daemon.robots.x_m[0]) == 0.0
     async with running(telemetry_service(endpoint, allow_control=True)) as h:
         assert await asyncio.to_thread(main, argv) == 0
@@ -52,7 +55,9 @@ async def test_control_exit_codes(endpoint: str, capsys) -> None:
         assert float(h.daemon.robots.x_m[0]) == 2.0
         argv = _cli(endpoint, "control", "fault", "kind=encoder_stuck", "wheel=9")
         assert await asyncio.to_thread(main, argv) == 1
-        assert "control.fault.wheel = 9" in capsys.readouterr().err
+        err = capsys.readouterr().err
+        assert err.startswith("omnid control: error: control.fault.wheel = 9")
+        assert "{" not in err
     assert main(_cli(endpoint, "control", "pose", "x_m")) == 2
 
 
