@@ -64,6 +64,24 @@ def test_rotation_command_and_coarser_sampling(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize(
+    ("flags", "written"),
+    [
+        (["--no-figure"], {"trace.csv", "trace.mcap"}),
+        (["--no-mcap"], {"trace.csv", "figure.png"}),
+        (["--no-figure", "--no-mcap"], {"trace.csv"}),
+    ],
+)
+def test_no_figure_and_no_mcap_skip_just_their_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], flags: list[str], written: set[str]
+) -> None:
+    pytest.importorskip("foxglove")
+    argv = ["simulate", "--preset", "none", "--duration", "0.05", "--out", str(tmp_path), *flags]
+    assert main(argv) == 0
+    assert {p.name for p in tmp_path.iterdir()} == written
+    assert capsys.readouterr().out.count("wrote ") == len(written)
+
+
+@pytest.mark.parametrize(
     ("extra", "message"),
     [
         (["--command", "2,0"], "expected VX,VY,OMEGA"),
