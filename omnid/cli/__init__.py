@@ -2,8 +2,10 @@
 
 Each module ``omnid/cli/<name>.py`` exposes ``add_parser(subparsers)`` (which builds its parser
 with :func:`omnid.cli.options.add_command` and sets ``handler`` via ``set_defaults``) and
-``run(args) -> int``. A subcommand signals failure by raising an :class:`omnid.errors.OmnidError`;
-:func:`main` is the one place that turns exceptions into exit codes (:data:`EXIT_CODES`).
+``run(args) -> int``. :func:`main` imports only the module of the subcommand it runs (for
+``omnid --help`` none), so a command pays only for its own imports. A subcommand signals failure
+by raising an :class:`omnid.errors.OmnidError`; :func:`main` is the one place that turns
+exceptions into exit codes (:data:`EXIT_CODES`).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import traceback
 from collections.abc import Sequence
 
 from omnid import __version__
+from omnid.cli.commands import SUMMARIES
 from omnid.cli.options import PROG_DEST
 from omnid.errors import ConfigurationError, OmnidError, UsageError
 
@@ -38,20 +41,8 @@ EXIT_CODES: tuple[tuple[type[OmnidError], int], ...] = (
     (ConfigurationError, EXIT_USAGE),
 )
 
-#: Subcommand modules under omnid/cli/, in --help order. Add a line for a new subcommand.
-SUBCOMMANDS: tuple[str, ...] = (
-    "run",
-    "simulate",
-    "sweep",
-    "plot",
-    "config",
-    "query",
-    "monitor",
-    "record",
-    "control",
-    "drive",
-    "cia402",
-)
+#: Subcommand modules under omnid/cli/, in --help order (their summaries: omnid/cli/commands.py).
+SUBCOMMANDS: tuple[str, ...] = tuple(SUMMARIES)
 
 
 def exit_codes_sentence() -> str:
@@ -71,8 +62,12 @@ example:
   omnid simulate --preset paper --duration 5 --out out/"""
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The top-level parser with every registered subcommand."""
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The top-level parser; every subcommand's own parser, or with ``argv`` only the one it names.
+
+    For ``argv``, the other subcommands (all of them for ``omnid --help``) are listed with their
+    summary but their modules are not imported.
+    """
     parser = argparse.ArgumentParser(
         prog="omnid",
         description="Emulator of the motor controllers of a three-wheeled omnidirectional robot, "
@@ -82,10 +77,24 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"omnid {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    chosen = SUBCOMMANDS if argv is None else _named_subcommand(argv)
     for name in SUBCOMMANDS:
-        module = importlib.import_module(f"omnid.cli.{name}")
-        module.add_parser(subparsers)
+        if name in chosen:
+            importlib.import_module(f"omnid.cli.{name}").add_parser(subparsers)
+        else:
+            subparsers.add_parser(name, help=SUMMARIES[name])
     return parser
+
+
+def _named_subcommand(argv: Sequence[str]) -> tuple[str, ...]:
+    """The subcommand ``argv`` runs, as a 1-tuple (the top level's options take no value, so it
+    is the first word not starting with ``-``); empty when that is no subcommand.
+
+    >>> _named_subcommand(["--version"]), _named_subcommand(["simulate", "--out", "x"])
+    ((), ('simulate',))
+    """
+    word = next((arg for arg in argv if not arg.startswith("-")), None)
+    return (word,) if word in SUMMARIES else ()
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -95,7 +104,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     traceback; any other exception is a bug and shows its traceback (exit 1).
     """
     logging.basicConfig(level=logging.WARNING, format="omnid: %(levelname)s %(name)s: %(message)s")
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else argv
+    parser = build_parser(argv)
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse: --help/--version (0) or a usage error (2)

@@ -6,6 +6,7 @@ import argparse
 import sys
 from typing import Any
 
+from omnid.cli.commands import SUMMARIES
 from omnid.cli.options import add_command
 
 
@@ -14,7 +15,7 @@ def add_parser(subparsers: Any) -> None:
     parser = add_command(
         subparsers,
         "cia402",
-        "print the EDS of the CANopen CiA 402 drives (omnid run --profile cia402)",
+        SUMMARIES["cia402"],
         "The object dictionary every emulated node answers: `eds` prints the EDS file "
         "(load it in a CANopen master: canopen.import_od, network.add_node(id, path)); "
         "`objects` prints it as a Markdown table.",

@@ -7,6 +7,7 @@ import os
 import sys
 from typing import Any
 
+from omnid.cli.commands import SUMMARIES
 from omnid.cli.options import NO_PRESET, add_command, add_config_args, config_from_args
 from omnid.config import DEFAULT_PRESET, load_config, schema_index
 from omnid.config.render import EXAMPLE_COMMAND, render_example, render_json, render_toml
@@ -17,7 +18,7 @@ def add_parser(subparsers: Any) -> None:
     parser = add_command(
         subparsers,
         "config",
-        "show, check or document the configuration",
+        SUMMARIES["config"],
         "Show the merged configuration with the source of every value, check a TOML file, "
         "or print the documented example file.",
         [

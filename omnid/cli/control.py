@@ -6,6 +6,7 @@ import argparse
 import json
 from typing import Any
 
+from omnid.cli.commands import SUMMARIES
 from omnid.cli.options import add_command, add_config_args
 from omnid.cli.telemetry_options import params_from_args
 from omnid.errors import OperationError
@@ -25,7 +26,7 @@ def add_parser(subparsers: Any) -> None:
     parser = add_command(
         subparsers,
         "control",
-        "change friction, load, pose or faults of a running omnid",
+        SUMMARIES["control"],
         "Send a control request (a zenoh query on omnid/<robot>/control/NAME with a JSON "
         "payload built from key=value items; values are JSON, else strings). The daemon "
         "refuses unless it runs with --allow-control. Exit 0 when applied, 1 when refused "

@@ -15,6 +15,7 @@ from typing import Any, TextIO
 
 import can
 
+from omnid.cli.commands import SUMMARIES
 from omnid.cli.options import add_command
 from omnid.daemon.busio import BusSpec, from_message, to_message
 from omnid.daemon.params import parse_bus_args
@@ -33,7 +34,7 @@ def add_parser(subparsers: Any) -> None:
     parser = add_command(
         subparsers,
         "drive",
-        "send a speed command every 50 ms and print the decoded bus",
+        SUMMARIES["drive"],
         "Send MCn_Command (speed mode, rolling counter) every --period-s on any python-can bus "
         "and print every frame seen, candump -L style, decoded with omnid's DBC. Ctrl+C stops.",
         _EXAMPLES,

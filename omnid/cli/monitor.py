@@ -11,6 +11,7 @@ from typing import Any
 
 import zenoh
 
+from omnid.cli.commands import SUMMARIES
 from omnid.cli.options import add_command, add_config_args
 from omnid.cli.telemetry_options import params_from_args
 from omnid.errors import OperationError, UsageError
@@ -33,7 +34,7 @@ def add_parser(subparsers: Any) -> None:
     parser = add_command(
         subparsers,
         "monitor",
-        "watch a running omnid live (terminal view or PlotJuggler)",
+        SUMMARIES["monitor"],
         "Subscribe to omnid/<robot>/state and events. Without options: a terminal view "
         "refreshed at 10 Hz (pose, velocities, per-wheel slip, force, current, temperature, "
         "state, flags). With --plotjuggler: forward every state record as a flat JSON datagram "

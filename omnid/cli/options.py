@@ -5,10 +5,12 @@ from __future__ import annotations
 import argparse
 import os
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from omnid.config import DEFAULT_PRESET, Config, load_config
 from omnid.errors import UsageError
+
+if TYPE_CHECKING:
+    from omnid.config import Config
 
 __all__ = [
     "NO_PRESET",
@@ -48,6 +50,8 @@ def add_command(
 
 def add_config_args(parser: argparse.ArgumentParser) -> None:
     """Add ``--preset NAME``, ``--config FILE`` (repeatable) and ``--set section.key=VALUE``."""
+    from omnid.config import DEFAULT_PRESET  # here: importing omnid.cli loads no physics
+
     group = parser.add_argument_group(
         "configuration",
         "layers, later wins: defaults < --preset < --config files (in order) < "
@@ -78,6 +82,8 @@ def add_config_args(parser: argparse.ArgumentParser) -> None:
 
 def config_from_args(args: argparse.Namespace, env: Mapping[str, str] | None = None) -> Config:
     """Load the configuration selected by :func:`add_config_args` options (and ``os.environ``)."""
+    from omnid.config import load_config
+
     preset = None if args.preset == NO_PRESET else args.preset
     return load_config(
         preset=preset,

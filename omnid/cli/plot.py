@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from omnid.cli.commands import SUMMARIES
 from omnid.cli.options import UsageError, add_command
 from omnid.offline.field_view import field_view_figure
 from omnid.offline.figure import PLOT_HINT, sweep_figure, trace_figure
@@ -18,7 +19,7 @@ def add_parser(subparsers: Any) -> None:
     parser = add_command(
         subparsers,
         "plot",
-        "draw the figure of a trace or sweep CSV",
+        SUMMARIES["plot"],
         "Draw the figure of a trace CSV (written by `omnid simulate` or `omnid record`): slip, "
         "traction force, body velocity, wheel speed, path and current; or of a sweep.csv "
         f"(one or two varied keys). Needs matplotlib: {PLOT_HINT}.",

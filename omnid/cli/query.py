@@ -6,6 +6,7 @@ import argparse
 import json
 from typing import Any
 
+from omnid.cli.commands import SUMMARIES
 from omnid.cli.options import add_command, add_config_args
 from omnid.cli.telemetry_options import params_from_args
 from omnid.errors import OperationError, UsageError
@@ -23,7 +24,7 @@ def add_parser(subparsers: Any) -> None:
     parser = add_command(
         subparsers,
         "query",
-        "print the latest values of a running omnid (zenoh query)",
+        SUMMARIES["query"],
         "Send a zenoh query and print one JSON object per reply and line: "
         '{"key": ..., "value": ...}. A SELECTOR without the omnid/ prefix is taken relative '
         "to omnid/<robot>/. Keys: state, info, params, events, counters. Exit 1 when no "

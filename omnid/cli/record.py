@@ -15,6 +15,7 @@ import can
 import numpy as np
 import zenoh
 
+from omnid.cli.commands import SUMMARIES
 from omnid.cli.options import add_command, add_config_args, config_from_args
 from omnid.config import Config
 from omnid.errors import OperationError, UsageError
@@ -37,7 +38,7 @@ def add_parser(subparsers: Any) -> None:
     parser = add_command(
         subparsers,
         "record",
-        "record live telemetry to a CSV trace (same format as simulate) or an MCAP file",
+        SUMMARIES["record"],
         "Subscribe to omnid/<robot>/state (and events) and record until Ctrl+C, SIGTERM, "
         "--duration or --count. CSV: one trace row per record; `omnid plot FILE.csv` draws it "
         "like a simulate trace. MCAP (--format mcap, or a .mcap file name; needs the foxglove "

@@ -7,6 +7,7 @@ import logging
 import os
 from typing import Any
 
+from omnid.cli.commands import SUMMARIES
 from omnid.cli.options import add_command, add_config_args, config_from_args
 from omnid.config import Config, ConfigError
 from omnid.config.team import merge_entries, parse_robot_option
@@ -36,7 +37,7 @@ def add_parser(subparsers: Any) -> None:
     parser = add_command(
         subparsers,
         "run",
-        "emulate the motor controllers on a CAN bus",
+        SUMMARIES["run"],
         "Attach to a python-can bus and answer as the robot's three motor controllers, "
         "byte for byte, driven by the physics model. SIGINT/SIGTERM stop it gracefully "
         "(a second SIGINT forces exit); counters are printed on exit.",

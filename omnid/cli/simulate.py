@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from omnid.cli.commands import SUMMARIES
 from omnid.cli.options import (
     UsageError,
     add_command,
@@ -23,7 +24,7 @@ def add_parser(subparsers: Any) -> None:
     parser = add_command(
         subparsers,
         "simulate",
-        "simulate one robot offline and write trace.csv and figure.png",
+        SUMMARIES["simulate"],
         "Simulate one robot from rest under a constant body-velocity command (turned into motor "
         "set speeds by the inverse kinematics, as the robot's software does). Writes "
         "DIR/trace.csv (see docs/offline.md for the columns), DIR/figure.png and, with the "

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from omnid.cli.commands import SUMMARIES
 from omnid.cli.options import (
     UsageError,
     add_command,
@@ -48,7 +49,7 @@ def add_parser(subparsers: Any) -> None:
     parser = add_command(
         subparsers,
         "sweep",
-        "simulate a parameter grid as one batch and write sweep.csv",
+        SUMMARIES["sweep"],
         "Simulate every combination of the varied keys (--set section.key=START:STOP:COUNT, "
         "evenly spaced, repeat for more axes) as ONE batch of robots, each from rest under the "
         "same command. Writes DIR/sweep.csv (one row per variant: varied values and metrics) and "

@@ -22,8 +22,6 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-import cantools
-
 from omnid.protocol.compile import NODES, Entry, compile_entry, group_roles
 from omnid.protocol.frames import (
     MESSAGE_KINDS,
@@ -59,6 +57,8 @@ _MALFORMED = Rejected(RejectReason.MALFORMED)
 
 def parse_dbc(text: str, name: str = "DBC") -> Any:
     """Parse DBC text with cantools (strict: overlapping signals are an error)."""
+    import cantools  # here: a command that never parses a DBC does not load cantools
+
     try:
         return cantools.database.load_string(text, database_format="dbc", strict=True)
     except Exception as exc:  # cantools raises several unrelated types
