@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -19,12 +19,14 @@ class PlotUnavailable(OperationError, RuntimeError):
     """matplotlib is not installed."""
 
 
-def _figure(width_in: float, height_in: float) -> Any:
+def _figure(
+    width_in: float, height_in: float, layout: Literal["constrained"] | None = "constrained"
+) -> Any:
     try:
         from matplotlib.figure import Figure
     except ImportError:
         raise PlotUnavailable(f"matplotlib is not installed: {PLOT_HINT}") from None
-    return Figure(figsize=(width_in, height_in), layout="constrained")
+    return Figure(figsize=(width_in, height_in), layout=layout)
 
 
 def _per_wheel(ax: Any, t: np.ndarray, data: Mapping[str, np.ndarray], pattern: str) -> None:
@@ -126,6 +128,13 @@ def missing_label(metric: str) -> str:
     return "no value"
 
 
+#: a one-key sweep's points are marked up to this many; beyond it the line alone is drawn
+MARKED_POINTS = 200
+#: two keys whose values form a grid of at most this many cells per variant are a heat map;
+#: other pairs (sampled variants) are a scatter plot
+GRID_CELLS_PER_VARIANT = 4
+
+
 def sweep_figure(
     params: Sequence[str],
     columns: Mapping[str, np.ndarray],
@@ -136,7 +145,9 @@ def sweep_figure(
     """Metrics against one varied parameter (lines) or two (heat maps), written to ``path``.
 
     ``title`` (e.g. the command line) heads the figure, above what varied; variants without
-    a value of a metric are marked and explained in that panel's legend.
+    a value of a metric are marked and explained in that panel's legend. Its cost hardly
+    grows with the sweep: a heat map is one mesh and the unset cells a rectangle per run of
+    them in a row, whatever the grid's size.
     """
     draw_sweep(params, columns, metrics, title).savefig(path, dpi=110)
     return path
@@ -148,17 +159,24 @@ def draw_sweep(
     metrics: Sequence[str],
     title: str = "",
 ) -> Any:
-    """The matplotlib Figure of :func:`sweep_figure`, one panel per metric in ``metrics``."""
+    """The matplotlib Figure of :func:`sweep_figure`, one panel per metric in ``metrics``.
+
+    Laid out by fixed margins (a layout engine would measure every panel's text at every
+    save: most of the figure's time).
+    """
     if len(params) not in (1, 2):
         raise ValueError("a sweep figure needs one or two varied parameters")
     shown = list(metrics)[:9]
-    fig = _figure(13.0, 10.0)
+    fig = _figure(13.0, 10.0, layout=None)
+    fig.subplots_adjust(left=0.05, right=0.955, bottom=0.06, top=0.91, wspace=0.34, hspace=0.36)
     axes = fig.subplots(3, 3).ravel()
     for ax, name in zip(axes, shown, strict=False):
         if len(params) == 1:
             _line(ax, columns, params[0], name)
-        else:
+        elif _is_grid(columns, params):
             _heatmap(fig, ax, columns, params, name)
+        else:
+            _scatter(fig, ax, columns, params, name)
         ax.set_title(name, loc="left", fontsize=10)
     for ax in axes[len(shown) :]:
         ax.set_visible(False)
@@ -170,7 +188,8 @@ def draw_sweep(
 def _line(ax: Any, columns: Mapping[str, np.ndarray], param: str, name: str) -> None:
     x = columns[param]
     order = np.argsort(x)
-    ax.plot(x[order], columns[name][order], "o-", ms=3, lw=1.2)
+    style = "o-" if x.size <= MARKED_POINTS else "-"
+    ax.plot(x[order], columns[name][order], style, ms=3, lw=1.2)
     missing = np.isnan(columns[name])
     if np.any(missing):
         # x in data units, y in axes units: a row of crosses along the bottom edge
@@ -188,6 +207,12 @@ def _line(ax: Any, columns: Mapping[str, np.ndarray], param: str, name: str) -> 
     ax.grid(True, alpha=0.3)
 
 
+def _is_grid(columns: Mapping[str, np.ndarray], params: Sequence[str]) -> bool:
+    """Whether the two keys' values form a grid (few empty cells), not scattered samples."""
+    xs, ys = np.unique(columns[params[0]]), np.unique(columns[params[1]])
+    return xs.size * ys.size <= GRID_CELLS_PER_VARIANT * columns[params[0]].size
+
+
 def _heatmap(
     fig: Any, ax: Any, columns: Mapping[str, np.ndarray], params: Sequence[str], name: str
 ) -> None:
@@ -199,18 +224,26 @@ def _heatmap(
     present = np.zeros(grid.shape, dtype=bool)
     present[iy, ix] = True
     ex, ey = _edges(xs), _edges(ys)
-    mesh = ax.pcolormesh(ex, ey, np.ma.masked_invalid(grid), shading="flat")
-    fig.colorbar(mesh, ax=ax)
-    missing = np.argwhere(present & np.isnan(grid))
-    if missing.size:
+    shown = np.ma.masked_invalid(grid)
+    if _evenly_spaced(ex) and _evenly_spaced(ey):  # one image, far cheaper than a mesh
+        extent = (ex[0], ex[-1], ey[0], ey[-1])
+        mesh = ax.imshow(
+            shown, extent=extent, origin="lower", aspect="auto", interpolation="nearest"
+        )
+    else:
+        mesh = ax.pcolormesh(ex, ey, shown, shading="flat")
+    fig.colorbar(mesh, ax=ax, fraction=0.08, pad=0.03).ax.tick_params(labelsize=8)
+    runs = _row_runs(present & np.isnan(grid))
+    if runs:
         from matplotlib.patches import Rectangle
 
         label = missing_label(name)
-        for row, col in missing:
-            ax.add_patch(
+        for row, first, last in runs:
+            # add_artist, not add_patch: inside the image, they need not widen the data limits
+            ax.add_artist(
                 Rectangle(
-                    (ex[col], ey[row]),
-                    ex[col + 1] - ex[col],
+                    (ex[first], ey[row]),
+                    ex[last + 1] - ex[first],
                     ey[row + 1] - ey[row],
                     facecolor="0.85",
                     edgecolor="0.45",
@@ -225,11 +258,45 @@ def _heatmap(
     ax.set_ylabel(params[1])
 
 
+def _row_runs(cells: np.ndarray) -> list[tuple[int, int, int]]:
+    """(row, first column, last column) of each run of true cells along a row.
+
+    >>> _row_runs(np.array([[True, True, False, True], [False, False, False, False]]))
+    [(0, 0, 1), (0, 3, 3)]
+    """
+    padded = np.zeros((cells.shape[0], cells.shape[1] + 2), dtype=np.int8)
+    padded[:, 1:-1] = cells
+    steps = np.diff(padded, axis=1)
+    starts, ends = np.argwhere(steps == 1), np.argwhere(steps == -1)
+    return [(int(r), int(a), int(b) - 1) for (r, a), (_, b) in zip(starts, ends, strict=True)]
+
+
+def _scatter(
+    fig: Any, ax: Any, columns: Mapping[str, np.ndarray], params: Sequence[str], name: str
+) -> None:
+    """Sampled variants: one dot per variant coloured by the metric, crosses where unset."""
+    x, y, value = columns[params[0]], columns[params[1]], columns[name]
+    missing = np.isnan(value)
+    dots = ax.scatter(x[~missing], y[~missing], c=value[~missing], s=8, lw=0, rasterized=True)
+    fig.colorbar(dots, ax=ax, fraction=0.08, pad=0.03).ax.tick_params(labelsize=8)
+    if np.any(missing):
+        ax.plot(x[missing], y[missing], "x", color="tab:red", ms=4, label=missing_label(name))
+        _legend_above(ax)
+    ax.set_xlabel(params[0])
+    ax.set_ylabel(params[1])
+
+
 def _legend_above(ax: Any) -> None:
     """The legend right-aligned above the panel (the title is left-aligned), off the data."""
     ax.legend(
         loc="lower right", bbox_to_anchor=(1.0, 1.0), fontsize=7, frameon=False, borderaxespad=0.1
     )
+
+
+def _evenly_spaced(edges: np.ndarray) -> bool:
+    """Whether the cells between ``edges`` have one width (to a part in a million)."""
+    widths = np.diff(edges)
+    return bool(np.allclose(widths, widths[0], rtol=1e-6, atol=0.0))
 
 
 def _edges(centres: np.ndarray) -> np.ndarray:

@@ -97,3 +97,66 @@ def test_omnid_sweep_titles_its_figure_with_the_command_line(
     assert fig.get_suptitle().splitlines()[0] == expected
     assert len(_hatched(_titled(fig, "rise_time_s"))) == 2
     assert (tmp_path / "sweep.png").stat().st_size > 10_000
+
+
+def _big_grid(n: int = 100) -> tuple[list[str], dict[str, np.ndarray]]:
+    """An n x n sweep (n * n variants) without a rise time where mu_max < 0.15."""
+    mu, mass = np.meshgrid(np.linspace(0.1, 0.5, n), np.linspace(12.0, 22.0, n))
+    columns = {"friction.mu_max": mu.ravel(), "robot.mass_kg": mass.ravel()}
+    columns |= {
+        name: np.sin(k + columns["friction.mu_max"]) for k, name in enumerate(METRIC_COLUMNS)
+    }
+    columns["rise_time_s"][columns["friction.mu_max"] < 0.15] = np.nan
+    return ["friction.mu_max", "robot.mass_kg"], columns
+
+
+def test_a_10000_variant_sweep_figure_has_every_panel_and_marks_exactly_the_unset_cells(
+    tmp_path: Path,
+) -> None:
+    keys, columns = _big_grid()
+    png = sweep_figure(keys, columns, list(METRIC_COLUMNS), tmp_path / "sweep.png")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    fig = draw_sweep(keys, columns, list(METRIC_COLUMNS))
+    panels = [ax for ax in fig.axes if ax.get_title(loc="left")]
+    assert [ax.get_title(loc="left") for ax in panels] == list(METRIC_COLUMNS)[:9]
+    for ax in panels:  # one 100 x 100 image each, the variant's value in its cell
+        (image,) = ax.get_images()
+        assert image.get_array().shape == (100, 100)
+    overshoot = _titled(fig, "overshoot_pct").get_images()[0].get_array()
+    assert overshoot[37, 59] == columns["overshoot_pct"][37 * 100 + 59]
+    rise = _titled(fig, "rise_time_s")
+    cells = _hatched(rise)
+    assert len(cells) == 100  # one run per row, not one patch per cell
+    # together they cover the unset cells and nothing else: 13 of 100 columns in each row
+    cell_area = (0.4 / 99) * (10.0 / 99)
+    unset = int(np.isnan(columns["rise_time_s"]).sum())
+    assert unset == 1300
+    covered = sum(c.get_width() * c.get_height() for c in cells)
+    assert covered == pytest.approx(unset * cell_area, rel=1e-9)
+    step = 0.4 / 99  # each run from the grid's left edge to halfway past mu_max's 13th value
+    assert {round(c.get_x(), 12) for c in cells} == {round(0.1 - step / 2, 12)}
+    assert {round(c.get_x() + c.get_width(), 12) for c in cells} == {round(0.1 + 12.5 * step, 12)}
+    assert [t.get_text() for t in rise.get_legend().get_texts()] == [NO_RISE]
+
+
+def test_a_10000_point_one_key_sweep_draws_lines_without_markers() -> None:
+    mu = np.linspace(0.1, 0.5, 10_000)
+    columns = {name: np.cos(mu) for name in METRIC_COLUMNS} | {"friction.mu_max": mu}
+    fig = draw_sweep(["friction.mu_max"], columns, ["rise_time_s", "overshoot_pct"])
+    (curve,) = _titled(fig, "rise_time_s").get_lines()
+    assert curve.get_marker() in ("None", None, "")
+    assert curve.get_xdata().size == 10_000
+
+
+def test_sampled_two_key_variants_are_a_scatter_not_a_grid_of_every_value_pair() -> None:
+    rng = np.random.default_rng(3)
+    columns = {name: rng.random(5000) for name in METRIC_COLUMNS}
+    columns |= {"friction.mu_max": rng.random(5000), "robot.mass_kg": rng.random(5000)}
+    columns["rise_time_s"][:10] = np.nan
+    fig = draw_sweep(["friction.mu_max", "robot.mass_kg"], columns, ["rise_time_s"])
+    ax = _titled(fig, "rise_time_s")
+    assert ax.get_images() == []
+    (dots,) = ax.collections
+    assert len(dots.get_offsets()) == 4990
+    (crosses,) = [line for line in ax.get_lines() if line.get_label() == NO_RISE]
+    assert crosses.get_xdata().tolist() == columns["friction.mu_max"][:10].tolist()
