@@ -6,6 +6,7 @@ import argparse
 import json
 from typing import Any
 
+from omnid.cli.commands import SUMMARIES
 from omnid.cli.options import add_command, add_config_args
 from omnid.cli.telemetry_options import params_from_args
 from omnid.errors import OperationError
@@ -25,7 +26,7 @@ def add_parser(subparsers: Any) -> None:
     parser = add_command(
         subparsers,
         "control",
-        "change friction, load, pose or faults of a running omnid",
+        SUMMARIES["control"],
         "Send a control request (a zenoh query on omnid/<robot>/control/NAME with a JSON "
         "payload built from key=value items; values are JSON, else strings). The daemon "
         "refuses unless it runs with --allow-control. Exit 0 when applied, 1 when refused "
@@ -67,5 +68,18 @@ def run(args: argparse.Namespace) -> int:
         if reply.ok is not None:
             print(json.dumps(decode_value(reply.ok)))
             return 0
-        raise OperationError(f"refused: {json.dumps(decode_value(reply.err))}")
+        raise OperationError(refusal_text(decode_value(reply.err)))
     raise OperationError(f"no reply to {key} (is omnid run up and reachable?)")
+
+
+def refusal_text(answer: Any) -> str:
+    """The daemon's reason for a refusal: its ``{"error": ...}`` text, else the answer as JSON.
+
+    >>> refusal_text({"error": "control is disabled"})
+    'control is disabled'
+    >>> refusal_text([1, 2])
+    'refused: [1, 2]'
+    """
+    if isinstance(answer, dict) and isinstance(answer.get("error"), str) and answer["error"]:
+        return str(answer["error"])
+    return f"refused: {json.dumps(answer)}"
