@@ -38,11 +38,8 @@ class Cia402Unit:
 
     def __init__(self, bank: Cia402Bank) -> None:
         self.bank = bank
-
-    @property
-    def feedback_keys(self) -> frozenset[tuple[int, bool]]:
-        """The heartbeats (TPDOs need a SYNC)."""
-        return self.bank.feedback_keys
+        #: the heartbeats (TPDOs need a SYNC); node IDs are fixed once the bank is built
+        self.feedback_keys = bank.feedback_keys
 
     @property
     def jitter_period_s(self) -> float:
