@@ -1,0 +1,346 @@
+"""The fit: bounded trust-region least squares on log-scaled parameters, batched Jacobians.
+
+Method (measured in ``scripts/bench_identify.py``): a global stage evaluates the preset and
+``samples`` Latin-hypercube candidates in the plausible box (preset / 3 .. preset * 3) as one
+batch; the best ``starts`` of them start ``scipy.optimize.least_squares`` (``trf``) within the
+bounds (the schema's range intersected with preset / 100 .. preset * 100). Every Jacobian is one
+batch: the point and a forward step of :data:`STEP` (log units, 3 %) in each parameter.
+Stop rules: ``ftol = xtol = 1e-4`` relative, ``gtol = 1e-8``, at most ``max_evaluations`` model
+evaluations per start. The best point over all evaluations is kept, so Ctrl+C returns it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from omnid.config.schema_index import SchemaIndex
+from omnid.errors import UsageError
+from omnid.identify.replay import Replay
+from omnid.identify.residuals import Signals
+from omnid.physics.robot_params import RobotParams
+
+DEFAULT_KEYS = (
+    "motor.resistance_ohm",
+    "motor.torque_constant_nm_per_a",
+    "drivetrain.bearing_friction_nm",
+    "drivetrain.viscous_friction_nm_s_per_rad",
+    "friction.mu_max",
+    "friction.slip_velocity_mps",
+    "robot.mass_kg",
+    "robot.inertia_kg_m2",
+)
+#: forward-difference step in log units (a 3 % change: the model's own speed loop runs on a
+#: quantised encoder, so a smaller step sees that chatter more than the parameter; measured)
+STEP = 0.03
+SEARCH_FACTOR = 100.0
+START_FACTOR = 3.0
+#: relative 95 % interval above which a parameter is flagged unidentifiable
+UNIDENTIFIABLE_REL_CI = 1.0
+#: a direction of J^T J this much weaker than the strongest one is singular
+SINGULAR_RATIO = 1e-8
+#: which manoeuvre identifies each parameter
+HINTS = {
+    "motor.resistance_ohm": "hard accelerations and braking: high current at low speed",
+    "motor.torque_constant_nm_per_a": "accelerations of a known load; trades against mass "
+    "and friction, so fit it with mass known (poses help)",
+    "motor.back_emf_v_s_per_rad": "constant speeds at several levels (voltage against speed)",
+    "drivetrain.bearing_friction_nm": "slow constant-speed runs in both directions",
+    "drivetrain.viscous_friction_nm_s_per_rad": "constant-speed runs at several speeds",
+    "friction.mu_max": "steps hard enough to spin the wheels (with poses)",
+    "friction.slip_velocity_mps": "steps near the traction limit, with poses",
+    "robot.mass_kg": "translation steps (vx, vy) with poses",
+    "robot.inertia_kg_m2": "rotation steps (omega) with poses",
+}
+
+
+@dataclass(frozen=True)
+class FitKey:
+    """One fitted key: its preset value and its bounds (positive: fitted in log space)."""
+
+    key: str
+    ref: float
+    lo: float
+    hi: float
+    unit: str
+    doc: str
+
+
+def fit_keys(index: SchemaIndex, base: RobotParams, keys: Sequence[str]) -> list[FitKey]:
+    """The keys to fit with bounds from the schema; UsageError for a key that cannot be fitted."""
+    out = []
+    for key in keys:
+        info = index.keys.get(key)
+        section, _, name = key.partition(".")
+        if info is None:
+            raise UsageError(f"--fit: unknown key {key}{index.suggest_key(section, name)}")
+        if not hasattr(base, section):
+            raise UsageError(f"--fit {key}: not a physics parameter")
+        value = getattr(getattr(base, section), name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise UsageError(f"--fit {key}: only scalar numbers can be fitted ({value!r})")
+        if isinstance(value, int) or value <= 0:
+            raise UsageError(f"--fit {key}: only positive real parameters are fitted ({value!r})")
+        m = info.field.metadata
+        lo = max(float(m.get("gt") or m.get("ge") or 0.0), value / SEARCH_FACTOR)
+        hi = min(float(m.get("le") or m.get("lt") or math.inf), value * SEARCH_FACTOR)
+        if m.get("gt") is not None and lo <= float(m["gt"]):
+            lo = float(m["gt"]) * (1 + 1e-9) + 1e-300
+        out.append(FitKey(key, float(value), lo, hi, info.unit, info.doc))
+    return out
+
+
+@dataclass
+class Problem:
+    """Logs, their replays and signals, the base parameters and the keys: the cost of x."""
+
+    runs: list[tuple[Replay, Signals]]
+    base: RobotParams
+    keys: list[FitKey]
+    progress: Callable[[str], None] | None = None
+    evaluations: int = 0
+    rows: int = 0
+    seconds: float = 0.0
+    best_x: NDArray[np.float64] | None = None
+    best_cost: float = math.inf
+    log: list[str] = field(default_factory=list)
+
+    @property
+    def lower(self) -> NDArray[np.float64]:
+        return np.log([k.lo / k.ref for k in self.keys])
+
+    @property
+    def upper(self) -> NDArray[np.float64]:
+        return np.log([k.hi / k.ref for k in self.keys])
+
+    def values(self, x: NDArray[np.float64]) -> dict[str, float]:
+        """The parameter values of log-point ``x``."""
+        return {k.key: float(k.ref * math.exp(v)) for k, v in zip(self.keys, x, strict=True)}
+
+    def params(self, x: NDArray[np.float64]) -> RobotParams:
+        """The robot of log-point ``x``."""
+        return self.base.replace(**self.values(x)) if self.keys else self.base
+
+    def batch(self, X: NDArray[np.float64]) -> NDArray[np.float64]:
+        """(N, M) residuals of every row of ``X`` (N, P): all logs, one batch per log."""
+        t = time.perf_counter()
+        params = [self.params(x) for x in X]
+        for p in params:
+            p.validate()
+        R = np.concatenate([sig.residuals(rep.run(params)) for rep, sig in self.runs], axis=1)
+        self.seconds += time.perf_counter() - t
+        self.evaluations += 1
+        self.rows += len(params)
+        costs = np.sum(R**2, axis=1)
+        i = int(np.argmin(costs))
+        if costs[i] < self.best_cost:
+            self.best_cost, self.best_x = float(costs[i]), np.array(X[i], dtype=np.float64)
+        return R
+
+    def cost(self, x: NDArray[np.float64]) -> float:
+        """Sum of squared normalised residuals at ``x``."""
+        return float(np.sum(self.batch(np.atleast_2d(x)) ** 2))
+
+
+@dataclass(frozen=True)
+class FitResult:
+    """The fit's outcome in log space and in values, with its uncertainty."""
+
+    x: NDArray[np.float64]
+    values: dict[str, float]
+    cost: float
+    start_cost: float
+    jacobian: NDArray[np.float64]
+    sigma_log: NDArray[np.float64]
+    correlation: NDArray[np.float64]
+    unidentifiable: dict[str, str]
+    at_bound: tuple[str, ...]
+    interrupted: bool
+    evaluations: int
+    rows: int
+    seconds: float
+    starts: int
+
+    def interval(self, i: int) -> tuple[float, float]:
+        """95 % interval of parameter ``i`` (log-normal from the Jacobian)."""
+        v = list(self.values.values())[i]
+        s = float(self.sigma_log[i])
+        if not math.isfinite(s):
+            return (0.0, math.inf)
+        return (v * math.exp(-1.96 * s), v * math.exp(1.96 * s))
+
+
+class Fitter:
+    """Global stage, trust-region starts, then the uncertainty at the best point."""
+
+    def __init__(
+        self, problem: Problem, samples: int = 8, starts: int = 2, max_evaluations: int = 12,
+        seed: int = 0,
+    ) -> None:
+        self.problem = problem
+        self.samples = samples
+        self.starts = starts
+        self.max_evaluations = max_evaluations
+        self.seed = seed
+
+    def _say(self, text: str) -> None:
+        if self.problem.progress is not None:
+            self.problem.progress(text)
+
+    def candidates(self) -> NDArray[np.float64]:
+        """The preset (row 0) and Latin-hypercube samples of the plausible box."""
+        from scipy.stats import qmc
+
+        p = self.problem
+        n = len(p.keys)
+        lo = np.maximum(p.lower, -math.log(START_FACTOR))
+        hi = np.minimum(p.upper, math.log(START_FACTOR))
+        rows = [np.zeros(n)]
+        if self.samples > 0 and n > 0:
+            unit = qmc.LatinHypercube(d=n, seed=self.seed).random(self.samples)
+            rows += list(lo + unit * (hi - lo))
+        return np.array(rows)
+
+    def run(self) -> FitResult:
+        """Fit; on KeyboardInterrupt the best point so far (flagged ``interrupted``)."""
+        from scipy.optimize import least_squares
+
+        p = self.problem
+        interrupted = False
+        start_cost = math.inf
+        starts_done = 0
+        try:
+            X = self.candidates()
+            self._say(f"global stage: {len(X)} candidates in one batch")
+            R = p.batch(X)
+            costs = np.sum(R**2, axis=1)
+            start_cost = float(costs[0])
+            self._say(f"preset cost {start_cost:.4g}, best candidate {float(costs.min()):.4g}")
+            order = [int(i) for i in np.argsort(costs)]
+            picks = order[: self.starts] if p.keys else []
+            if 0 not in picks and p.keys:
+                picks = [0] + picks[: max(0, self.starts - 1)]
+            lb, ub = p.lower, p.upper
+            for s, i in enumerate(picks):
+                cache: dict[bytes, NDArray[np.float64]] = {}
+
+                def fun(x: NDArray[np.float64]) -> NDArray[np.float64]:
+                    r = p.batch(np.atleast_2d(x))[0]
+                    cache[x.tobytes()] = r
+                    self._say(
+                        f"start {s + 1}/{len(picks)}, evaluation {p.evaluations}, "
+                        f"cost {float(np.sum(r**2)):.4g} (best {p.best_cost:.4g})"
+                    )
+                    return r
+
+                def jac(x: NDArray[np.float64]) -> NDArray[np.float64]:
+                    return self._jacobian(x, cache.get(x.tobytes()))
+
+                least_squares(
+                    fun,
+                    np.clip(X[i], lb + 1e-9, ub - 1e-9),
+                    jac=jac,
+                    bounds=(lb, ub),
+                    method="trf",
+                    x_scale=1.0,
+                    ftol=1e-4,
+                    xtol=1e-4,
+                    gtol=1e-8,
+                    max_nfev=self.max_evaluations,
+                )
+                starts_done += 1
+        except KeyboardInterrupt:
+            interrupted = True
+            self._say("interrupted: keeping the best fit so far")
+        if p.best_x is None:
+            raise KeyboardInterrupt
+        return self._result(p.best_x, start_cost, interrupted, starts_done)
+
+    def _jacobian(
+        self, x: NDArray[np.float64], r0: NDArray[np.float64] | None
+    ) -> NDArray[np.float64]:
+        p = self.problem
+        n = x.size
+        lb, ub = p.lower, p.upper
+        steps = np.where(x + STEP <= ub, STEP, -STEP)
+        steps = np.where((x + steps < lb), STEP, steps)
+        X = [x + np.eye(n)[i] * steps[i] for i in range(n)]
+        if r0 is None:
+            X = [x, *X]
+        R = p.batch(np.array(X))
+        if r0 is None:
+            r0, R = R[0], R[1:]
+        return np.asarray(((R - r0) / steps[:, None]).T)
+
+    def _result(
+        self, x: NDArray[np.float64], start_cost: float, interrupted: bool, starts: int
+    ) -> FitResult:
+        p = self.problem
+        n = x.size
+        if n and not interrupted:
+            J = self._jacobian(x, None)
+        else:
+            J = np.zeros((0, n))
+        cost = p.best_cost
+        m = J.shape[0]
+        sigma = np.full(n, math.inf)
+        corr = np.eye(n)
+        flagged: dict[str, str] = {}
+        if n and m > n:
+            jtj = J.T @ J
+            var = cost / max(1, m - n)
+            w, v = np.linalg.eigh(jtj)
+            top = float(w.max()) if w.size else 0.0
+            cov = var * np.linalg.pinv(jtj, rcond=SINGULAR_RATIO)
+            sigma = np.sqrt(np.maximum(np.diag(cov), 0.0))
+            d = np.where(sigma > 0, sigma, 1.0)
+            corr = cov / np.outer(d, d)
+            for j, wj in enumerate(w):
+                if top <= 0 or wj <= SINGULAR_RATIO * top:
+                    for i in np.flatnonzero(np.abs(v[:, j]) > 0.3):
+                        sigma[i] = math.inf
+            for i, k in enumerate(p.keys):
+                rel = math.exp(1.96 * float(sigma[i])) - 1.0 if math.isfinite(sigma[i]) else math.inf
+                if rel > UNIDENTIFIABLE_REL_CI:
+                    others = [
+                        p.keys[j].key
+                        for j in range(n)
+                        if j != i and math.isfinite(corr[i, j]) and abs(corr[i, j]) > 0.9
+                    ]
+                    why = (
+                        "singular direction"
+                        if not math.isfinite(sigma[i])
+                        else f"95 % interval +-{rel * 100:.0f} %"
+                    )
+                    if others:
+                        why += "; correlated with " + ", ".join(others)
+                    flagged[k.key] = f"{why}; record {HINTS.get(k.key, 'more varied motion')}"
+        elif n:
+            for k in p.keys:
+                flagged[k.key] = "no Jacobian (interrupted or too few samples)"
+        lb, ub = p.lower, p.upper
+        at_bound = tuple(
+            k.key for k, xi, a, b in zip(p.keys, x, lb, ub, strict=True)
+            if xi - a < 1e-3 or b - xi < 1e-3
+        )
+        return FitResult(
+            x=x,
+            values=p.values(x),
+            cost=cost,
+            start_cost=start_cost,
+            jacobian=J,
+            sigma_log=sigma,
+            correlation=corr,
+            unidentifiable=flagged,
+            at_bound=at_bound,
+            interrupted=interrupted,
+            evaluations=p.evaluations,
+            rows=p.rows,
+            seconds=p.seconds,
+            starts=starts,
+        )

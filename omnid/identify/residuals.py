@@ -1,0 +1,191 @@
+"""Residuals: the model's signals at the logged samples minus the logged values, normalised.
+
+Blocks (each wheel separately): Feedback speed (rpm), current (A), encoder counts (relative to
+the first Feedback), Status terminal voltage (V), and the pose (x, y in m, heading in rad,
+relative to the first pose) when a pose log is given. Both sides are averaged over windows of
+:data:`WINDOW_S` (the same samples on both sides, so a dropped frame drops on both): the
+cost then sees the dynamics, not the speed loop's tick-to-tick chatter nor the encoder's
+quantisation, which no parameter explains. A block's residuals are divided by its scale (the
+measured signal's spread, floored) and by the square root of its window count, so every block
+weighs the same: the cost is the sum over blocks of the mean squared normalised error.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from omnid.identify.decoded import LogData
+from omnid.identify.logs import PoseLog
+from omnid.identify.replay import ModelTrace
+
+RADPS_TO_RPM = 60.0 / (2.0 * math.pi)
+#: smallest scale of each block (its unit): below it a block's spread is noise
+SCALE_FLOOR = {"speed": 10.0, "current": 0.05, "counts": 2000.0, "voltage": 0.1}
+POSE_FLOOR = {"x": 0.02, "y": 0.02, "heading": 0.05}
+UNITS = {"speed": "rpm", "current": "A", "counts": "counts", "voltage": "V"}
+UNITS |= {"x": "m", "y": "m", "heading": "rad"}
+#: largest command-to-effect delay searched, s
+MAX_DELAY_S = 0.1
+#: averaging window of the residuals, s
+WINDOW_S = 0.01
+
+
+@dataclass(frozen=True)
+class Block:
+    """One signal of one wheel (or one pose axis): the tick of each sample and its value."""
+
+    name: str
+    wheel: int | None
+    t_s: NDArray[np.float64]
+    measured: NDArray[np.float64]
+    scale: float
+    starts: NDArray[np.intp]
+
+    @property
+    def windowed(self) -> NDArray[np.float64]:
+        """The measured values averaged per window."""
+        return window_means(self.measured[None, :], self.starts)[0]
+
+    @property
+    def label(self) -> str:
+        """``speed wheel 1`` or ``pose x``."""
+        return f"{self.name} wheel {self.wheel + 1}" if self.wheel is not None else f"pose {self.name}"
+
+    @property
+    def unit(self) -> str:
+        return UNITS[self.name]
+
+
+class Signals:
+    """The measured blocks of one log, and the model's values at the same instants."""
+
+    def __init__(
+        self, data: LogData, pose: PoseLog | None, t0_s: float, counts_per_rev: int
+    ) -> None:
+        self.data = data
+        self.counts_per_rev = counts_per_rev
+        self.delay_s = 0.0
+        blocks: list[Block] = []
+        for n, fb in sorted(data.feedback.items()):
+            w = n - 1
+            for name, values in (
+                ("speed", fb.speed_rpm),
+                ("current", fb.current_a),
+                ("counts", fb.counts),
+            ):
+                blocks.append(_block(name, w, fb.t_s, values, SCALE_FLOOR[name]))
+        for n, st in sorted(data.status.items()):
+            blocks.append(_block("voltage", n - 1, st.t_s, st.voltage_v, SCALE_FLOOR["voltage"]))
+        if pose is not None:
+            blocks += _pose_blocks(pose, t0_s, data.duration_s)
+        self.blocks = tuple(blocks)
+
+    @property
+    def size(self) -> int:
+        """Residuals per candidate."""
+        return sum(b.starts.size for b in self.blocks)
+
+    def model_values(self, trace: ModelTrace, block: Block) -> NDArray[np.float64]:
+        """(N, samples) model values of ``block`` for every row of ``trace``."""
+        k = np.clip(
+            np.rint((block.t_s - self.delay_s) * trace.rate_hz).astype(np.int64),
+            0,
+            trace.values.shape[0] - 1,
+        )
+        if block.wheel is None:
+            axis = {"x": 0, "y": 1, "heading": 2}[block.name]
+            return trace.signal("pose")[k, :, axis].T
+        w = block.wheel
+        if block.name == "speed":  # the encoder measures the mean over the last period
+            speed = trace.signal("motor_radps")[:, :, w]
+            return 0.5 * (speed[k] + speed[np.maximum(k - 1, 0)]).T * RADPS_TO_RPM
+        if block.name == "current":
+            return trace.signal("current_a")[k, :, w].T
+        if block.name == "voltage":
+            return trace.signal("voltage_v")[k, :, w].T
+        angle = trace.signal("motor_angle_rad")[k, :, w].T
+        counts = angle * (self.counts_per_rev / (2.0 * math.pi))
+        return counts - counts[:, :1]
+
+    def residuals(self, trace: ModelTrace) -> NDArray[np.float64]:
+        """(N, size) normalised residuals of every row."""
+        parts = [
+            (window_means(self.model_values(trace, b), b.starts) - b.windowed)
+            / (b.scale * math.sqrt(b.starts.size))
+            for b in self.blocks
+        ]
+        return np.concatenate(parts, axis=1)
+
+    def rms_errors(self, trace: ModelTrace, row: int = 0) -> dict[str, float]:
+        """RMS error of the window means in the block's unit, by block label, of one row."""
+        out = {}
+        for b in self.blocks:
+            model = window_means(self.model_values(trace, b)[row : row + 1], b.starts)[0]
+            out[b.label] = float(np.sqrt(np.mean((model - b.windowed) ** 2)))
+        return out
+
+    def estimate_delay(self, trace: ModelTrace, row: int = 0) -> float:
+        """Command-to-effect delay (s, >= 0): the lag maximising the cross-correlation of the
+        measured and simulated wheel speeds (their changes), refined by a parabola."""
+        rate = trace.rate_hz
+        lags = int(MAX_DELAY_S * rate)
+        grid_t = np.arange(trace.values.shape[0]) / rate
+        total = np.zeros(2 * lags + 1)
+        for b in self.blocks:
+            if b.name != "speed" or b.wheel is None:
+                continue
+            measured = np.interp(grid_t, b.t_s, b.measured)
+            speed = trace.signal("motor_radps")[:, row, b.wheel]
+            model = 0.5 * (speed + np.concatenate(([speed[0]], speed[:-1]))) * RADPS_TO_RPM
+            dm, ds = np.diff(measured), np.diff(model)
+            if not np.any(ds) or not np.any(dm):
+                continue
+            full = np.correlate(dm, ds, mode="full")
+            mid = ds.size - 1
+            total += full[mid - lags : mid + lags + 1] / (np.linalg.norm(dm) * np.linalg.norm(ds))
+        if not np.any(total):
+            return 0.0
+        i = int(np.argmax(total))
+        shift = float(i - lags)
+        if 0 < i < total.size - 1:
+            a, b_, c = total[i - 1], total[i], total[i + 1]
+            den = a - 2 * b_ + c
+            if den < 0:
+                shift += 0.5 * (a - c) / den
+        return max(0.0, shift / rate)
+
+
+def window_means(values: NDArray[np.float64], starts: NDArray[np.intp]) -> NDArray[np.float64]:
+    """(N, windows) means of (N, samples) ``values`` over the windows starting at ``starts``."""
+    sums = np.add.reduceat(values, starts, axis=1)
+    sizes = np.diff(np.append(starts, values.shape[1]))
+    return np.asarray(sums / sizes)
+
+
+def _block(
+    name: str, wheel: int | None, t: NDArray[np.float64], v: NDArray[np.float64], floor: float
+) -> Block:
+    order = np.argsort(t, kind="stable")
+    t, v = t[order], v[order]
+    window = np.floor(t / WINDOW_S).astype(np.int64)
+    starts = np.flatnonzero(np.diff(window, prepend=window[0] - 1)).astype(np.intp)
+    return Block(name, wheel, t, v, max(float(np.std(v)), floor), starts)
+
+
+def _pose_blocks(pose: PoseLog, t0_s: float, duration_s: float) -> list[Block]:
+    t = pose.t_s - t0_s
+    if t[0] > duration_s or t[-1] < 0:  # times relative to the log start, not its clock
+        t = pose.t_s - pose.t_s[0]
+    keep = (t >= 0) & (t <= duration_s)
+    if np.count_nonzero(keep) < 2:
+        return []
+    t = t[keep]
+    x, y, h = pose.x_m[keep], pose.y_m[keep], pose.heading_rad[keep]
+    c, s = math.cos(h[0]), math.sin(h[0])
+    dx, dy = x - x[0], y - y[0]
+    rel = {"x": c * dx + s * dy, "y": -s * dx + c * dy, "heading": h - h[0]}
+    return [_block(k, None, t, v, POSE_FLOOR[k]) for k, v in rel.items()]

@@ -1,0 +1,151 @@
+"""One identification from logs to a fit: read, decode, replay, estimate the delay, fit, hold out."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from omnid.config import Config
+from omnid.errors import UsageError
+from omnid.identify.decoded import LogData, decode_log
+from omnid.identify.fit import DEFAULT_KEYS, FitResult, Fitter, Problem, fit_keys
+from omnid.identify.logs import PoseLog, read_log, read_pose_csv
+from omnid.identify.replay import ModelTrace, Replay
+from omnid.identify.residuals import Signals
+from omnid.nodes import FirmwareParams
+from omnid.physics.robot_params import RobotParams
+from omnid.protocol import Protocol
+
+
+@dataclass(frozen=True)
+class Run:
+    """One log ready to replay: its data, replay and signals."""
+
+    path: Path
+    data: LogData
+    replay: Replay
+    signals: Signals
+
+    def trace(self, params: Sequence[RobotParams]) -> ModelTrace:
+        """The model trace of ``params`` on this log."""
+        return self.replay.run(params)
+
+
+@dataclass(frozen=True)
+class Identification:
+    """Everything the report needs."""
+
+    config: Config
+    base: RobotParams
+    fitted: RobotParams
+    runs: tuple[Run, ...]
+    holdout: Run | None
+    result: FitResult
+    delay_s: float
+    warnings: tuple[str, ...]
+
+    def error(self, run: Run, params: RobotParams) -> float:
+        """The cost of ``params`` on ``run`` (sum of the blocks' mean squared normalised errors)."""
+        r = run.signals.residuals(run.trace([params]))
+        return float((r**2).sum())
+
+
+#: a delay shorter than this many controller periods is within the model's own lag: not applied
+MIN_DELAY_TICKS = 2
+
+
+def _delay(runs: Sequence[Run], params: RobotParams) -> float:
+    estimates = [r.signals.estimate_delay(r.trace([params])) for r in runs]
+    return sum(estimates) / len(estimates)
+
+
+def drive_protocol(config: Config) -> Protocol:
+    """The configured DBC protocol; CiA 402 logs are not read (yet)."""
+    from omnid.profiles import configured_drive
+
+    drive = configured_drive(config)
+    protocol = getattr(drive, "protocol", None)
+    if not isinstance(protocol, Protocol):
+        raise UsageError(
+            f"protocol.profile = {config.value('protocol.profile')!r}: omnid identify reads "
+            "logs of the DBC profile only (CiA 402 PDO/SDO logs are not supported yet)"
+        )
+    return protocol
+
+
+def load_run(
+    path: Path, pose_path: Path | None, config: Config, protocol: Protocol
+) -> Run:
+    """Read, decode and prepare one log (and its poses)."""
+    base = config.robot_params()
+    log = read_log(path)
+    data = decode_log(log, protocol)
+    pose: PoseLog | None = read_pose_csv(pose_path) if pose_path is not None else None
+    t0 = float(log.times_s[0])
+    replay = Replay(data, protocol, config.build(FirmwareParams), base.controller.rate_hz)
+    signals = Signals(data, pose, t0, base.encoder.counts_per_rev)
+    return Run(path, data, replay, signals)
+
+
+def identify(
+    logs: Sequence[Path],
+    config: Config,
+    poses: Sequence[Path] = (),
+    keys: Sequence[str] = DEFAULT_KEYS,
+    holdout: Path | None = None,
+    progress: Callable[[str], None] | None = None,
+    samples: int = 8,
+    starts: int = 2,
+    max_evaluations: int = 12,
+    fit_delay: bool = True,
+) -> Identification:
+    """Fit ``keys`` of ``config``'s robot to ``logs``; ``poses[i]`` belongs to ``logs[i]``."""
+    if not logs:
+        raise UsageError("no log given")
+    if len(poses) > len(logs):
+        raise UsageError(f"{len(poses)} pose files for {len(logs)} logs (one per log, in order)")
+    protocol = drive_protocol(config)
+    base = config.robot_params()
+    pose_for = list(poses) + [None] * (len(logs) - len(poses))
+    runs = [load_run(p, q, config, protocol) for p, q in zip(logs, pose_for, strict=True)]
+    warnings = [w for r in runs for w in r.data.warnings]
+    delay = 0.0
+    period = 1.0 / base.controller.rate_hz
+    if fit_delay:
+        estimate = _delay(runs, base)
+        delay = estimate if estimate >= MIN_DELAY_TICKS * period else 0.0
+        for r in runs:
+            r.signals.delay_s = delay
+        if progress is not None:
+            progress(
+                f"command-to-effect delay {estimate * 1e3:.3g} ms (cross-correlation at the "
+                f"preset){'' if delay else ': below 2 controller periods, not applied'}"
+            )
+    problem = Problem(
+        [(r.replay, r.signals) for r in runs],
+        base,
+        fit_keys(config.index, base, keys),
+        progress,
+    )
+    result = Fitter(problem, samples, starts, max_evaluations).run()
+    fitted = problem.params(result.x)
+    if fit_delay:
+        after = _delay(runs, fitted)
+        if abs(after - delay) >= MIN_DELAY_TICKS * period:
+            warnings.append(
+                f"the delay estimated with the fitted model ({after * 1e3:.3g} ms) differs from "
+                f"the one applied ({delay * 1e3:.3g} ms): the dynamics and the delay trade; "
+                "record sharper steps"
+            )
+    held = None
+    if holdout is not None:
+        held = load_run(holdout, None, config, protocol)
+        held.signals.delay_s = delay
+        warnings += list(held.data.warnings)
+    if not math.isfinite(result.cost):
+        raise UsageError("the fit found no finite cost")
+    return Identification(
+        config, base, fitted, tuple(runs), held, result, delay, tuple(warnings)
+    )
