@@ -51,6 +51,7 @@ SUBCOMMANDS: tuple[str, ...] = (
     "control",
     "drive",
     "cia402",
+    "identify",
 )
 
 

@@ -165,6 +165,7 @@ class FitResult:
     rows: int
     seconds: float
     starts: int
+    residual_correlation: float = 0.0
 
     def interval(self, i: int) -> tuple[float, float]:
         """95 % interval of parameter ``i`` (log-normal from the Jacobian)."""
@@ -282,8 +283,12 @@ class Fitter:
     ) -> FitResult:
         p = self.problem
         n = x.size
+        rho = 0.0
         if n and not interrupted:
             J = self._jacobian(x, None)
+            r = p.batch(np.atleast_2d(x))[0]
+            if r.size > 2 and np.any(r):
+                rho = float(np.clip(np.dot(r[1:], r[:-1]) / np.dot(r, r), 0.0, 0.99))
         else:
             J = np.zeros((0, n))
         cost = p.best_cost
@@ -293,7 +298,9 @@ class Fitter:
         flagged: dict[str, str] = {}
         if n and m > n:
             jtj = J.T @ J
-            var = cost / max(1, m - n)
+            # residuals of neighbouring windows are correlated (the model's error is smooth):
+            # the variance counts the effective samples, (1 - rho) / (1 + rho) of them
+            var = cost / max(1, m - n) * (1 + rho) / (1 - rho)
             w, v = np.linalg.eigh(jtj)
             top = float(w.max()) if w.size else 0.0
             cov = var * np.linalg.pinv(jtj, rcond=SINGULAR_RATIO)
@@ -343,4 +350,5 @@ class Fitter:
             rows=p.rows,
             seconds=p.seconds,
             starts=starts,
+            residual_correlation=rho,
         )

@@ -10,7 +10,7 @@ from pathlib import Path
 from omnid.config import Config
 from omnid.errors import UsageError
 from omnid.identify.decoded import LogData, decode_log
-from omnid.identify.fit import DEFAULT_KEYS, FitResult, Fitter, Problem, fit_keys
+from omnid.identify.fit import DEFAULT_KEYS, FitKey, FitResult, Fitter, Problem, fit_keys
 from omnid.identify.logs import PoseLog, read_log, read_pose_csv
 from omnid.identify.replay import ModelTrace, Replay
 from omnid.identify.residuals import Signals
@@ -45,6 +45,7 @@ class Identification:
     result: FitResult
     delay_s: float
     warnings: tuple[str, ...]
+    problem_keys: tuple[FitKey, ...] = ()
 
     def error(self, run: Run, params: RobotParams) -> float:
         """The cost of ``params`` on ``run`` (sum of the blocks' mean squared normalised errors)."""
@@ -147,5 +148,6 @@ def identify(
     if not math.isfinite(result.cost):
         raise UsageError("the fit found no finite cost")
     return Identification(
-        config, base, fitted, tuple(runs), held, result, delay, tuple(warnings)
+        config, base, fitted, tuple(runs), held, result, delay, tuple(warnings),
+        tuple(problem.keys),
     )

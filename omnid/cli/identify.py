@@ -1,0 +1,123 @@
+"""``omnid identify LOG... --out DIR``: fit the model's parameters to a robot's own logs."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from omnid.cli.options import add_command, add_config_args, config_from_args
+from omnid.errors import UsageError
+
+#: the default keys (omnid.identify.fit.DEFAULT_KEYS, repeated here to keep --help import-light;
+#: tests/identify/test_cli.py checks they agree)
+DEFAULT_FIT = (
+    "motor.resistance_ohm,motor.torque_constant_nm_per_a,drivetrain.bearing_friction_nm,"
+    "drivetrain.viscous_friction_nm_s_per_rad,friction.mu_max,friction.slip_velocity_mps,"
+    "robot.mass_kg,robot.inertia_kg_m2"
+)
+_SCIPY_HINT = "pip install 'omnid[identify]'"
+
+
+def add_parser(subparsers: Any) -> None:
+    """Register ``omnid identify``."""
+    parser = add_command(
+        subparsers,
+        "identify",
+        "fit the model's parameters to a robot's CAN logs (and poses)",
+        "Replay the logged commands into the model (its firmware closes its own loop), compare "
+        "what the nodes would have sent (wheel speed, current, encoder counts, terminal voltage) "
+        "and the poses with the log, and fit the chosen keys by trust-region least squares. "
+        "Writes DIR/fitted.toml (an overlay for --config), DIR/report.md and PNG figures. "
+        "Ctrl+C writes the best fit so far. See docs/identify.md.",
+        [
+            "omnid identify run.log --out fit/",
+            "omnid identify run.log --poses mocap.csv --holdout other.log --out fit/",
+            "omnid identify run.log --fit motor.resistance_ohm,robot.mass_kg --out fit/",
+            "omnid run --config fit/fitted.toml",
+        ],
+    )
+    parser.add_argument(
+        "logs", nargs="+", type=Path, metavar="LOG", help="candump -L log or omnid record MCAP"
+    )
+    parser.add_argument(
+        "--poses",
+        action="append",
+        default=[],
+        type=Path,
+        metavar="FILE",
+        help="pose CSV t,x,y,heading (s, m, m, rad) of the log of the same position; repeatable",
+    )
+    parser.add_argument(
+        "--fit",
+        metavar="KEYS",
+        default=DEFAULT_FIT,
+        help="comma-separated keys to fit (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--holdout", type=Path, metavar="LOG", help="a log of another manoeuvre, not fitted"
+    )
+    parser.add_argument("--out", type=Path, metavar="DIR", required=True, help="output folder")
+    parser.add_argument(
+        "--starts", type=int, default=2, metavar="N", help="trust-region starts (default: 2)"
+    )
+    parser.add_argument(
+        "--samples",
+        type=int,
+        default=8,
+        metavar="N",
+        help="global-stage candidates besides the preset (default: 8)",
+    )
+    parser.add_argument(
+        "--max-evaluations",
+        type=int,
+        default=12,
+        metavar="N",
+        help="model evaluations per start (default: 12)",
+    )
+    add_config_args(parser)
+    parser.set_defaults(handler=run)
+
+
+def _progress(text: str) -> None:
+    print(f"omnid identify: {text}", file=sys.stderr, flush=True)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Fit and write the outputs; exit 130 after Ctrl+C (the best fit so far is written)."""
+    try:
+        import scipy  # noqa: F401
+    except ImportError:
+        raise UsageError(f"omnid identify needs scipy: {_SCIPY_HINT}") from None
+    from omnid.identify.report import write_outputs
+    from omnid.identify.session import identify
+
+    for path in [*args.logs, *args.poses, *([args.holdout] if args.holdout else [])]:
+        if not path.is_file():
+            raise UsageError(f"{path}: no such file")
+    if args.starts < 1 or args.samples < 0 or args.max_evaluations < 1:
+        raise UsageError("--starts and --max-evaluations must be >= 1, --samples >= 0")
+    keys = [k.strip() for k in args.fit.split(",") if k.strip()]
+    config = config_from_args(args)
+    ident = identify(
+        args.logs,
+        config,
+        poses=args.poses,
+        keys=keys,
+        holdout=args.holdout,
+        progress=_progress,
+        samples=args.samples,
+        starts=args.starts,
+        max_evaluations=args.max_evaluations,
+    )
+    written = write_outputs(ident, args.out)
+    r = ident.result
+    for i, (key, value) in enumerate(r.values.items()):
+        lo, hi = r.interval(i)
+        flag = "  UNIDENTIFIABLE" if key in r.unidentifiable else ""
+        print(f"{key} = {value:.6g}  (95 %: {lo:.4g} .. {hi:.4g}){flag}")
+    print(f"cost {r.cost:.4g} (preset {r.start_cost:.4g}); wrote {', '.join(map(str, written[:2]))}")
+    for w in ident.warnings:
+        print(f"omnid identify: warning: {w}", file=sys.stderr)
+    return 130 if r.interrupted else 0
