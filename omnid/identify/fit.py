@@ -38,12 +38,20 @@ DEFAULT_KEYS = (
 #: forward-difference step in log units (a 3 % change: the model's own speed loop runs on a
 #: quantised encoder, so a smaller step sees that chatter more than the parameter; measured)
 STEP = 0.03
+#: the step of the final central Jacobian (intervals, identifiability): 10 %, so that a real
+#: effect stands out of the loop's chatter, which a 3 % step still sees
+FINAL_STEP = 0.1
 SEARCH_FACTOR = 100.0
 START_FACTOR = 3.0
 #: relative 95 % interval above which a parameter is flagged unidentifiable
 UNIDENTIFIABLE_REL_CI = 1.0
 #: a direction of J^T J this much weaker than the strongest one is singular
 SINGULAR_RATIO = 1e-8
+#: forward and backward differences of an identifiable parameter agree at least this well
+#: (cosine): below it the column is the quantised speed loop's chatter, not the parameter
+MIN_AGREEMENT = 0.5
+#: the smallest error told from noise, as a fraction of each signal's scale (its spread)
+NOISE_FLOOR = 0.01
 #: which manoeuvre identifies each parameter
 HINTS = {
     "motor.resistance_ohm": "hard accelerations and braking: high current at low speed",
@@ -278,20 +286,36 @@ class Fitter:
             r0, R = R[0], R[1:]
         return np.asarray(((R - r0) / steps[:, None]).T)
 
+    def _central_jacobian(
+        self, x: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """Central-difference Jacobian, the agreement (cosine) of the forward and backward
+        columns, and the residuals at ``x``: one batch of 2n + 1 rows."""
+        p = self.problem
+        n = x.size
+        eye = np.eye(n) * FINAL_STEP
+        R = p.batch(np.array([x, *(x + eye), *(x - eye)]))
+        r0 = R[0]
+        fwd, bwd = (R[1 : n + 1] - r0) / FINAL_STEP, (r0 - R[n + 1 :]) / FINAL_STEP
+        norms = np.linalg.norm(fwd, axis=1) * np.linalg.norm(bwd, axis=1)
+        agree = np.where(norms > 0, np.sum(fwd * bwd, axis=1) / np.where(norms > 0, norms, 1), 0)
+        return np.asarray(((fwd + bwd) / 2).T), agree, r0
+
     def _result(
         self, x: NDArray[np.float64], start_cost: float, interrupted: bool, starts: int
     ) -> FitResult:
         p = self.problem
         n = x.size
         rho = 0.0
+        agree = np.ones(n)
+        cost = p.best_cost
         if n and not interrupted:
-            J = self._jacobian(x, None)
-            r = p.batch(np.atleast_2d(x))[0]
+            J, agree, r = self._central_jacobian(x)
+            cost = float(np.dot(r, r))
             if r.size > 2 and np.any(r):
                 rho = float(np.clip(np.dot(r[1:], r[:-1]) / np.dot(r, r), 0.0, 0.99))
         else:
             J = np.zeros((0, n))
-        cost = p.best_cost
         m = J.shape[0]
         sigma = np.full(n, math.inf)
         corr = np.eye(n)
@@ -300,7 +324,10 @@ class Fitter:
             jtj = J.T @ J
             # residuals of neighbouring windows are correlated (the model's error is smooth):
             # the variance counts the effective samples, (1 - rho) / (1 + rho) of them
-            var = cost / max(1, m - n) * (1 + rho) / (1 - rho)
+            # and an error under NOISE_FLOOR of every signal's scale cannot be told from noise
+            blocks = sum(len(sig.blocks) for _rep, sig in p.runs)
+            floor = NOISE_FLOOR**2 * blocks
+            var = max(cost, floor) / max(1, m - n) * (1 + rho) / (1 - rho)
             w, v = np.linalg.eigh(jtj)
             top = float(w.max()) if w.size else 0.0
             cov = var * np.linalg.pinv(jtj, rcond=SINGULAR_RATIO)
@@ -313,7 +340,13 @@ class Fitter:
                         sigma[i] = math.inf
             for i, k in enumerate(p.keys):
                 rel = math.exp(1.96 * float(sigma[i])) - 1.0 if math.isfinite(sigma[i]) else math.inf
-                if rel > UNIDENTIFIABLE_REL_CI:
+                if agree[i] < MIN_AGREEMENT:
+                    flagged[k.key] = (
+                        f"its effect is below the model's own loop noise (forward and backward "
+                        f"differences agree {agree[i]:.2f}); record "
+                        f"{HINTS.get(k.key, 'motion that depends on it')}"
+                    )
+                elif rel > UNIDENTIFIABLE_REL_CI:
                     others = [
                         p.keys[j].key
                         for j in range(n)

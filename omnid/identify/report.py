@@ -28,7 +28,7 @@ def fitted_toml(ident: Identification) -> str:
         sections.setdefault(section, []).append((name, value))
     for section, items in sections.items():
         lines += ["", f"[{section}]"]
-        lines += [f"{name} = {float(f'{value:.6g}')!r}" for name, value in items]
+        lines += [f"{name} = {value!r}" for name, value in items]
     return "\n".join(lines) + "\n"
 
 
