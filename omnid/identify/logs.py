@@ -78,19 +78,19 @@ def read_candump(path: Path) -> FrameLog:
     times: list[float] = []
     frames: list[CanFrame] = []
     try:
-        reader = can.io.CanutilsLogReader(path)
-        for msg in reader:
-            times.append(float(msg.timestamp))
-            frames.append(
-                CanFrame(
-                    msg.arbitration_id,
-                    bytes(msg.data or b""),
-                    msg.is_extended_id,
-                    msg.is_remote_frame,
-                    msg.is_error_frame,
-                    msg.is_fd,
+        with can.io.CanutilsLogReader(path) as reader:
+            for msg in reader:
+                times.append(float(msg.timestamp))
+                frames.append(
+                    CanFrame(
+                        msg.arbitration_id,
+                        bytes(msg.data or b""),
+                        msg.is_extended_id,
+                        msg.is_remote_frame,
+                        msg.is_error_frame,
+                        msg.is_fd,
+                    )
                 )
-            )
     except (ValueError, IndexError) as exc:
         raise UsageError(
             f"{path}: not a candump -L log (expected lines like "
