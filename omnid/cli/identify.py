@@ -117,7 +117,9 @@ def run(args: argparse.Namespace) -> int:
         lo, hi = r.interval(i)
         flag = "  UNIDENTIFIABLE" if key in r.unidentifiable else ""
         print(f"{key} = {value:.6g}  (95 %: {lo:.4g} .. {hi:.4g}){flag}")
-    print(f"cost {r.cost:.4g} (preset {r.start_cost:.4g}); wrote {', '.join(map(str, written[:2]))}")
+    print(
+        f"cost {r.cost:.4g} (preset {r.start_cost:.4g}); wrote {', '.join(map(str, written[:2]))}"
+    )
     for w in ident.warnings:
         print(f"omnid identify: warning: {w}", file=sys.stderr)
     return 130 if r.interrupted else 0

@@ -37,7 +37,8 @@ NODES = (1, 2, 3)
 
 @dataclass(frozen=True)
 class NodeFeedback:
-    """One node's Feedback frames: time (s), counts (unwrapped, from 0), speed (rpm), current (A)."""
+    """One node's Feedback frames: time (s), counts (unwrapped, from 0), speed (rpm), current
+    (A)."""
 
     t_s: NDArray[np.float64]
     counts: NDArray[np.float64]

@@ -188,7 +188,11 @@ class Fitter:
     """Global stage, trust-region starts, then the uncertainty at the best point."""
 
     def __init__(
-        self, problem: Problem, samples: int = 8, starts: int = 2, max_evaluations: int = 12,
+        self,
+        problem: Problem,
+        samples: int = 8,
+        starts: int = 2,
+        max_evaluations: int = 12,
         seed: int = 0,
     ) -> None:
         self.problem = problem
@@ -217,8 +221,6 @@ class Fitter:
 
     def run(self) -> FitResult:
         """Fit; on KeyboardInterrupt the best point so far (flagged ``interrupted``)."""
-        from scipy.optimize import least_squares
-
         p = self.problem
         interrupted = False
         start_cost = math.inf
@@ -236,32 +238,7 @@ class Fitter:
                 picks = [0] + picks[: max(0, self.starts - 1)]
             lb, ub = p.lower, p.upper
             for s, i in enumerate(picks):
-                cache: dict[bytes, NDArray[np.float64]] = {}
-
-                def fun(x: NDArray[np.float64]) -> NDArray[np.float64]:
-                    r = p.batch(np.atleast_2d(x))[0]
-                    cache[x.tobytes()] = r
-                    self._say(
-                        f"start {s + 1}/{len(picks)}, evaluation {p.evaluations}, "
-                        f"cost {float(np.sum(r**2)):.4g} (best {p.best_cost:.4g})"
-                    )
-                    return r
-
-                def jac(x: NDArray[np.float64]) -> NDArray[np.float64]:
-                    return self._jacobian(x, cache.get(x.tobytes()))
-
-                least_squares(
-                    fun,
-                    np.clip(X[i], lb + 1e-9, ub - 1e-9),
-                    jac=jac,
-                    bounds=(lb, ub),
-                    method="trf",
-                    x_scale=1.0,
-                    ftol=1e-4,
-                    xtol=1e-4,
-                    gtol=1e-8,
-                    max_nfev=self.max_evaluations,
-                )
+                self._trust_region(np.clip(X[i], lb + 1e-9, ub - 1e-9), f"{s + 1}/{len(picks)}")
                 starts_done += 1
         except KeyboardInterrupt:
             interrupted = True
@@ -269,6 +246,38 @@ class Fitter:
         if p.best_x is None:
             raise KeyboardInterrupt
         return self._result(p.best_x, start_cost, interrupted, starts_done)
+
+    def _trust_region(self, x0: NDArray[np.float64], label: str) -> None:
+        """One bounded trust-region run from ``x0`` (log space)."""
+        from scipy.optimize import least_squares
+
+        p = self.problem
+        cache: dict[bytes, NDArray[np.float64]] = {}
+
+        def fun(x: NDArray[np.float64]) -> NDArray[np.float64]:
+            r = p.batch(np.atleast_2d(x))[0]
+            cache[x.tobytes()] = r
+            self._say(
+                f"start {label}, evaluation {p.evaluations}, "
+                f"cost {float(np.sum(r**2)):.4g} (best {p.best_cost:.4g})"
+            )
+            return r
+
+        def jac(x: NDArray[np.float64]) -> NDArray[np.float64]:
+            return self._jacobian(x, cache.get(x.tobytes()))
+
+        least_squares(
+            fun,
+            x0,
+            jac=jac,
+            bounds=(p.lower, p.upper),
+            method="trf",
+            x_scale=1.0,
+            ftol=1e-4,
+            xtol=1e-4,
+            gtol=1e-8,
+            max_nfev=self.max_evaluations,
+        )
 
     def _jacobian(
         self, x: NDArray[np.float64], r0: NDArray[np.float64] | None
@@ -336,10 +345,12 @@ class Fitter:
             corr = cov / np.outer(d, d)
             for j, wj in enumerate(w):
                 if top <= 0 or wj <= SINGULAR_RATIO * top:
-                    for i in np.flatnonzero(np.abs(v[:, j]) > 0.3):
-                        sigma[i] = math.inf
+                    for q in np.flatnonzero(np.abs(v[:, j]) > 0.3):
+                        sigma[q] = math.inf
             for i, k in enumerate(p.keys):
-                rel = math.exp(1.96 * float(sigma[i])) - 1.0 if math.isfinite(sigma[i]) else math.inf
+                rel = (
+                    math.exp(1.96 * float(sigma[i])) - 1.0 if math.isfinite(sigma[i]) else math.inf
+                )
                 if agree[i] < MIN_AGREEMENT:
                     flagged[k.key] = (
                         f"its effect is below the model's own loop noise (forward and backward "
@@ -365,7 +376,8 @@ class Fitter:
                 flagged[k.key] = "no Jacobian (interrupted or too few samples)"
         lb, ub = p.lower, p.upper
         at_bound = tuple(
-            k.key for k, xi, a, b in zip(p.keys, x, lb, ub, strict=True)
+            k.key
+            for k, xi, a, b in zip(p.keys, x, lb, ub, strict=True)
             if xi - a < 1e-3 or b - xi < 1e-3
         )
         return FitResult(

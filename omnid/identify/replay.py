@@ -106,9 +106,7 @@ class Replay:
             for bank in banks:
                 bank.on_tick(t)
             block = out[a + 1 : b + 1]
-            robots.advance_through(
-                advance_recorded, advance_recorded, 1, b - a, wk, COLUMNS, block
-            )
+            robots.advance_through(advance_recorded, advance_recorded, 1, b - a, wk, COLUMNS, block)
         return ModelTrace(out, rate)
 
 

@@ -42,7 +42,12 @@ def report_markdown(ident: Identification, figures: list[str]) -> str:
     out = ["# omnid identify report", ""]
     if r.interrupted:
         out += ["**Interrupted (Ctrl+C): the best fit so far, without intervals.**", ""]
-    out += ["## Logs", "", "| log | duration (s) | frames decoded | did not decode |", "|---|---|---|---|"]
+    out += [
+        "## Logs",
+        "",
+        "| log | duration (s) | frames decoded | did not decode |",
+        "|---|---|---|---|",
+    ]
     for run in ident.runs:
         d = run.data
         bad = sum(v for k, v in d.counts.items() if k.startswith("rejected"))
@@ -82,7 +87,11 @@ def report_markdown(ident: Identification, figures: list[str]) -> str:
     ]
     keys = [k.key for k in ident.problem_keys]
     if len(keys) > 1:
-        out += ["## Correlation", "", "| | " + " | ".join(f"{i + 1}" for i in range(len(keys))) + " |"]
+        out += [
+            "## Correlation",
+            "",
+            "| | " + " | ".join(f"{i + 1}" for i in range(len(keys))) + " |",
+        ]
         out.append("|---" * (len(keys) + 1) + "|")
         for i, key in enumerate(keys):
             row = " | ".join(f"{r.correlation[i, j]:+.2f}" for j in range(len(keys)))
@@ -100,8 +109,7 @@ def report_markdown(ident: Identification, figures: list[str]) -> str:
         pre = ident.error(ident.holdout, ident.base)
         fit = ident.error(ident.holdout, ident.fitted)
         out += [
-            f"Held-out cost: preset {pre:.4g}, fitted {fit:.4g} "
-            f"({fit / pre:.2f} of the preset's).",
+            f"Held-out cost: preset {pre:.4g}, fitted {fit:.4g} ({fit / pre:.2f} of the preset's).",
             "",
         ]
     if ident.warnings:

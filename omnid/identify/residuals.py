@@ -53,7 +53,9 @@ class Block:
     @property
     def label(self) -> str:
         """``speed wheel 1`` or ``pose x``."""
-        return f"{self.name} wheel {self.wheel + 1}" if self.wheel is not None else f"pose {self.name}"
+        return (
+            f"{self.name} wheel {self.wheel + 1}" if self.wheel is not None else f"pose {self.name}"
+        )
 
     @property
     def unit(self) -> str:

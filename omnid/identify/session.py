@@ -1,4 +1,5 @@
-"""One identification from logs to a fit: read, decode, replay, estimate the delay, fit, hold out."""
+"""One identification from logs to a fit: read, decode, replay, estimate the delay, fit, and
+hold a log out."""
 
 from __future__ import annotations
 
@@ -76,9 +77,7 @@ def drive_protocol(config: Config) -> Protocol:
     return protocol
 
 
-def load_run(
-    path: Path, pose_path: Path | None, config: Config, protocol: Protocol
-) -> Run:
+def load_run(path: Path, pose_path: Path | None, config: Config, protocol: Protocol) -> Run:
     """Read, decode and prepare one log (and its poses)."""
     base = config.robot_params()
     log = read_log(path)
@@ -148,6 +147,13 @@ def identify(
     if not math.isfinite(result.cost):
         raise UsageError("the fit found no finite cost")
     return Identification(
-        config, base, fitted, tuple(runs), held, result, delay, tuple(warnings),
+        config,
+        base,
+        fitted,
+        tuple(runs),
+        held,
+        result,
+        delay,
+        tuple(warnings),
         tuple(problem.keys),
     )

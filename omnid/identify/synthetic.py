@@ -40,7 +40,9 @@ class Manoeuvre:
         return self.velocity[max(i, 0)]
 
 
-def steps(duration_s: float, seed: int = 0, hold_s: float = 0.5, speed_mps: float = 1.5) -> Manoeuvre:
+def steps(
+    duration_s: float, seed: int = 0, hold_s: float = 0.5, speed_mps: float = 1.5
+) -> Manoeuvre:
     """Random steps in each body direction with rests between them (an excitation log)."""
     rng = np.random.default_rng(seed)
     t, times, values = 0.2, [0.0], [(0.0, 0.0, 0.0)]

@@ -40,7 +40,7 @@ def planted_config() -> Config:
 
 
 def write_log(
-    folder: Path, name: str, manoeuvre: Manoeuvre, config: Config, noise: Noise = Noise()
+    folder: Path, name: str, manoeuvre: Manoeuvre, config: Config, noise: Noise | None = None
 ) -> Written:
     """Generate and write ``name``.log (candump -L) and ``name``.csv (poses)."""
     generated = generate_log(
@@ -48,7 +48,7 @@ def write_log(
         manoeuvre,
         load_default_protocol(),
         config.build(FirmwareParams),
-        noise,
+        noise or Noise(),
     )
     log, poses = folder / f"{name}.log", folder / f"{name}.csv"
     write_candump(log, generated.messages)

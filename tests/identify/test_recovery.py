@@ -64,7 +64,11 @@ def test_fitted_toml_loads_and_replays_to_the_reported_error(fitted) -> None:
 def test_a_parameter_the_log_cannot_see_is_flagged_with_a_hint(tmp_path: Path) -> None:
     written = write_log(tmp_path, "short", steps(2.0, seed=3), base_config())
     ident = identify(
-        [written.log], base_config(), keys=["thermal.time_constant_s"], samples=2, starts=1,
+        [written.log],
+        base_config(),
+        keys=["thermal.time_constant_s"],
+        samples=2,
+        starts=1,
         max_evaluations=3,
     )
     why = ident.result.unidentifiable["thermal.time_constant_s"]

@@ -126,8 +126,20 @@ def test_the_command_line_writes_an_overlay_omnid_run_accepts(tmp_path: Path, me
     path = _write(tmp_path, "run.log", list(messages))
     out = tmp_path / "fit"
     code = main(
-        ["identify", str(path), "--fit", "motor.resistance_ohm", "--samples", "2", "--starts",
-         "1", "--max-evaluations", "3", "--out", str(out)]
+        [
+            "identify",
+            str(path),
+            "--fit",
+            "motor.resistance_ohm",
+            "--samples",
+            "2",
+            "--starts",
+            "1",
+            "--max-evaluations",
+            "3",
+            "--out",
+            str(out),
+        ]
     )
     assert code == 0
     config = load_config(files=[out / "fitted.toml"])
