@@ -159,3 +159,31 @@ def test_the_help_default_keys_are_the_fit_defaults() -> None:
     from omnid.cli.identify import DEFAULT_FIT
 
     assert tuple(DEFAULT_FIT.split(",")) == DEFAULT_KEYS
+
+
+def test_the_can_frames_of_an_mcap_recording_are_read(tmp_path: Path, messages) -> None:
+    import json
+
+    from mcap.writer import Writer
+
+    path = tmp_path / "run.mcap"
+    with open(path, "wb") as f:
+        writer = Writer(f)
+        writer.start()
+        schema = writer.register_schema("omnid.CanFrame", "jsonschema", b"{}")
+        channel = writer.register_channel("/omnid/robot/can", "json", schema)
+        t0 = messages[0].timestamp
+        for m in messages:
+            body = {
+                "t_s": m.timestamp - t0,
+                "id": m.arbitration_id,
+                "extended": False,
+                "data": bytes(m.data).hex(),
+            }
+            ns = int((m.timestamp - t0) * 1e9)
+            writer.add_message(channel, ns, json.dumps(body).encode(), ns)
+        writer.finish()
+    log = read_log(path)
+    assert len(log.frames) == len(messages)
+    data = decode_log(log, load_default_protocol())
+    assert set(data.feedback) == {1, 2, 3}
