@@ -93,7 +93,8 @@ def main() -> int:
     r = ident.result
     print(
         f"fit of {len(DEFAULT_KEYS)} parameters: {wall:.1f} s wall, {r.evaluations} batched "
-        f"evaluations, {r.rows} candidate replays, cost {r.start_cost:.4g} -> {r.cost:.4g}"
+        f"evaluations, {r.rows} candidate replays ({r.seconds:.1f} s in the model), cost "
+        f"{r.start_cost:.4g} -> {r.cost:.4g}"
     )
     print("| key | true | fitted | 95 % interval | flag |")
     print("|---|---|---|---|---|")
@@ -103,6 +104,8 @@ def main() -> int:
         print(
             f"| {key} | {PLANTED[key]:.4g} | {r.values[key]:.4g} | {lo:.4g} .. {hi:.4g} | {flag} |"
         )
+    for key, why in r.unidentifiable.items():
+        print(f"  {key}: {why}")
     return 0
 
 

@@ -45,6 +45,8 @@ SEARCH_FACTOR = 100.0
 START_FACTOR = 3.0
 #: relative 95 % interval above which a parameter is flagged unidentifiable
 UNIDENTIFIABLE_REL_CI = 1.0
+#: a parameter correlated with another beyond this is flagged: the log cannot tell them apart
+MAX_CORRELATION = 0.95
 #: a direction of J^T J this much weaker than the strongest one is singular
 SINGULAR_RATIO = 1e-8
 #: forward and backward differences of an identifiable parameter agree at least this well
@@ -357,17 +359,19 @@ class Fitter:
                         f"differences agree {agree[i]:.2f}); record "
                         f"{HINTS.get(k.key, 'motion that depends on it')}"
                     )
-                elif rel > UNIDENTIFIABLE_REL_CI:
-                    others = [
-                        p.keys[j].key
-                        for j in range(n)
-                        if j != i and math.isfinite(corr[i, j]) and abs(corr[i, j]) > 0.9
-                    ]
-                    why = (
-                        "singular direction"
-                        if not math.isfinite(sigma[i])
-                        else f"95 % interval +-{rel * 100:.0f} %"
-                    )
+                    continue
+                others = [
+                    f"{p.keys[j].key} ({corr[i, j]:+.3f})"
+                    for j in range(n)
+                    if j != i and math.isfinite(corr[i, j]) and abs(corr[i, j]) > MAX_CORRELATION
+                ]
+                if rel > UNIDENTIFIABLE_REL_CI or others:
+                    if not math.isfinite(sigma[i]):
+                        why = "singular direction"
+                    elif rel > UNIDENTIFIABLE_REL_CI:
+                        why = f"95 % interval +-{rel * 100:.0f} %"
+                    else:
+                        why = "the log cannot tell it apart from others"
                     if others:
                         why += "; correlated with " + ", ".join(others)
                     flagged[k.key] = f"{why}; record {HINTS.get(k.key, 'more varied motion')}"

@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -80,6 +81,7 @@ class Replay:
         for t, frame in data.inputs:
             by_tick.setdefault(max(0, int(round(t * self.rate_hz))), []).append(frame)
         self.frames_at = by_tick
+        self.decoder = cast(Protocol, DecodedOnce(protocol, [f for _t, f in data.inputs]))
         every = max(1, int(round(SUPERVISION_S * self.rate_hz)))
         marks = set(by_tick) | set(range(0, self.ticks, every))
         self.marks = sorted(k for k in marks if k < self.ticks)
@@ -88,7 +90,7 @@ class Replay:
         """Replay into ``len(params)`` candidates at once; the trace of every row."""
         robots = Robots(list(params), validate=False)
         banks = [
-            NodeBank(self.protocol, DriveView(robots, i), self.firmware, p.controller)
+            NodeBank(self.decoder, DriveView(robots, i), self.firmware, p.controller)
             for i, p in enumerate(params)
         ]
         for bank in banks:
@@ -108,6 +110,22 @@ class Replay:
             block = out[a + 1 : b + 1]
             robots.advance_through(advance_recorded, advance_recorded, 1, b - a, wk, COLUMNS, block)
         return ModelTrace(out, rate)
+
+
+class DecodedOnce:
+    """The protocol, with each logged frame decoded once for every row's bank (decoding is
+    pure, so the banks see the same typed frames; anything else goes to the protocol)."""
+
+    def __init__(self, protocol: Protocol, frames: Sequence[CanFrame]) -> None:
+        self._protocol = protocol
+        self._typed: dict[CanFrame, Any] = {f: protocol.decode(f) for f in frames}
+
+    def decode(self, frame: CanFrame) -> Any:
+        typed = self._typed.get(frame)
+        return typed if typed is not None else self._protocol.decode(frame)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._protocol, name)
 
 
 def quiet_firmware(firmware: FirmwareParams) -> FirmwareParams:

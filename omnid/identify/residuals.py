@@ -146,9 +146,7 @@ class Signals:
             dm, ds = np.diff(measured), np.diff(model)
             if not np.any(ds) or not np.any(dm):
                 continue
-            full = np.correlate(dm, ds, mode="full")
-            mid = ds.size - 1
-            total += full[mid - lags : mid + lags + 1] / (np.linalg.norm(dm) * np.linalg.norm(ds))
+            total += _lagged_correlation(dm, ds, lags) / (np.linalg.norm(dm) * np.linalg.norm(ds))
         if not np.any(total):
             return 0.0
         i = int(np.argmax(total))
@@ -159,6 +157,20 @@ class Signals:
             if den < 0:
                 shift += 0.5 * (a - c) / den
         return max(0.0, shift / rate)
+
+
+def _lagged_correlation(
+    a: NDArray[np.float64], b: NDArray[np.float64], lags: int
+) -> NDArray[np.float64]:
+    """``sum(a[k + lag] * b[k])`` for lag = -lags .. lags (only those: O(n lags), not O(n^2))."""
+    n = a.size
+    out = np.empty(2 * lags + 1)
+    for i, lag in enumerate(range(-lags, lags + 1)):
+        if lag >= 0:
+            out[i] = np.dot(a[lag:], b[: n - lag])
+        else:
+            out[i] = np.dot(a[: n + lag], b[-lag:])
+    return out
 
 
 def window_means(values: NDArray[np.float64], starts: NDArray[np.intp]) -> NDArray[np.float64]:
