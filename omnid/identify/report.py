@@ -5,8 +5,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import numpy as np
-
+from omnid.identify.residuals import window_means
 from omnid.identify.session import Identification, Run
 
 FITTED = "fitted.toml"
@@ -130,7 +129,8 @@ def _error_table(ident: Identification, run: Run, title: str) -> list[str]:
 
 
 def figures(ident: Identification, out_dir: Path) -> list[str]:
-    """Measured vs simulated (preset, fitted) per wheel: speed and current of each log."""
+    """Measured vs simulated (preset, fitted) per wheel, and the residuals of the 10 ms
+    means: speed and current of each log."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -143,15 +143,29 @@ def figures(ident: Identification, out_dir: Path) -> list[str]:
             blocks = [b for b in run.signals.blocks if b.name == signal]
             if not blocks:
                 continue
-            fig, axes = plt.subplots(len(blocks), 1, figsize=(9, 2.4 * len(blocks)), sharex=True)
-            for ax, b in zip(np.atleast_1d(axes), blocks, strict=True):
+            fig, axes = plt.subplots(
+                len(blocks),
+                2,
+                figsize=(12, 2.4 * len(blocks)),
+                sharex=True,
+                squeeze=False,
+                gridspec_kw={"width_ratios": (2, 1)},
+            )
+            for (ax, rax), b in zip(axes, blocks, strict=True):
                 model = run.signals.model_values(traces, b)
                 ax.plot(b.t_s, b.measured, ".", ms=1.5, color="0.5", label="measured")
                 ax.plot(b.t_s, model[0], lw=0.8, label="preset")
                 ax.plot(b.t_s, model[1], lw=0.8, label="fitted")
                 ax.set_ylabel(f"{b.label} ({unit})")
-            np.atleast_1d(axes)[0].legend(loc="upper right", fontsize=7)
-            np.atleast_1d(axes)[-1].set_xlabel("t (s)")
+                t_w = window_means(b.t_s[None, :], b.starts)[0]
+                means = window_means(model, b.starts) - b.windowed
+                rax.plot(t_w, means[0], lw=0.6, label="preset - measured")
+                rax.plot(t_w, means[1], lw=0.6, label="fitted - measured")
+                rax.set_ylabel(f"residual ({unit})")
+            axes[0, 0].legend(loc="upper right", fontsize=7)
+            axes[0, 1].legend(loc="upper right", fontsize=7)
+            axes[-1, 0].set_xlabel("t (s)")
+            axes[-1, 1].set_xlabel("t (s), 10 ms means")
             fig.tight_layout()
             name = f"{run.path.stem}-{signal}.png"
             fig.savefig(out_dir / name, dpi=90)

@@ -145,6 +145,15 @@ def test_the_command_line_writes_an_overlay_omnid_run_accepts(tmp_path: Path, me
     config = load_config(files=[out / "fitted.toml"])
     assert config.source("motor.resistance_ohm") == f"file:{out / 'fitted.toml'}"
     assert "## Parameters" in (out / "report.md").read_text()
+    fitted = str(out / "fitted.toml")
+    assert main(["config", "check", fitted]) == 0  # validated as omnid run loads it
+    sim = tmp_path / "sim"
+    assert (
+        main(
+            ["simulate", "--config", fitted, "--duration", "0.05", "--no-figure", "--out", str(sim)]
+        )
+        == 0
+    )
 
 
 def test_the_command_line_names_a_missing_file_and_an_unknown_key(tmp_path: Path, capsys) -> None:
