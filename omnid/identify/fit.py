@@ -320,8 +320,15 @@ class Fitter:
         rho = 0.0
         agree = np.ones(n)
         cost = p.best_cost
+        central = None
         if n and not interrupted:
-            J, agree, r = self._central_jacobian(x)
+            try:
+                central = self._central_jacobian(x)
+            except KeyboardInterrupt:  # Ctrl+C during the intervals: the fit without them
+                interrupted = True
+                self._say("interrupted: keeping the fit, without intervals")
+        if central is not None:
+            J, agree, r = central
             cost = float(np.dot(r, r))
             if r.size > 2 and np.any(r):
                 rho = float(np.clip(np.dot(r[1:], r[:-1]) / np.dot(r, r), 0.0, 0.99))

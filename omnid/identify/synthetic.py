@@ -15,7 +15,6 @@ from pathlib import Path
 
 import can
 import numpy as np
-from numpy.typing import NDArray
 
 from omnid.identify.logs import PoseLog
 from omnid.nodes import DriveView, FirmwareParams, NodeBank
@@ -188,8 +187,3 @@ def write_candump(path: Path, messages: Sequence[can.Message]) -> None:
     with can.io.CanutilsLogWriter(path) as writer:
         for msg in messages:
             writer.on_message_received(msg)
-
-
-def counts_array(messages: Sequence[can.Message]) -> NDArray[np.float64]:
-    """The timestamps of ``messages`` (for tests that edit a log's clock)."""
-    return np.array([m.timestamp for m in messages])

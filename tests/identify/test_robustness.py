@@ -196,3 +196,32 @@ def test_the_can_frames_of_an_mcap_recording_are_read(tmp_path: Path, messages) 
     assert len(log.frames) == len(messages)
     data = decode_log(log, load_default_protocol())
     assert set(data.feedback) == {1, 2, 3}
+
+
+def test_the_command_to_effect_delay_is_estimated(tmp_path: Path, messages) -> None:
+    from omnid.identify.session import drive_protocol, load_run
+
+    command_ids = {0x201, 0x202, 0x203}
+    early = [  # the host's clock stamps its commands 20 ms before they act
+        can.Message(
+            timestamp=m.timestamp - (0.02 if m.arbitration_id in command_ids else 0.0),
+            arbitration_id=m.arbitration_id,
+            is_extended_id=False,
+            data=m.data,
+        )
+        for m in messages
+    ]
+    path = _write(tmp_path, "late.log", sorted(early, key=lambda m: m.timestamp))
+    config = base_config()
+    run = load_run(path, None, config, drive_protocol(config))
+    delay = run.signals.estimate_delay(run.trace([config.robot_params()]))
+    assert delay == pytest.approx(0.02, abs=0.002)
+
+
+def test_a_pose_file_without_its_header_is_a_usage_error(tmp_path: Path) -> None:
+    from omnid.identify.logs import read_pose_csv
+
+    path = tmp_path / "p.csv"
+    path.write_text("0,0,0,0\n1,1,0,0\n")
+    with pytest.raises(UsageError, match="t,x,y,heading"):
+        read_pose_csv(path)
