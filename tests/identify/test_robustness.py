@@ -225,3 +225,17 @@ def test_a_pose_file_without_its_header_is_a_usage_error(tmp_path: Path) -> None
     path.write_text("0,0,0,0\n1,1,0,0\n")
     with pytest.raises(UsageError, match="t,x,y,heading"):
         read_pose_csv(path)
+
+
+def test_a_log_of_a_moved_protocol_decodes_with_its_configuration(tmp_path: Path) -> None:
+    from omnid.identify.session import drive_protocol
+
+    moved = base_config().override({"protocol.id_offset": 0x10}, "test")
+    protocol = drive_protocol(moved)
+    gen = generate_log(
+        moved.robot_params(), steps(1.2, seed=6), protocol, moved.build(FirmwareParams)
+    )
+    path = _write(tmp_path, "moved.log", list(gen.messages))
+    assert set(decode_log(read_log(path), protocol).feedback) == {1, 2, 3}
+    with pytest.raises(UsageError, match=r"no frame decodes with protocol .*0x191"):
+        decode_log(read_log(path), drive_protocol(base_config()))
