@@ -11,9 +11,9 @@ from omnid.identify.synthetic import Manoeuvre, Noise, generate_log, write_candu
 from omnid.nodes import FirmwareParams
 from omnid.protocol import load_default_protocol
 
-#: the planted (non-default) values and the tolerance each is recovered within: the noise
-#: (20 mA current, 2 mm poses, 2 % dropped frames, 0.2 ms jitter) moves a 3 s fit by about
-#: a third of these (measured over seeds 1-3)
+#: the planted (non-default) values and the tolerance each is recovered within, under the
+#: default noise (20 mA current, 2 mm poses, 2 % dropped frames, 0.2 ms jitter): the 3 s steps
+#: log of the recovery test lands at +0.3 %, +1.3 % and -1.6 % (one seed, measured)
 PLANTED = {
     "motor.resistance_ohm": (0.42, 0.05),
     "robot.mass_kg": (20.5, 0.05),
