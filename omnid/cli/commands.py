@@ -19,4 +19,5 @@ SUMMARIES: dict[str, str] = {
     "control": "change friction, load, pose or faults of a running omnid",
     "drive": "send a speed command every 50 ms and print the decoded bus",
     "cia402": "print the EDS of the CANopen CiA 402 drives (omnid run --profile cia402)",
+    "identify": "fit the model's parameters to a robot's CAN logs (and poses)",
 }
