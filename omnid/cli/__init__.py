@@ -50,6 +50,7 @@ SUBCOMMANDS: tuple[str, ...] = (
     "record",
     "control",
     "drive",
+    "excite",
     "cia402",
 )
 
