@@ -201,10 +201,11 @@ class Exciter:
         self._pending.append((stamp_index, _RX, len(self._pending), msg))
 
     def _flush_pending(self) -> None:
-        for index, _, _, msg in sorted(self._pending, key=lambda p: p[:3]):
+        pending = sorted(self._pending, key=lambda p: p[:3])
+        self._pending.clear()  # first: a Ctrl+C while writing cannot write a frame twice
+        for index, _, _, msg in pending:
             msg.timestamp = self.start_wall_s + index * self.feedback_period_s
             self._write(msg)
-        self._pending.clear()
 
     def _write(self, msg: can.Message) -> None:
         self.writer.on_message_received(msg)

@@ -1,0 +1,125 @@
+"""``omnid excite`` against the real daemon in-process (virtual bus, lockstep): the log it writes
+parses with python-can's CanutilsLogReader and holds its commands and the emulator's feedback,
+in simulated time; the robot is stopped at the end and on Ctrl+C; a bus that may reach a real
+robot is refused without --i-have-space."""
+
+from __future__ import annotations
+
+import _thread
+import struct
+import threading
+import uuid
+from collections.abc import Iterator
+from pathlib import Path
+
+import can
+import pytest
+
+from omnid.cli import main
+from tests.daemon.daemon_harness import FEEDBACK_IDS, RunningDaemon, make_setup
+from tests.support import leak_check
+
+COMMAND_IDS = (0x201, 0x202, 0x203)
+
+
+@pytest.fixture(autouse=True)
+def no_bus_left_open() -> Iterator[None]:
+    """Fail a test that leaves a virtual bus or a daemon reader thread behind."""
+    with leak_check.nothing_left_open(("omnid-can-rx",), join_s=0.5):
+        yield
+
+
+def channel() -> str:
+    return f"excite-{uuid.uuid4().hex[:8]}"
+
+
+def read_log(path: Path) -> list[can.Message]:
+    return list(can.io.CanutilsLogReader(path))
+
+
+def command_of(msg: can.Message) -> tuple[float, int]:
+    """(TargetSpeed rpm, Mode) of an MCn_Command."""
+    raw, mode = struct.unpack_from("<iB", bytes(msg.data))
+    return raw / 10.0, mode
+
+
+def speed_rpm(msg: can.Message) -> int:
+    """ActualSpeed of an MCn_Feedback, rpm."""
+    return int(struct.unpack_from("<h", bytes(msg.data), 4)[0])
+
+
+def test_a_bus_that_may_reach_a_real_robot_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    log = tmp_path / "x.log"
+    argv = ["excite", "--interface", "socketcan", "--channel", "can0", "--log", str(log)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("omnid excite: error: socketcan:can0 may be a real robot")
+    assert "--i-have-space" in err
+    assert not log.exists()
+    assert main(["excite", "--socketcand", "192.0.2.1", "--channel", "can1"]) == 2
+    assert "socketcand:can1 may be a real robot" in capsys.readouterr().err
+
+
+def test_lockstep_run_logs_commands_and_feedback_and_stops_the_robot(tmp_path: Path) -> None:
+    ch, log = channel(), tmp_path / "excite.log"
+    with RunningDaemon(make_setup(ch, ["daemon.lockstep=true"])):
+        argv = ["excite", "--interface", "virtual", "--channel", ch, "--lockstep",
+                "--duration-s", "3.6", "--stop-s", "0.5", "--log", str(log)]  # fmt: skip
+        assert main(argv) == 0
+    frames = read_log(log)
+    by_id = {i: [m for m in frames if m.arbitration_id == i] for i in (*COMMAND_IDS, *FEEDBACK_IDS)}
+    rows = 360 + 50  # 18 segments of 0.2 s, then 0.5 s of zero commands, every 10 ms
+    assert [len(by_id[i]) for i in COMMAND_IDS] == [rows] * 3
+    assert [len(by_id[i]) for i in FEEDBACK_IDS] == [rows * 10] * 3  # one per Sync (1 ms)
+    assert sum(m.arbitration_id == 0x080 for m in frames) == rows * 10
+    # the first commands: wheel 1 alone at the step's amplitude, speed mode, counter 0
+    first = [bytes(by_id[i][0].data).hex().upper() for i in COMMAND_IDS]
+    assert first == ["9221000001000000", "0000000001000000", "0000000001000000"]
+    assert [m.is_rx for m in frames[:4]] == [False] * 4
+    # simulated time: the last feedback 4.1 s after the first command, stamps in order
+    stamps = [m.timestamp for m in frames]
+    assert stamps == sorted(stamps)
+    assert by_id[0x181][-1].timestamp - frames[0].timestamp == pytest.approx(rows * 0.01)
+    # the wheels moved during the manoeuvre, and the robot stands still at the end
+    assert max(abs(speed_rpm(m)) for m in by_id[0x181]) > 500
+    assert all(command_of(by_id[i][-1]) == (0.0, 1) for i in COMMAND_IDS)
+    assert all(abs(speed_rpm(by_id[i][-1])) < 40 for i in FEEDBACK_IDS), [
+        speed_rpm(by_id[i][-1]) for i in FEEDBACK_IDS
+    ]
+
+
+def test_ctrl_c_stops_the_robot_and_keeps_the_log(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    ch, log = channel(), tmp_path / "cut.log"
+    done = threading.Event()
+
+    def ctrl_c_once_recording() -> None:  # SIGINT's KeyboardInterrupt, 0.3 s into the log
+        while not done.is_set():
+            if log.exists() and log.stat().st_size > 0:
+                done.wait(0.3)
+                _thread.interrupt_main()
+                return
+            done.wait(0.01)
+
+    watcher = threading.Thread(target=ctrl_c_once_recording)
+    with RunningDaemon(make_setup(ch, ["daemon.lockstep=true"])):
+        argv = ["excite", "--interface", "virtual", "--channel", ch, "--lockstep",
+                "--log", str(log)]  # fmt: skip
+        watcher.start()
+        try:
+            assert main(argv) == 130
+        finally:
+            done.set()
+            watcher.join()
+    out = capsys.readouterr()
+    assert "interrupted, robot stopped" in out.out and "interrupted" in out.err
+    frames = read_log(log)
+    commands = [m for m in frames if m.arbitration_id in COMMAND_IDS]
+    assert 150 < len(commands) < 60 * 100 * 3  # cut short of the 60 s manoeuvre
+    assert all(command_of(m) == (0.0, 1) for m in commands[-50 * 3 :])  # --stop-s 0.5
+    assert max(abs(speed_rpm(m)) for m in frames if m.arbitration_id == 0x181) > 100
+    last = [[m for m in frames if m.arbitration_id == i][-1] for i in FEEDBACK_IDS]
+    assert all(abs(speed_rpm(m)) < 40 for m in last), [speed_rpm(m) for m in last]
