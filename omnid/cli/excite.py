@@ -67,6 +67,12 @@ def add_parser(subparsers: Any) -> None:
         help="the emulator runs `omnid run --lockstep`: send one Sync per feedback period, wait "
         "for its feedback, and stamp the log in simulated time",
     )
+    bus.add_argument(
+        "--lockstep-timeout-s",
+        type=float,
+        default=10.0,
+        help="lockstep: give up when a Sync's Feedback takes longer, s (10)",
+    )
     out = parser.add_argument_group("recording")
     out.add_argument("--log", type=Path, default=Path("excite.log"), help="log file (excite.log)")
     out.add_argument("--overwrite", action="store_true", help="replace an existing log file")
@@ -126,6 +132,8 @@ def run(args: argparse.Namespace) -> int:
     axes = _words(args.axes, "--axes", AXES)
     if args.log.exists() and not args.overwrite:
         raise UsageError(f"{args.log} exists: choose another --log or add --overwrite")
+    if not args.lockstep_timeout_s > 0.0:
+        raise UsageError(f"--lockstep-timeout-s must be > 0, got {args.lockstep_timeout_s!r}")
     if not args.stop_s >= 0.0:
         raise UsageError(f"--stop-s must be >= 0, got {args.stop_s!r}")
     return excite_session.excite(args, patterns, axes)

@@ -40,8 +40,6 @@ from omnid.protocol import (
     load_protocol,
 )
 
-#: seconds excite waits in lockstep for the Feedback answering its Syncs
-LOCKSTEP_TIMEOUT_S = 10.0
 _SEND_RETRIES = 20  # a full transmit queue: retry every 1 ms this many times
 _RX, _TX = 0, 1  # at one instant, the frames received sort before the ones sent in answer
 
@@ -57,6 +55,7 @@ class Exciter:
         channel: str,
         period_s: float,
         lockstep_feedback_period_s: float | None = None,
+        lockstep_timeout_s: float = 10.0,
     ) -> None:
         self.bus, self.writer, self.proto, self.channel = bus, writer, proto, channel
         self.period_s = period_s
@@ -69,6 +68,7 @@ class Exciter:
         self.rows_skipped = 0
         self.lockstep = lockstep_feedback_period_s is not None
         self.feedback_period_s = lockstep_feedback_period_s or 0.0
+        self.lockstep_timeout_s = lockstep_timeout_s
         self.syncs_per_row = 0
         self.syncs_sent = 0
         self.start_wall_s = time.time()
@@ -163,14 +163,15 @@ class Exciter:
             counter = self.syncs_sent % self._sync_modulus if self._sync_modulus else None
             self._send(to_message(self.proto.encode(Sync(counter))), self.syncs_sent)
             self.syncs_sent += 1
-        deadline = time.monotonic() + LOCKSTEP_TIMEOUT_S
+        deadline = time.monotonic() + self.lockstep_timeout_s
         while min(self._feedback_seen.values()) < self.syncs_sent:
             left = deadline - time.monotonic()
             msg = self.bus.recv(max(left, 0.0)) if left > 0 else None
             if msg is None:
                 self._flush_pending()
                 raise OperationError(
-                    f"no Feedback answered Sync {self.syncs_sent} within {LOCKSTEP_TIMEOUT_S:g} s "
+                    f"no Feedback answered Sync {self.syncs_sent} within "
+                    f"{self.lockstep_timeout_s:g} s "
                     f"(feedback frames seen per ID: {self._seen_text()}): is `omnid run "
                     f"--lockstep` running on {self.channel}, with the same "
                     "controller.feedback_period_s and protocol?"
@@ -254,6 +255,7 @@ def excite(args: argparse.Namespace, patterns: list[str], axes: list[str]) -> in
             spec.channel,
             args.period_s,
             firmware.feedback_period_s if args.lockstep else None,
+            args.lockstep_timeout_s,
         )
         try:
             try:

@@ -123,3 +123,33 @@ def test_ctrl_c_stops_the_robot_and_keeps_the_log(
     assert max(abs(speed_rpm(m)) for m in frames if m.arbitration_id == 0x181) > 100
     last = [[m for m in frames if m.arbitration_id == i][-1] for i in FEEDBACK_IDS]
     assert all(abs(speed_rpm(m)) < 40 for m in last), [speed_rpm(m) for m in last]
+
+
+def test_lockstep_without_an_emulator_answering_is_a_clear_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    log = tmp_path / "lonely.log"
+    argv = ["excite", "--interface", "virtual", "--channel", channel(), "--lockstep",
+            "--lockstep-timeout-s", "0.2", "--log", str(log)]  # fmt: skip
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert "no Feedback answered Sync 10 within 0.2 s" in err
+    assert "is `omnid run --lockstep` running on" in err
+    assert [m.arbitration_id for m in read_log(log)] == [*COMMAND_IDS, *[0x080] * 10]
+
+
+def test_an_existing_log_is_kept_and_bad_limits_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    log = tmp_path / "kept.log"
+    log.write_text("old\n")
+    base = ["excite", "--interface", "virtual", "--channel", channel()]
+    assert main([*base, "--log", str(log)]) == 2
+    assert "exists: choose another --log or add --overwrite" in capsys.readouterr().err
+    assert log.read_text() == "old\n"
+    assert main([*base, "--log", str(tmp_path / "a.log"), "--duration-s", "2"]) == 2
+    assert "at least 3.6 s" in capsys.readouterr().err
+    assert main([*base, "--log", str(tmp_path / "b.log"), "--max-motor-rpm", "20000"]) == 2
+    assert "above what the controllers accept" in capsys.readouterr().err
+    assert main([*base, "--log", str(tmp_path / "c.log"), "--axes", "vz"]) == 2
+    assert "--axes: unknown or none ['vz']" in capsys.readouterr().err
