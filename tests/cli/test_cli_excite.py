@@ -16,10 +16,15 @@ import can
 import pytest
 
 from omnid.cli import main
+from omnid.config import load_config
+from omnid.daemon.busio import from_message
+from omnid.daemon.runner import setup_from_config
+from omnid.protocol import CommandAll, ProtocolParams, load_protocol
 from tests.daemon.daemon_harness import FEEDBACK_IDS, RunningDaemon, make_setup
 from tests.support import leak_check
 
 COMMAND_IDS = (0x201, 0x202, 0x203)
+DATA = Path(__file__).resolve().parents[1] / "protocol" / "data"
 
 
 @pytest.fixture(autouse=True)
@@ -153,3 +158,30 @@ def test_an_existing_log_is_kept_and_bad_limits_exit_2(
     assert "above what the controllers accept" in capsys.readouterr().err
     assert main([*base, "--log", str(tmp_path / "c.log"), "--axes", "vz"]) == 2
     assert "--axes: unknown or none ['vz']" in capsys.readouterr().err
+
+
+def test_a_users_dbc_and_id_offset_in_realtime(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """acme's boards (one command frame for all three, no Sync) at ID offset 0x20, realtime."""
+    ch, log = channel(), tmp_path / "acme.log"
+    sets = [f"protocol.dbc='{DATA / 'acme.dbc'}'", "protocol.id_offset=0x20"]
+    cfg = load_config(preset=None, files=[DATA / "acme.toml"], env={},
+                      sets=['bus.interface="virtual"', f'bus.channel="{ch}"', *sets])  # fmt: skip
+    options = ["--config", str(DATA / "acme.toml"), *(a for s in sets for a in ("--set", s))]
+    base = ["excite", "--interface", "virtual", "--channel", ch, *options]
+    assert main([*base, "--lockstep", "--log", str(tmp_path / "no.log")]) == 2
+    assert "--lockstep needs the protocol to map sync frames" in capsys.readouterr().err
+    with RunningDaemon(setup_from_config(cfg)):
+        argv = [*base, "--patterns", "step", "--axes", "vx", "--duration-s", "0.6",
+                "--stop-s", "0.1", "--log", str(log)]  # fmt: skip
+        assert main(argv) == 0
+    proto = load_protocol(cfg.build(ProtocolParams))
+    frames = read_log(log)
+    sent = [proto.decode(from_message(m)) for m in frames if m.arbitration_id == 0x120]
+    assert 40 <= len(sent) <= 70  # 0.7 s every 10 ms, rows more than a period late skipped
+    assert all(isinstance(c, CommandAll) and c.mode == 1 for c in sent)
+    assert isinstance(sent[0], CommandAll) and isinstance(sent[-1], CommandAll)
+    assert sent[0].target_motor_rpm == (-496.0, 496.0, 0.0)  # -496.2 rpm in whole rpm
+    assert sent[-1].target_motor_rpm == (0.0, 0.0, 0.0)
+    assert sum(m.arbitration_id == 0x331 for m in frames) > 100  # Wheel1_Fb, 1 kHz
