@@ -2,9 +2,10 @@
 recording of a real kernel bus identifies the emulator's own, non-default parameters.
 
 Both run in lockstep (excite sends the Syncs), so the slow VM changes the wall time only. The
-feedback period is 10 ms (one Sync per command, a tenth of the frames of the 1 ms default) to
-keep the VM's share short: 12.5 s of simulated time, about 1,250 Syncs. Depends on
-``omnid identify LOG --config BASE --fit KEYS --out DIR`` writing ``DIR/fitted.toml``.
+VM's share is kept short: steps only (each wheel, each body direction), 6.5 s of simulated time,
+6,500 Syncs at the default 1 ms feedback period. (At a 10 ms feedback period, a tenth of the
+frames, a trial on the host missed the resistance by 11 %; at 1 ms by 1 %.) Depends
+on ``omnid identify LOG --fit KEYS --out DIR`` writing ``DIR/fitted.toml``.
 """
 
 from __future__ import annotations
@@ -27,9 +28,9 @@ TIMEOUT_S = float(os.environ.get("OMNID_VCAN_EXCITE_TIMEOUT_S", "900"))
 #: the planted parameters (paper defaults: 0.3 ohm, 0.25)
 PLANTED = {"motor.resistance_ohm": 0.45, "friction.mu_max": 0.35}
 #: relative tolerance of each fitted value: the log is noise-free but for the encoder's and
-#: the current's quantisation, so a fit of two keys lands well inside it
+#: the current's quantisation (the same run against the in-process daemon on the host fitted
+#: 0.446 ohm and 0.354)
 TOLERANCE = 0.10
-BASE_TOML = "[controller]\nfeedback_period_s = 0.01\n"
 
 
 def fitted_values(path: Path, key: str) -> list[float]:
@@ -52,25 +53,22 @@ def test_excite_log_identifies_the_emulators_parameters(
     artifacts: Path,
     request: pytest.FixtureRequest,
 ) -> None:
-    base = artifacts / "base.toml"
-    base.write_text(BASE_TOML, encoding="utf-8")
     sets = [arg for key, value in PLANTED.items() for arg in ("--set", f"{key}={value}")]
     dump = capture(vcan0)
-    proc = daemon(vcan0, *BASE_ARGS, "--lockstep", "--config", str(base), *sets)
+    proc = daemon(vcan0, *BASE_ARGS, "--lockstep", *sets)
     # in lockstep nothing but the boot heartbeats comes before the first Sync
     wait_until(lambda: not proc.alive() or any(f.can_id == 0x701 for f in dump.frames()),
                START_TIMEOUT_S, poll_s=0.2)  # fmt: skip
     assert proc.alive(), f"omnid run exited early:\n{proc.log_text()}"
     log, out = artifacts / "excite.log", artifacts / "fit"
     omnid = omnid_command()
-    with progress.reporting(request, "omnid excite (12.5 s simulated)") as report:
-        run_step([*omnid, "excite", "--channel", vcan0, "--lockstep", "--config", str(base),
-                  "--patterns", "step,ramp", "--duration-s", "12", "--lockstep-timeout-s", "120",
+    with progress.reporting(request, "omnid excite (6.5 s simulated)") as report:
+        run_step([*omnid, "excite", "--channel", vcan0, "--lockstep", "--patterns", "step",
+                  "--duration-s", "6", "--lockstep-timeout-s", "120",
                   "--log", str(log), "--overwrite"],
                  artifacts / "excite.out", TIMEOUT_S)  # fmt: skip
         report.phase = "omnid identify"
-        run_step([*omnid, "identify", str(log), "--config", str(base),
-                  "--fit", ",".join(PLANTED), "--out", str(out)],
+        run_step([*omnid, "identify", str(log), "--fit", ",".join(PLANTED), "--out", str(out)],
                  artifacts / "identify.out", TIMEOUT_S)  # fmt: skip
     for key, planted in PLANTED.items():
         for value in fitted_values(out / "fitted.toml", key):
