@@ -44,6 +44,22 @@ _SEND_RETRIES = 20  # a full transmit queue: retry every 1 ms this many times
 _RX, _TX = 0, 1  # at one instant, the frames received sort before the ones sent in answer
 
 
+def syncs_per_command(proto: Protocol, period_s: float, feedback_period_s: float) -> int:
+    """Syncs per command period in lockstep; :class:`UsageError` when the period is no whole
+    multiple of the feedback period or the protocol maps no Sync or Feedback."""
+    ratio = period_s / feedback_period_s
+    count = round(ratio)
+    if count < 1 or abs(ratio - count) > 1e-6:
+        raise UsageError(
+            f"--lockstep needs --period-s ({period_s:g} s) to be a whole multiple of "
+            f"controller.feedback_period_s ({feedback_period_s:g} s)"
+        )
+    for kind in (FrameKind.SYNC, FrameKind.FEEDBACK):
+        if not proto.supports(kind):
+            raise UsageError(f"--lockstep needs the protocol to map {kind.value} frames")
+    return count
+
+
 class Exciter:
     """Sends rows of motor set speeds (rpm) on ``bus`` and records the bus into ``writer``."""
 
@@ -78,16 +94,7 @@ class Exciter:
             self._setup_lockstep()
 
     def _setup_lockstep(self) -> None:
-        ratio = self.period_s / self.feedback_period_s
-        self.syncs_per_row = round(ratio)
-        if self.syncs_per_row < 1 or abs(ratio - self.syncs_per_row) > 1e-6:
-            raise UsageError(
-                f"--lockstep needs --period-s ({self.period_s:g} s) to be a whole multiple of "
-                f"controller.feedback_period_s ({self.feedback_period_s:g} s)"
-            )
-        for kind in (FrameKind.SYNC, FrameKind.FEEDBACK):
-            if not self.proto.supports(kind):
-                raise UsageError(f"--lockstep needs the protocol to map {kind.value} frames")
+        self.syncs_per_row = syncs_per_command(self.proto, self.period_s, self.feedback_period_s)
         self._feedback_seen = {self.proto.frame_id(FrameKind.FEEDBACK, n): 0 for n in (1, 2, 3)}
         self._first_feedback = self.proto.frame_id(FrameKind.FEEDBACK, 1)
         self._sync_modulus = self.proto.counter_modulus(FrameKind.SYNC)
@@ -241,6 +248,8 @@ def excite(args: argparse.Namespace, patterns: list[str], axes: list[str]) -> in
         )
     plan = design(config.robot_params(), limits, patterns, axes)
     stop_rows = np.zeros((max(1, math.ceil(args.stop_s / args.period_s - 1e-9)), 3))
+    if args.lockstep:
+        syncs_per_command(proto, args.period_s, firmware.feedback_period_s)
     spec = bus_spec(args)
     try:
         bus = spec.open()

@@ -172,6 +172,10 @@ def test_a_users_dbc_and_id_offset_in_realtime(
     base = ["excite", "--interface", "virtual", "--channel", ch, *options]
     assert main([*base, "--lockstep", "--log", str(tmp_path / "no.log")]) == 2
     assert "--lockstep needs the protocol to map sync frames" in capsys.readouterr().err
+    assert not (tmp_path / "no.log").exists()
+    assert main(["excite", "--interface", "virtual", "--channel", ch, "--lockstep",
+                 "--period-s", "0.0125", "--log", str(tmp_path / "no.log")]) == 2  # fmt: skip
+    assert "whole multiple of controller.feedback_period_s (0.001 s)" in capsys.readouterr().err
     with RunningDaemon(setup_from_config(cfg)):
         argv = [*base, "--patterns", "step", "--axes", "vx", "--duration-s", "0.6",
                 "--stop-s", "0.1", "--log", str(log)]  # fmt: skip
