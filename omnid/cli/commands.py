@@ -20,4 +20,5 @@ SUMMARIES: dict[str, str] = {
     "drive": "send a speed command every 50 ms and print the decoded bus",
     "cia402": "print the EDS of the CANopen CiA 402 drives (omnid run --profile cia402)",
     "identify": "fit the model's parameters to a robot's CAN logs (and poses)",
+    "excite": "drive an identification manoeuvre and record the bus (candump -L)",
 }
