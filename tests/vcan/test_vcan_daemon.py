@@ -122,12 +122,17 @@ def test_encoder_progress_matches_commanded_speed(vcan0: str, robot: Callable[..
     assert summary["sent"] > 40 and summary["send_errors"] == 0
     settled = settled_feedback(decoded, 1)
     assert len(settled) > 100
-    first, last = settled[0], settled[-1]
-    # simulated time from the frame count (one feedback frame per period), not from the wall
-    # clock: a daemon that falls behind in the slow VM lets wall time slip past simulated time
-    sim_s = (len(settled) - 1) * FW.feedback_period_s
-    counts_per_sim_s = (last.signals["EncoderCount"] - first.signals["EncoderCount"]) / sim_s
-    assert counts_per_sim_s == pytest.approx(rpm / 60.0 * counts_per_rev, rel=0.10)
+    # the encoder's progress per feedback frame, whose frames are one feedback period of
+    # simulated time apart; not the wall clock (a daemon that falls behind in the slow VM lets
+    # wall time slip), nor the frame count over the run (a catch-up tick advances several
+    # periods and sends the frames of its last one only): the median step between consecutive
+    # frames is that of a frame that follows its predecessor by one period
+    counts = [d.signals["EncoderCount"] for d in settled]
+    steps = [b - a for a, b in zip(counts, counts[1:], strict=False)]
+    per_period = rpm / 60.0 * counts_per_rev * FW.feedback_period_s
+    assert statistics.median(steps) == pytest.approx(per_period, rel=0.10), steps[:20]
+    # frames may be missing under catch-up, never extra: the whole run moved no less
+    assert counts[-1] - counts[0] >= 0.9 * per_period * (len(counts) - 1)
     assert all(abs(d.signals["ActualSpeed"] - rpm) <= speed_tolerance_rpm(rpm) for d in settled)
     # the second process saw the same feedback, through python-can and its own socket
     seen = named(
