@@ -16,10 +16,10 @@ from typing import Any, TextIO
 
 import can
 
+from omnid.cli.bus_options import add_bus_args, bus_spec
 from omnid.cli.commands import SUMMARIES
 from omnid.cli.options import add_command, add_config_args, config_from_args
-from omnid.daemon.busio import BusSpec, from_message, to_message
-from omnid.daemon.params import parse_bus_args
+from omnid.daemon.busio import from_message, to_message
 from omnid.protocol import (
     CanFrame,
     Command,
@@ -34,7 +34,6 @@ from omnid.protocol import (
 )
 from omnid.protocol.decoded_text import DecodedText
 from omnid.protocol.files import DEFAULT_DBC_NAME
-from omnid.socketcand.params import parse_listen
 
 _EXAMPLES = [
     "omnid drive --socketcand 127.0.0.1 --channel vcan0   # node 1 at 1000 rpm via socketcand",
@@ -55,17 +54,7 @@ def add_parser(subparsers: Any) -> None:
         "by default). Ctrl+C stops.",
         _EXAMPLES,
     )
-    bus = parser.add_argument_group("bus")
-    bus.add_argument("--interface", default="socketcan", help="python-can interface (socketcan)")
-    bus.add_argument("--channel", default="vcan0", help="python-can channel (vcan0)")
-    bus.add_argument(
-        "--socketcand",
-        metavar="HOST[:PORT]",
-        help="shortcut for --interface socketcand with host and port (29536 by default)",
-    )
-    bus.add_argument(
-        "--bus-arg", action="append", default=[], metavar="KEY=VALUE", help="extra bus argument"
-    )
+    add_bus_args(parser)
     drive = parser.add_argument_group("command")
     drive.add_argument("--node", type=int, default=1, choices=(1, 2, 3), help="node (1)")
     drive.add_argument("--rpm", type=float, default=1000.0, help="motor set speed, rpm (1000)")
@@ -75,17 +64,6 @@ def add_parser(subparsers: Any) -> None:
     drive.add_argument("--ids", default="", help="print only these hex IDs, e.g. 181,281")
     add_config_args(parser)
     parser.set_defaults(handler=run)
-
-
-def bus_spec(args: argparse.Namespace) -> BusSpec:
-    """The bus of the options (``--socketcand`` sets interface, host and port)."""
-    kwargs = parse_bus_args(args.bus_arg, "--bus-arg")
-    interface = args.interface
-    if args.socketcand:
-        host, port = parse_listen(args.socketcand, "--socketcand")
-        interface = "socketcand"
-        kwargs = {"host": host, "port": port, **kwargs}
-    return BusSpec(interface, args.channel, kwargs)
 
 
 def describe(frame: CanFrame, text: DecodedText) -> str:

@@ -14,6 +14,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from omnid.cli.bus_options import add_bus_args
 from omnid.cli.commands import SUMMARIES
 from omnid.cli.options import add_command, add_config_args
 from omnid.errors import UsageError
@@ -45,17 +46,7 @@ def add_parser(subparsers: Any) -> None:
         "interface or a vcan channel, excite refuses to start without --i-have-space.",
         _EXAMPLES,
     )
-    bus = parser.add_argument_group("bus")
-    bus.add_argument("--interface", default="socketcan", help="python-can interface (socketcan)")
-    bus.add_argument("--channel", default="vcan0", help="python-can channel (vcan0)")
-    bus.add_argument(
-        "--socketcand",
-        metavar="HOST[:PORT]",
-        help="shortcut for --interface socketcand with host and port (29536 by default)",
-    )
-    bus.add_argument(
-        "--bus-arg", action="append", default=[], metavar="KEY=VALUE", help="extra bus argument"
-    )
+    bus = add_bus_args(parser)
     bus.add_argument(
         "--i-have-space",
         action="store_true",

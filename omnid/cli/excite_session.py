@@ -23,7 +23,7 @@ import can
 import numpy as np
 from numpy.typing import NDArray
 
-from omnid.cli.drive import bus_spec
+from omnid.cli.bus_options import bus_spec
 from omnid.cli.options import config_from_args
 from omnid.daemon.busio import is_transient, to_message
 from omnid.errors import OperationError, UsageError
