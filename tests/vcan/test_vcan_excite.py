@@ -2,10 +2,12 @@
 recording of a real kernel bus identifies the emulator's own, non-default parameters.
 
 Both run in lockstep (excite sends the Syncs), so the slow VM changes the wall time only. The
-VM's share is kept short: steps only (each wheel, each body direction), 6.5 s of simulated time,
-6,500 Syncs at the default 1 ms feedback period. (At a 10 ms feedback period, a tenth of the
-frames, a trial on the host missed the resistance by 11 %; at 1 ms by 1 %.) Depends
-on ``omnid identify LOG --fit KEYS --out DIR`` writing ``DIR/fitted.toml``.
+VM's share is kept short: steps only (each wheel, each body direction), 2.5 s of simulated time,
+2,500 Syncs at the default 1 ms feedback period, and one trust-region start. (At a 10 ms
+feedback period, a tenth of the frames, a trial on the host missed the resistance by 11 %; at
+1 ms by 1 %. A 6.5 s log took 75 s to record and 330 s to fit in the VM; on the host its fit and
+the 2.5 s log's both come back within 1 % of the planted values.) Depends on
+``omnid identify LOG --fit KEYS --out DIR`` writing ``DIR/fitted.toml``.
 """
 
 from __future__ import annotations
@@ -62,13 +64,14 @@ def test_excite_log_identifies_the_emulators_parameters(
     assert proc.alive(), f"omnid run exited early:\n{proc.log_text()}"
     log, out = artifacts / "excite.log", artifacts / "fit"
     omnid = omnid_command()
-    with progress.reporting(request, "omnid excite (6.5 s simulated)") as report:
+    with progress.reporting(request, "omnid excite (2.5 s simulated)") as report:
         run_step([*omnid, "excite", "--channel", vcan0, "--lockstep", "--patterns", "step",
-                  "--duration-s", "6", "--lockstep-timeout-s", "120",
+                  "--duration-s", "2", "--lockstep-timeout-s", "120",
                   "--log", str(log), "--overwrite"],
                  artifacts / "excite.out", TIMEOUT_S)  # fmt: skip
         report.phase = "omnid identify"
-        run_step([*omnid, "identify", str(log), "--fit", ",".join(PLANTED), "--out", str(out)],
+        run_step([*omnid, "identify", str(log), "--fit", ",".join(PLANTED), "--out", str(out),
+                  "--starts", "1"],
                  artifacts / "identify.out", TIMEOUT_S)  # fmt: skip
     for key, planted in PLANTED.items():
         for value in fitted_values(out / "fitted.toml", key):
