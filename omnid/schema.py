@@ -39,8 +39,12 @@ def param(
     le: float | None = None,
     choices: Sequence[str] | Mapping[str, object] | None = None,
     length: int | None = None,
+    per_wheel: bool = False,
 ) -> Any:
     """A dataclass field carrying its unit, documentation and allowed range.
+
+    ``per_wheel`` fields take one number for all three wheels or a list of three (wheels 1, 2,
+    3), each checked against the range.
 
     ``choices`` given as a mapping stays live: its keys at check time are the allowed values
     (a table such as :data:`omnid.profiles.PROFILES` that may gain rows).
@@ -54,6 +58,7 @@ def param(
         "le": le,
         "choices": (choices if isinstance(choices, Mapping) or choices is None else tuple(choices)),
         "length": length,
+        "per_wheel": per_wheel,
     }
     return dataclasses.field(default=default, metadata=meta)
 
@@ -68,7 +73,11 @@ def allowed_text(meta: dataclasses.Field[Any]) -> str:
         if m.get(op) is not None:
             bounds.append(f"{sym} {m[op]:g}")
     kind = "a finite number"
-    if m.get("length") is not None:
+    if m.get("per_wheel"):
+        kind = "a finite number or a list of 3 (wheels 1, 2, 3)"
+        if bounds:
+            kind += ", each"
+    elif m.get("length") is not None:
         kind = f"a list of {m['length']} finite numbers"
         if bounds:
             kind += ", each"
@@ -110,8 +119,10 @@ def check_fields(obj: object, section: str) -> None:
         if m.get("choices") is not None:
             if value not in m["choices"]:
                 raise ParameterError(key, value, allowed_text(f))
-        elif m.get("length") is not None:
-            if not isinstance(value, (tuple, list)) or len(value) != m["length"]:
+        elif m.get("length") is not None or (
+            m.get("per_wheel") and isinstance(value, (tuple, list))
+        ):
+            if not isinstance(value, (tuple, list)) or len(value) != (m.get("length") or 3):
                 raise ParameterError(key, value, allowed_text(f))
             for item in value:
                 _check_number(key, item, f, value)

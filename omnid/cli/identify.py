@@ -54,7 +54,9 @@ def add_parser(subparsers: Any) -> None:
         "--fit",
         metavar="KEYS",
         default=DEFAULT_FIT,
-        help="comma-separated keys to fit (default: %(default)s)",
+        help="comma-separated keys to fit; a per-wheel key of one wheel as "
+        "motor.resistance_ohm[2], of each wheel as motor.resistance_ohm[*] "
+        "(default: %(default)s)",
     )
     parser.add_argument(
         "--holdout", type=Path, metavar="LOG", help="a log of another manoeuvre, not fitted"

@@ -52,7 +52,9 @@ def coerce(value: Any, default: Any) -> Any:
     """Adapt a TOML value to the field's Python type: arrays become tuples, ints become floats."""
     if isinstance(value, list):
         items = value
-        if isinstance(default, tuple) and default and isinstance(default[0], float):
+        if isinstance(default, float) or (
+            isinstance(default, tuple) and default and isinstance(default[0], float)
+        ):
             items = [_to_float(v) for v in value]
         return tuple(items)
     if isinstance(default, float) and not isinstance(default, bool):

@@ -4,7 +4,9 @@ Method (measured in ``scripts/bench_identify.py``): a global stage evaluates the
 ``samples`` Latin-hypercube candidates in the plausible box (preset / 3 .. preset * 3) as one
 batch; the best ``starts`` of them start ``scipy.optimize.least_squares`` (``trf``) within the
 bounds (the schema's range intersected with preset / 100 .. preset * 100). Every Jacobian is one
-batch: the point and a forward step of :data:`STEP` (log units, 3 %) in each parameter.
+batch: the point and a forward step of :data:`STEP` (log units, 10 %) in each parameter.
+Intervals: the central Jacobian at the best point, its columns low-passed over
+:data:`SMOOTH_WINDOWS`, and the residual variance counted per autocorrelation time.
 Stop rules: ``ftol = xtol = 1e-4`` relative, ``gtol = 1e-8``, at most ``max_evaluations`` model
 evaluations per start. The best point over all evaluations is kept, so Ctrl+C returns it.
 """
@@ -12,8 +14,9 @@ evaluations per start. The best point over all evaluations is kept, so Ctrl+C re
 from __future__ import annotations
 
 import math
+import re
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -23,6 +26,7 @@ from omnid.config.schema_index import SchemaIndex
 from omnid.errors import UsageError
 from omnid.identify.replay import Replay
 from omnid.identify.residuals import Signals
+from omnid.physics.params import per_wheel
 from omnid.physics.robot_params import RobotParams
 
 DEFAULT_KEYS = (
@@ -35,11 +39,12 @@ DEFAULT_KEYS = (
     "robot.mass_kg",
     "robot.inertia_kg_m2",
 )
-#: forward-difference step in log units (a 3 % change: the model's own speed loop runs on a
-#: quantised encoder, so a smaller step sees that chatter more than the parameter; measured)
-STEP = 0.03
-#: the step of the final central Jacobian (intervals, identifiability): 10 %, so that a real
-#: effect stands out of the loop's chatter, which a 3 % step still sees
+#: forward-difference step in log units (a 10 % change: the model's own speed loop runs on a
+#: quantised encoder, so a smaller step sees that chatter more than the parameter; measured: with
+#: one wheel's resistance per key a 3 % step stalls the trust region at 10-20 % errors, 10 %
+#: converges within 2 %)
+STEP = 0.1
+#: the step of the final central Jacobian (intervals, identifiability)
 FINAL_STEP = 0.1
 SEARCH_FACTOR = 100.0
 START_FACTOR = 3.0
@@ -52,6 +57,13 @@ SINGULAR_RATIO = 1e-8
 #: forward and backward differences of an identifiable parameter agree at least this well
 #: (cosine): below it the column is the quantised speed loop's chatter, not the parameter
 MIN_AGREEMENT = 0.5
+#: the Jacobian's columns are low-passed over this many residual windows (10 ms each) before the
+#: intervals and the agreement test: a parameter's effect on the window means is smooth, the
+#: quantised speed loop's chatter in a finite difference is not, and left in it makes J^T J
+#: larger than the data's real information (intervals too narrow, measured on planted logs)
+SMOOTH_WINDOWS = 10
+#: longest lag of the residuals' autocorrelation (windows of 10 ms: 2 s)
+MAX_LAG_WINDOWS = 200
 #: the smallest error told from noise, as a fraction of each signal's scale (its spread)
 NOISE_FLOOR = 0.01
 #: which manoeuvre identifies each parameter
@@ -65,8 +77,16 @@ HINTS = {
     "friction.mu_max": "steps hard enough to spin the wheels (with poses)",
     "friction.slip_velocity_mps": "steps near the traction limit, with poses",
     "robot.mass_kg": "translation steps (vx, vy) with poses",
+    "robot.normal_forces_n": "steps hard enough to spin the wheels, with poses",
     "robot.inertia_kg_m2": "rotation steps (omega) with poses",
 }
+
+
+def hint(key: str, default: str) -> str:
+    """The manoeuvre that identifies ``key`` (a wheel's key: its wheel's)."""
+    name, wheel = split_key(key)
+    text = HINTS.get(name, default)
+    return text if wheel is None else f"{text}, on wheel {wheel + 1}"
 
 
 @dataclass(frozen=True)
@@ -81,22 +101,83 @@ class FitKey:
     doc: str
 
 
+#: ``section.key[n]``: wheel ``n`` (1, 2, 3) of a per-wheel key; ``[*]`` stands for all three
+WHEEL_KEY = re.compile(r"^(?P<key>[^\[\]]+)\[(?P<wheel>[1-3*])\]$")
+
+
+def expand_keys(keys: Sequence[str]) -> list[str]:
+    """``keys`` with every ``key[*]`` written out as ``key[1]``, ``key[2]``, ``key[3]``.
+
+    >>> expand_keys(["robot.mass_kg", "motor.kt[*]"])
+    ['robot.mass_kg', 'motor.kt[1]', 'motor.kt[2]', 'motor.kt[3]']
+    """
+    out: list[str] = []
+    for key in keys:
+        m = WHEEL_KEY.match(key)
+        if m and m["wheel"] == "*":
+            out += [f"{m['key']}[{n}]" for n in (1, 2, 3)]
+        else:
+            out.append(key)
+    return out
+
+
+def split_key(key: str) -> tuple[str, int | None]:
+    """The config key and the wheel index (0..2, or None for the key itself).
+
+    >>> split_key("motor.resistance_ohm[2]"), split_key("robot.mass_kg")
+    (('motor.resistance_ohm', 1), ('robot.mass_kg', None))
+    """
+    m = WHEEL_KEY.match(key)
+    if m is None:
+        return key, None
+    return m["key"], int(m["wheel"]) - 1
+
+
+def apply_values(base: RobotParams, values: Mapping[str, float]) -> RobotParams:
+    """``base`` with fitted ``values``; a wheel's value replaces that wheel's entry only."""
+    changes: dict[str, object] = {}
+    for key, value in values.items():
+        name, wheel = split_key(key)
+        if wheel is None:
+            changes[name] = value
+            continue
+        section, _, field_name = name.partition(".")
+        current = changes.get(name, getattr(getattr(base, section), field_name))
+        three = list(per_wheel(current))  # type: ignore[arg-type]
+        three[wheel] = value
+        changes[name] = tuple(three)
+    return base.replace(**changes) if changes else base
+
+
 def fit_keys(index: SchemaIndex, base: RobotParams, keys: Sequence[str]) -> list[FitKey]:
     """The keys to fit with bounds from the schema; UsageError for a key that cannot be fitted."""
     out = []
+    keys = expand_keys(keys)
     for key in keys:
-        info = index.keys.get(key)
-        section, _, name = key.partition(".")
+        name, wheel = split_key(key)
+        info = index.keys.get(name)
+        section, _, field_name = name.partition(".")
         if info is None:
-            raise UsageError(f"--fit: unknown key {key}{index.suggest_key(section, name)}")
+            raise UsageError(f"--fit: unknown key {name}{index.suggest_key(section, field_name)}")
         if not hasattr(base, section):
             raise UsageError(f"--fit {key}: not a physics parameter")
-        value = getattr(getattr(base, section), name)
+        m = info.field.metadata
+        value = getattr(getattr(base, section), field_name)
+        if wheel is not None:
+            if not (m.get("per_wheel") or m.get("length") == 3):
+                raise UsageError(f"--fit {key}: {name} has one value for the robot, not per wheel")
+            if name in keys:
+                raise UsageError(f"--fit: {name} and {key}: fit the shared value or each wheel's")
+            value = per_wheel(value)[wheel]
+        elif (m.get("per_wheel") or m.get("length") == 3) and isinstance(value, tuple):
+            raise UsageError(
+                f"--fit {key}: the configuration gives each wheel its own value {list(value)}; "
+                f"fit {name}[*] (or one wheel, {name}[2])"
+            )
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise UsageError(f"--fit {key}: only scalar numbers can be fitted ({value!r})")
         if isinstance(value, int) or value <= 0:
             raise UsageError(f"--fit {key}: only positive real parameters are fitted ({value!r})")
-        m = info.field.metadata
         lo = max(float(m.get("gt") or m.get("ge") or 0.0), value / SEARCH_FACTOR)
         hi = min(float(m.get("le") or m.get("lt") or math.inf), value * SEARCH_FACTOR)
         if m.get("gt") is not None and lo <= float(m["gt"]):
@@ -121,6 +202,11 @@ class Problem:
     log: list[str] = field(default_factory=list)
 
     @property
+    def block_sizes(self) -> list[int]:
+        """Residuals of each block, in the order of a residual row."""
+        return [b.starts.size for _rep, sig in self.runs for b in sig.blocks]
+
+    @property
     def lower(self) -> NDArray[np.float64]:
         return np.log([k.lo / k.ref for k in self.keys])
 
@@ -134,7 +220,7 @@ class Problem:
 
     def params(self, x: NDArray[np.float64]) -> RobotParams:
         """The robot of log-point ``x``."""
-        return self.base.replace(**self.values(x)) if self.keys else self.base
+        return apply_values(self.base, self.values(x))
 
     def batch(self, X: NDArray[np.float64]) -> NDArray[np.float64]:
         """(N, M) residuals of every row of ``X`` (N, P): all logs, one batch per log."""
@@ -175,7 +261,7 @@ class FitResult:
     rows: int
     seconds: float
     starts: int
-    residual_correlation: float = 0.0
+    autocorrelation_windows: float = 1.0
 
     def interval(self, i: int) -> tuple[float, float]:
         """95 % interval of parameter ``i`` (log-normal from the Jacobian)."""
@@ -184,6 +270,45 @@ class FitResult:
         if not math.isfinite(s):
             return (0.0, math.inf)
         return (v * math.exp(-1.96 * s), v * math.exp(1.96 * s))
+
+
+def autocorrelation_time(r: NDArray[np.float64], sizes: Sequence[int]) -> float:
+    """Integrated autocorrelation time of the residuals (in windows), >= 1.
+
+    tau = 1 + 2 sum_k rho_k over the lags before the autocorrelation first turns negative
+    (the initial positive sequence), rho_k pooled over the blocks: the residuals carry about
+    size / tau independent samples, since the model's error is smooth over a transient.
+    """
+    num = np.zeros(MAX_LAG_WINDOWS + 1)
+    at = 0
+    for size in sizes:
+        part = r[at : at + size]
+        at += size
+        for k in range(min(MAX_LAG_WINDOWS, size - 1) + 1):
+            num[k] += float(np.dot(part[k:], part[: size - k]))
+    if num[0] <= 0:
+        return 1.0
+    rho = num / num[0]
+    tau = 1.0
+    for k in range(1, rho.size):
+        if rho[k] <= 0:
+            break
+        tau += 2.0 * float(rho[k])
+    return tau
+
+
+def smooth_rows(a: NDArray[np.float64], sizes: Sequence[int]) -> NDArray[np.float64]:
+    """(K, M) ``a`` with each block's stretch of columns (``sizes``) a moving mean over
+    :data:`SMOOTH_WINDOWS`."""
+    from scipy.ndimage import uniform_filter1d
+
+    out = np.empty_like(a)
+    at = 0
+    for size in sizes:
+        part = a[:, at : at + size]
+        out[:, at : at + size] = uniform_filter1d(part, min(SMOOTH_WINDOWS, size), axis=1)
+        at += size
+    return out
 
 
 class Fitter:
@@ -307,7 +432,9 @@ class Fitter:
         eye = np.eye(n) * FINAL_STEP
         R = p.batch(np.array([x, *(x + eye), *(x - eye)]))
         r0 = R[0]
-        fwd, bwd = (R[1 : n + 1] - r0) / FINAL_STEP, (r0 - R[n + 1 :]) / FINAL_STEP
+        sizes = p.block_sizes
+        fwd = smooth_rows((R[1 : n + 1] - r0) / FINAL_STEP, sizes)
+        bwd = smooth_rows((r0 - R[n + 1 :]) / FINAL_STEP, sizes)
         norms = np.linalg.norm(fwd, axis=1) * np.linalg.norm(bwd, axis=1)
         agree = np.where(norms > 0, np.sum(fwd * bwd, axis=1) / np.where(norms > 0, norms, 1), 0)
         return np.asarray(((fwd + bwd) / 2).T), agree, r0
@@ -317,7 +444,7 @@ class Fitter:
     ) -> FitResult:
         p = self.problem
         n = x.size
-        rho = 0.0
+        tau = 1.0
         agree = np.ones(n)
         cost = p.best_cost
         central = None
@@ -331,7 +458,7 @@ class Fitter:
             J, agree, r = central
             cost = float(np.dot(r, r))
             if r.size > 2 and np.any(r):
-                rho = float(np.clip(np.dot(r[1:], r[:-1]) / np.dot(r, r), 0.0, 0.99))
+                tau = autocorrelation_time(r, p.block_sizes)
         else:
             J = np.zeros((0, n))
         m = J.shape[0]
@@ -341,11 +468,11 @@ class Fitter:
         if n and m > n:
             jtj = J.T @ J
             # residuals of neighbouring windows are correlated (the model's error is smooth):
-            # the variance counts the effective samples, (1 - rho) / (1 + rho) of them
+            # the variance counts the effective samples, one per autocorrelation time
             # and an error under NOISE_FLOOR of every signal's scale cannot be told from noise
             blocks = sum(len(sig.blocks) for _rep, sig in p.runs)
             floor = NOISE_FLOOR**2 * blocks
-            var = max(cost, floor) / max(1, m - n) * (1 + rho) / (1 - rho)
+            var = max(cost, floor) / max(1, m - n) * tau
             w, v = np.linalg.eigh(jtj)
             top = float(w.max()) if w.size else 0.0
             cov = var * np.linalg.pinv(jtj, rcond=SINGULAR_RATIO)
@@ -364,7 +491,7 @@ class Fitter:
                     flagged[k.key] = (
                         f"its effect is below the model's own loop noise (forward and backward "
                         f"differences agree {agree[i]:.2f}); record "
-                        f"{HINTS.get(k.key, 'motion that depends on it')}"
+                        f"{hint(k.key, 'motion that depends on it')}"
                     )
                     continue
                 others = [
@@ -381,7 +508,7 @@ class Fitter:
                         why = "the log cannot tell it apart from others"
                     if others:
                         why += "; correlated with " + ", ".join(others)
-                    flagged[k.key] = f"{why}; record {HINTS.get(k.key, 'more varied motion')}"
+                    flagged[k.key] = f"{why}; record {hint(k.key, 'more varied motion')}"
         elif n:
             for k in p.keys:
                 flagged[k.key] = "no Jacobian (interrupted or too few samples)"
@@ -406,5 +533,5 @@ class Fitter:
             rows=p.rows,
             seconds=p.seconds,
             starts=starts,
-            residual_correlation=rho,
+            autocorrelation_windows=tau,
         )

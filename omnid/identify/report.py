@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from omnid.config.values import format_value
+from omnid.identify.fit import split_key
 from omnid.identify.residuals import window_means
 from omnid.identify.session import Identification, Run
 
@@ -21,13 +23,16 @@ def fitted_toml(ident: Identification) -> str:
         f"# cost {r.cost:.6g} (preset {r.start_cost:.6g})"
         + ("; interrupted: best fit so far" if r.interrupted else ""),
     ]
-    sections: dict[str, list[tuple[str, float]]] = {}
-    for key, value in r.values.items():
-        section, _, name = key.partition(".")
-        sections.setdefault(section, []).append((name, value))
+    sections: dict[str, dict[str, object]] = {}
+    for key in r.values:
+        name = split_key(key)[0]
+        section, _, field_name = name.partition(".")
+        sections.setdefault(section, {})[field_name] = getattr(
+            getattr(ident.fitted, section), field_name
+        )
     for section, items in sections.items():
         lines += ["", f"[{section}]"]
-        lines += [f"{name} = {value!r}" for name, value in items]
+        lines += [f"{name} = {format_value(value)}" for name, value in items.items()]
     return "\n".join(lines) + "\n"
 
 
@@ -74,9 +79,10 @@ def report_markdown(ident: Identification, figures: list[str]) -> str:
         )
     out += [
         "",
-        "Intervals: from the Jacobian, (J^T J)^-1 times the residual variance, the variance "
-        f"inflated for the residuals' correlation (lag-one {r.residual_correlation:.2f}); "
-        "they hold when the model's structure is right, so read them as lower bounds.",
+        "Intervals: from the Jacobian (columns low-passed over 100 ms), (J^T J)^-1 times the "
+        "residual variance counted per autocorrelation time "
+        f"({r.autocorrelation_windows:.1f} windows of 10 ms); they hold when the model's "
+        "structure is right.",
         "",
         f"Cost (sum over signals of the mean squared normalised error): preset "
         f"{r.start_cost:.4g}, fitted {r.cost:.4g}; {r.evaluations} batched evaluations, "

@@ -125,9 +125,10 @@ def _slip(p, j, rho, w, vx, vy, om):
 
 
 @jit(inline="always")
-def _resistance(p, temp):
-    """Winding resistance at winding temperature ``temp`` (linear tempco, floored at 5 %)."""
-    return p[P_RES] * max(1.0 + p[P_TEMPCO] * (temp - p[P_TREF]), 0.05)
+def _resistance(p, j, temp):
+    """Winding resistance of wheel ``j`` at winding temperature ``temp`` (linear tempco,
+    floored at 5 %)."""
+    return p[P_RES + j] * max(1.0 + p[P_TEMPCO] * (temp - p[P_TREF]), 0.05)
 
 
 @jit(inline="always")
@@ -197,16 +198,16 @@ def terms(p, s, mode, opened, wk):
         # and (c - 1) F w >= 0 so the gear never creates energy)
         sig = min(max(w / p[P_SMOOTH], -1.0), 1.0) * (1.0 if force > 0.0 else -1.0)
         c = 1.0 + sig * (1.0 / p[P_EFF] - 1.0) if sig >= 0.0 else 1.0 + sig * (1.0 - p[P_EFF])
-        res = _resistance(p, s[W_TEMP + j])
+        res = _resistance(p, j, s[W_TEMP + j])
         i, u, di, lim = bridge(
-            mode[j], opened[j], s[W_UCMD + j], w, res, p[P_KU], s[W_ILIM + j], p[P_SUPPLY]
+            mode[j], opened[j], s[W_UCMD + j], w, res, p[P_KU + j], s[W_ILIM + j], p[P_SUPPLY]
         )
-        coul = p[P_COUL] / max(abs(w), p[P_SMOOTH])
-        tnet = p[P_KT] * i - (coul + p[P_VISC]) * w - c * rho * force
+        coul = p[P_COUL + j] / max(abs(w), p[P_SMOOTH])
+        tnet = p[P_KT + j] * i - (coul + p[P_VISC + j]) * w - c * rho * force
         wk[K_F, j] = force
         wk[K_SEC, j] = n * sec
         wk[K_TNET, j] = tnet
-        wk[K_DAMP, j] = coul + p[P_VISC] - p[P_KT] * di
+        wk[K_DAMP, j] = coul + p[P_VISC + j] - p[P_KT + j] * di
         wk[K_EFF, j] = c
         wk[K_CUR, j] = i
         wk[K_VOLT, j] = u

@@ -16,7 +16,7 @@ from omnid.physics.geometry import (
     load_transfer_matrix,
     static_normal_forces_n,
 )
-from omnid.physics.params import ANTI_WINDUP_MODES
+from omnid.physics.params import ANTI_WINDUP_MODES, per_wheel
 from omnid.physics.robot_params import RobotParams
 
 # --- state: chassis scalars
@@ -67,72 +67,63 @@ WHEEL_BLOCKS = (
 ) = (CHASSIS + 3 * k for k in range(len(WHEEL_BLOCKS)))
 NS = CHASSIS + 3 * len(WHEEL_BLOCKS)
 
-# --- parameters
-P_NAMES = (
-    "mass",
-    "inertia",
-    "etx0",
-    "etx1",
-    "etx2",
-    "ety0",
-    "ety1",
-    "ety2",
-    "dist",
-    "n0",
-    "n1",
-    "n2",
-    "lt00",
-    "lt01",
-    "lt10",
-    "lt11",
-    "lt20",
-    "lt21",
-    "wheel_radius",
-    "ratio",
-    "efficiency",
-    "motor_inertia",
-    "coulomb",
-    "viscous",
-    "smooth",
-    "fmodel",
-    "mu",
-    "vc",
-    "mu_slide",
-    "mu_roll",
-    "resistance",
-    "ku",
-    "kt",
-    "supply",
-    "tempco",
-    "tref",
-    "cpr",
-    "period",
-    "anti_windup",
-    "rth",
-    "cth",
-    "ambient",
-    "substeps",
-    "seed",
+# --- parameters: (name, width) in row order; a width of 3 is one column per wheel
+P_FIELDS = (
+    ("mass", 1),
+    ("inertia", 1),
+    ("etx", 3),
+    ("ety", 3),
+    ("dist", 1),
+    ("n", 3),
+    ("lt", 6),
+    ("wheel_radius", 1),
+    ("ratio", 1),
+    ("efficiency", 1),
+    ("motor_inertia", 1),
+    ("coulomb", 3),
+    ("viscous", 3),
+    ("smooth", 1),
+    ("fmodel", 1),
+    ("mu", 1),
+    ("vc", 1),
+    ("mu_slide", 1),
+    ("mu_roll", 1),
+    ("resistance", 3),
+    ("ku", 3),
+    ("kt", 3),
+    ("supply", 1),
+    ("tempco", 1),
+    ("tref", 1),
+    ("cpr", 1),
+    ("period", 1),
+    ("anti_windup", 1),
+    ("rth", 1),
+    ("cth", 1),
+    ("ambient", 1),
+    ("substeps", 1),
+    ("seed", 1),
 )
+#: one name per column: ``name`` for a scalar, ``name0``..``name2`` (``lt0``..``lt5``) for blocks
+P_NAMES = tuple(n if w == 1 else f"{n}{k}" for n, w in P_FIELDS for k in range(w))
+
+
+def _starts() -> list[int]:
+    """The first column of each of :data:`P_FIELDS`."""
+    out, at = [], 0
+    for _name, width in P_FIELDS:
+        out.append(at)
+        at += width
+    return out
+
+
 (
     P_MASS,
     P_INERTIA,
     P_ETX,
-    _P1,
-    _P2,
     P_ETY,
-    _P4,
-    _P5,
     P_DIST,
     P_N,
-    _P10,
-    _P11,
     P_LT,
-    _P13,
-    _P14,
-    _P15,
-    _P16,
-    _P17,
     P_RADIUS,
     P_RATIO,
     P_EFF,
@@ -159,7 +150,7 @@ P_NAMES = (
     P_AMBIENT,
     P_SUBSTEPS,
     P_SEED,
-) = range(len(P_NAMES))
+) = _starts()
 NP = len(P_NAMES)
 
 #: the seed column holds the seed modulo 2**52 so that it is exact in a float64
@@ -182,17 +173,18 @@ def pack_params(params: RobotParams) -> NDArray[np.float64]:
     row[P_RATIO] = g
     row[P_EFF] = params.drivetrain.efficiency
     row[P_JM] = params.motor_side_inertia_kg_m2
-    row[P_COUL] = params.drivetrain.bearing_friction_nm / g
-    row[P_VISC] = params.drivetrain.viscous_friction_nm_s_per_rad / g**2
+    d = params.drivetrain
+    row[P_COUL : P_COUL + 3] = np.array(per_wheel(d.bearing_friction_nm)) / g
+    row[P_VISC : P_VISC + 3] = np.array(per_wheel(d.viscous_friction_nm_s_per_rad)) / g**2
     row[P_SMOOTH] = params.drivetrain.friction_smoothing_radps * g
     row[P_FMODEL] = params.friction.model_code
     row[P_MU] = params.friction.mu_max
     row[P_VC] = params.friction.slip_velocity_mps
     row[P_MUSLIDE] = params.friction.slide_ratio * params.friction.mu_max
     row[P_MUROLL] = params.wheels.roller_friction
-    row[P_RES] = params.motor.resistance_ohm
-    row[P_KU] = params.motor.back_emf_v_s_per_rad
-    row[P_KT] = params.motor.torque_constant_nm_per_a
+    row[P_RES : P_RES + 3] = per_wheel(params.motor.resistance_ohm)
+    row[P_KU : P_KU + 3] = per_wheel(params.motor.back_emf_v_s_per_rad)
+    row[P_KT : P_KT + 3] = per_wheel(params.motor.torque_constant_nm_per_a)
     row[P_SUPPLY] = params.motor.supply_voltage_v
     row[P_TEMPCO] = params.motor.resistance_tempco_per_k
     row[P_TREF] = params.motor.reference_temperature_c

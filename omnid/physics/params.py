@@ -15,6 +15,21 @@ from dataclasses import dataclass
 from omnid.schema import ParameterError, check_fields, param
 
 FRICTION_MODELS = ("linear", "atan", "peak")
+#: a per-wheel parameter: one value for the three wheels, or one each (wheels 1, 2, 3)
+PerWheel = float | tuple[float, float, float]
+
+
+def per_wheel(value: PerWheel) -> tuple[float, float, float]:
+    """The three wheels' values of a per-wheel parameter.
+
+    >>> per_wheel(0.3), per_wheel((0.3, 0.31, 0.29))
+    ((0.3, 0.3, 0.3), (0.3, 0.31, 0.29))
+    """
+    if isinstance(value, (tuple, list)):
+        return (float(value[0]), float(value[1]), float(value[2]))
+    return (float(value), float(value), float(value))
+
+
 ANTI_WINDUP_MODES = ("conditional", "none")
 
 
@@ -165,23 +180,34 @@ class FrictionParams:
 
 @dataclass(frozen=True)
 class MotorParams:
-    """Section ``motor``: DC motor per wheel, [Rajaie] eqs. 13-17 ([maxon RE40], 24 V winding)."""
+    """Section ``motor``: DC motor per wheel, [Rajaie] eqs. 13-17 ([maxon RE40], 24 V winding).
 
-    resistance_ohm: float = param(
+    The winding's constants take one value for all three motors or a list of three, since
+    motors of one type differ by several percent.
+    """
+
+    resistance_ohm: PerWheel = param(
         0.3,
         unit="ohm",
         gt=0.0,
         le=100.0,
+        per_wheel=True,
         doc="terminal resistance at reference_temperature_c ([maxon RE40])",
     )
-    back_emf_v_s_per_rad: float = param(
-        0.0301, unit="V s/rad", gt=0.0, le=10.0, doc="K_u of eq. 13 (317 rpm/V, [maxon RE40])"
+    back_emf_v_s_per_rad: PerWheel = param(
+        0.0301,
+        unit="V s/rad",
+        gt=0.0,
+        le=10.0,
+        per_wheel=True,
+        doc="K_u of eq. 13 (317 rpm/V, [maxon RE40])",
     )
-    torque_constant_nm_per_a: float = param(
+    torque_constant_nm_per_a: PerWheel = param(
         0.0302,
         unit="N m/A",
         gt=0.0,
         le=10.0,
+        per_wheel=True,
         doc="torque per ampere, 1/K_i of eq. 17 (30.2 mN m/A, [maxon RE40])",
     )
     rotor_inertia_kg_m2: float = param(
@@ -248,16 +274,22 @@ class DrivetrainParams:
         le=10.0,
         doc="omni wheel inertia about its axle (assumed: 0.3 kg disc of radius 0.04 m)",
     )
-    bearing_friction_nm: float = param(
+    bearing_friction_nm: PerWheel = param(
         0.02,
         unit="N m",
         ge=0.0,
         le=100.0,
+        per_wheel=True,
         doc="Coulomb friction at the wheel axle, motor brushes and bearings lumped "
         "(assumed: ~4 mN m no-load torque at the motor times 4.8)",
     )
-    viscous_friction_nm_s_per_rad: float = param(
-        1e-4, unit="N m s/rad", ge=0.0, le=100.0, doc="viscous friction at the wheel axle"
+    viscous_friction_nm_s_per_rad: PerWheel = param(
+        1e-4,
+        unit="N m s/rad",
+        ge=0.0,
+        le=100.0,
+        per_wheel=True,
+        doc="viscous friction at the wheel axle",
     )
     friction_smoothing_radps: float = param(
         0.5,

@@ -11,14 +11,30 @@ from omnid.identify.synthetic import Manoeuvre, Noise, generate_log, write_candu
 from omnid.nodes import FirmwareParams
 from omnid.protocol import load_default_protocol
 
-#: the planted (non-default) values and the tolerance each is recovered within, under the
-#: default noise (20 mA current, 2 mm poses, 2 % dropped frames, 0.2 ms jitter): the 3 s steps
-#: log of the recovery test lands at +0.3 %, +1.3 % and -1.6 % (one seed, measured)
+#: the planted (non-default) values, each wheel's resistance its own, and the tolerance each is
+#: recovered within under the default noise (20 mA current, 2 mm poses, 2 % dropped frames,
+#: 0.2 ms jitter); measured on the 3 s steps log of the recovery test (one seed): see
+#: test_recovery.py
 PLANTED = {
-    "motor.resistance_ohm": (0.42, 0.05),
+    "motor.resistance_ohm[1]": (0.36, 0.05),
+    "motor.resistance_ohm[2]": (0.42, 0.05),
+    "motor.resistance_ohm[3]": (0.48, 0.05),
     "robot.mass_kg": (20.5, 0.05),
     "robot.inertia_kg_m2": (0.27, 0.10),
 }
+
+
+def planted_values() -> dict[str, object]:
+    """The planted values as config keys (the wheels' values as one list)."""
+    from omnid.identify.fit import apply_values
+    from omnid.physics import RobotParams
+
+    truth = apply_values(RobotParams(), {k: v for k, (v, _tol) in PLANTED.items()})
+    return {
+        "motor.resistance_ohm": truth.motor.resistance_ohm,
+        "robot.mass_kg": truth.robot.mass_kg,
+        "robot.inertia_kg_m2": truth.robot.inertia_kg_m2,
+    }
 
 
 @dataclass(frozen=True)
@@ -36,7 +52,7 @@ def base_config() -> Config:
 
 def planted_config() -> Config:
     """The robot whose logs are generated."""
-    return base_config().override({k: v for k, (v, _tol) in PLANTED.items()}, "test")
+    return base_config().override(planted_values(), "test")
 
 
 def write_log(

@@ -29,12 +29,17 @@ def fitted(tmp_path_factory: pytest.TempPathFactory) -> tuple[Identification, Pa
 
 def test_planted_parameters_are_recovered_within_their_tolerance(fitted) -> None:
     ident, _out = fitted
+    outside = []
     for i, (key, (true, tol)) in enumerate(PLANTED.items()):
         value = ident.result.values[key]
         assert abs(value / true - 1) <= tol, (key, value, true)
         assert key not in ident.result.unidentifiable
         lo, hi = ident.result.interval(i)
-        assert lo < value < hi
+        assert 1.002 < hi / lo < 1.5, (key, lo, hi)  # neither a point nor unbounded
+        if not lo <= true <= hi:
+            outside.append(key)
+    # 95 % intervals: over four noise seeds 19 of 20 true values fell inside (docs/identify.md)
+    assert len(outside) <= 1, outside
     assert ident.result.cost < 0.2 * ident.result.start_cost
 
 
@@ -51,13 +56,15 @@ def test_fitted_toml_loads_and_replays_to_the_reported_error(fitted) -> None:
     ident, out = fitted
     config = load_config(files=[out / FITTED])
     params = config.robot_params()
-    for key, value in ident.result.values.items():
-        section, _, name = key.partition(".")
-        assert getattr(getattr(params, section), name) == pytest.approx(value, rel=1e-5)
+    assert params.motor.resistance_ohm == pytest.approx(
+        tuple(ident.result.values[f"motor.resistance_ohm[{n}]"] for n in (1, 2, 3)), rel=1e-5
+    )
+    assert params.robot.mass_kg == pytest.approx(ident.result.values["robot.mass_kg"], rel=1e-5)
     run = ident.runs[0]
     assert ident.error(run, params) == pytest.approx(ident.result.cost, rel=1e-9)
     report = (out / "report.md").read_text()
     assert "| `robot.mass_kg` |" in report
+    assert "| `motor.resistance_ohm[3]` |" in report
     assert (out / "steps-speed.png").stat().st_size > 1000
 
 
