@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -35,6 +36,7 @@ def add_parser(subparsers: Any) -> None:
         [
             "omnid identify run.log --out fit/",
             "omnid identify run.log --poses mocap.csv --holdout other.log --out fit/",
+            "omnid identify run.log --poses rosbag2_run/ --pose-topic /mocap/pose --out fit/",
             "omnid identify run.log --fit motor.resistance_ohm,robot.mass_kg --out fit/",
             "omnid run --config fit/fitted.toml",
         ],
@@ -48,7 +50,26 @@ def add_parser(subparsers: Any) -> None:
         default=[],
         type=Path,
         metavar="FILE",
-        help="pose CSV t,x,y,heading (s, m, m, rad) of the log of the same position; repeatable",
+        help="poses of the log of the same position: a CSV t,x,y,heading (s, m, m, rad), an MCAP "
+        "file's pose topic, or a ROS 2 bag folder (sqlite3 or mcap storage); repeatable",
+    )
+    parser.add_argument(
+        "--pose-topic",
+        metavar="NAME",
+        help="the pose topic of an MCAP file or bag (default: its only pose topic)",
+    )
+    parser.add_argument(
+        "--pose-frame",
+        metavar="CHILD",
+        help="the child frame to read of a transform topic (/tf; default: its only one)",
+    )
+    parser.add_argument(
+        "--pose-offset",
+        type=float,
+        default=0.0,
+        metavar="SECONDS",
+        help="added to every pose time to put it on the CAN log's clock (default: 0, both logs "
+        "on one clock); the poses' measurement delay is estimated on top",
     )
     parser.add_argument(
         "--fit",
@@ -91,12 +112,18 @@ def run(args: argparse.Namespace) -> int:
         import scipy  # noqa: F401
     except ImportError:
         raise UsageError(f"omnid identify needs scipy: {_SCIPY_HINT}") from None
+    from omnid.identify.pose_files import PoseOptions
     from omnid.identify.report import write_outputs
     from omnid.identify.session import identify
 
-    for path in [*args.logs, *args.poses, *([args.holdout] if args.holdout else [])]:
+    for path in [*args.logs, *([args.holdout] if args.holdout else [])]:
         if not path.is_file():
             raise UsageError(f"{path}: no such file")
+    for path in args.poses:
+        if not path.exists():
+            raise UsageError(f"{path}: no such file or folder")
+    if not math.isfinite(args.pose_offset):
+        raise UsageError(f"--pose-offset {args.pose_offset}: not a finite number of seconds")
     if args.starts < 1 or args.samples < 0 or args.max_evaluations < 1:
         raise UsageError("--starts and --max-evaluations must be >= 1, --samples >= 0")
     keys = [k.strip() for k in args.fit.split(",") if k.strip()]
@@ -111,6 +138,7 @@ def run(args: argparse.Namespace) -> int:
         samples=args.samples,
         starts=args.starts,
         max_evaluations=args.max_evaluations,
+        pose_options=PoseOptions(args.pose_topic, args.pose_frame, args.pose_offset),
     )
     written = write_outputs(ident, args.out)
     r = ident.result

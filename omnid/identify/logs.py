@@ -1,4 +1,5 @@
-"""Reading logs: ``candump -L`` files (python-can's reader), ``omnid record`` MCAP files, pose CSV.
+"""Reading logs: ``candump -L`` files (python-can's reader), ``omnid record`` MCAP files, pose CSV
+(other pose formats: :mod:`omnid.identify.pose_files`).
 
 Every reader returns plain data on one time axis: seconds of the log's own clock. Clock jumps
 (a timestamp going backwards, or a gap far longer than the bus ever pauses) are removed here and
@@ -43,12 +44,15 @@ class FrameLog:
 
 @dataclass(frozen=True)
 class PoseLog:
-    """Poses of a global localisation: times (s, the CAN log's clock), x, y (m), heading (rad)."""
+    """Poses of a global localisation: times (s), x, y (m), heading (rad); where they came from
+    and what reading them noticed."""
 
     t_s: NDArray[np.float64]
     x_m: NDArray[np.float64]
     y_m: NDArray[np.float64]
     heading_rad: NDArray[np.float64]
+    source: str = ""
+    warnings: tuple[str, ...] = ()
 
 
 def repair_clock(times_s: NDArray[np.float64]) -> tuple[NDArray[np.float64], list[str]]:
@@ -169,7 +173,7 @@ def read_pose_csv(path: Path) -> PoseLog:
     if not np.all(np.isfinite(data)) or np.any(np.diff(data[:, 0]) <= 0):
         raise UsageError(f"{path}: times must be finite and increasing")
     heading = np.unwrap(data[:, 3])
-    return PoseLog(data[:, 0], data[:, 1], data[:, 2], heading)
+    return PoseLog(data[:, 0], data[:, 1], data[:, 2], heading, source=f"{path.name} (CSV)")
 
 
 def write_pose_csv(path: Path, pose: PoseLog) -> None:

@@ -35,6 +35,19 @@ def _fmt(v: float) -> str:
     return "inf" if not math.isfinite(v) else f"{v:.4g}"
 
 
+def _pose_lines(ident: Identification) -> list[str]:
+    """The pose logs: their source, clock and measurement delay (none without poses)."""
+    out = []
+    for run in ident.runs:
+        if run.signals.pose_blocks:
+            out.append(
+                f"- Poses of {run.path.name}: {run.pose_source}; measurement delay "
+                f"{run.signals.pose_delay_s * 1e3:.3g} ms applied (cross-correlation of the pose "
+                "accelerations at the preset, on top of the command-to-effect delay)."
+            )
+    return [*out, ""] if out else []
+
+
 def report_markdown(ident: Identification, figures: list[str]) -> str:
     """The report: inputs, parameter table, correlations, errors, warnings, figures."""
     r = ident.result
@@ -58,6 +71,7 @@ def report_markdown(ident: Identification, figures: list[str]) -> str:
         "the wheel speeds; under two controller periods it is not applied). The delay is not a "
         "configuration key: the emulator's own delay is its bus.",
         "",
+        *_pose_lines(ident),
         "## Parameters",
         "",
         "| key | preset | fitted | 95 % interval | unit | |",

@@ -1,13 +1,14 @@
 """Residuals: the model's signals at the logged samples minus the logged values, normalised.
 
 Blocks (each wheel separately): Feedback speed (rpm), current (A), encoder counts (relative to
-the first Feedback), Status terminal voltage (V), and the pose (x, y in m, heading in rad,
-relative to the first pose) when a pose log is given. Both sides are averaged over windows of
-:data:`WINDOW_S` (the same samples on both sides, so a dropped frame drops on both): the
-cost then sees the dynamics, not the speed loop's tick-to-tick chatter nor the encoder's
-quantisation, which no parameter explains. A block's residuals are divided by its scale (the
-measured signal's spread, floored) and by the square root of its window count, so every block
-weighs the same: the cost is the sum over blocks of the mean squared normalised error.
+the first Feedback), Status terminal voltage (V), and the pose (x, y in m, heading in rad; both
+sides relative to their own pose at the first pose's instant) when a pose log is given. Both
+sides are averaged over windows of :data:`WINDOW_S` (the same samples on both sides, so a
+dropped frame drops on both): the cost then sees the dynamics, not the speed loop's
+tick-to-tick chatter nor the encoder's quantisation, which no parameter explains. A block's
+residuals are divided by its scale (the measured signal's spread, floored) and by the square
+root of its window count, so every block weighs the same: the cost is the sum over blocks of
+the mean squared normalised error.
 """
 
 from __future__ import annotations
@@ -30,6 +31,11 @@ UNITS = {"speed": "rpm", "current": "A", "counts": "counts", "voltage": "V"}
 UNITS |= {"x": "m", "y": "m", "heading": "rad"}
 #: largest command-to-effect delay searched, s
 MAX_DELAY_S = 0.1
+#: largest pose measurement delay searched, either sign (a clock offset can lead), s
+MAX_POSE_DELAY_S = 0.5
+POSE_AXES = ("x", "y", "heading")
+#: span of the poses' second differences in the delay estimate (smooths the pose noise), s
+POSE_ACCELERATION_S = 0.06
 #: averaging window of the residuals, s
 WINDOW_S = 0.01
 
@@ -71,6 +77,8 @@ class Signals:
         self.data = data
         self.counts_per_rev = counts_per_rev
         self.delay_s = 0.0
+        #: the poses' measurement delay (localisation latency), on top of ``delay_s``
+        self.pose_delay_s = 0.0
         blocks: list[Block] = []
         for n, fb in sorted(data.feedback.items()):
             w = n - 1
@@ -93,14 +101,10 @@ class Signals:
 
     def model_values(self, trace: ModelTrace, block: Block) -> NDArray[np.float64]:
         """(N, samples) model values of ``block`` for every row of ``trace``."""
-        k = np.clip(
-            np.rint((block.t_s - self.delay_s) * trace.rate_hz).astype(np.int64),
-            0,
-            trace.values.shape[0] - 1,
-        )
         if block.wheel is None:
-            axis = {"x": 0, "y": 1, "heading": 2}[block.name]
-            return trace.signal("pose")[k, :, axis].T
+            rel = relative_model_pose(trace, block.t_s - self.delay_s - self.pose_delay_s)
+            return rel[:, :, POSE_AXES.index(block.name)].T
+        k = _ticks(trace, block.t_s - self.delay_s)
         w = block.wheel
         if block.name == "speed":  # the encoder measures the mean over the last period
             speed = trace.signal("motor_radps")[:, :, w]
@@ -149,14 +153,89 @@ class Signals:
             total += _lagged_correlation(dm, ds, lags) / (np.linalg.norm(dm) * np.linalg.norm(ds))
         if not np.any(total):
             return 0.0
-        i = int(np.argmax(total))
-        shift = float(i - lags)
-        if 0 < i < total.size - 1:
-            a, b_, c = total[i - 1], total[i], total[i + 1]
-            den = a - 2 * b_ + c
-            if den < 0:
-                shift += 0.5 * (a - c) / den
-        return max(0.0, shift / rate)
+        return max(0.0, _peak(total, lags) / rate)
+
+    @property
+    def pose_blocks(self) -> tuple[Block, ...]:
+        """The pose blocks (x, y, heading), empty without poses."""
+        return tuple(b for b in self.blocks if b.wheel is None)
+
+    def estimate_pose_delay(self, trace: ModelTrace, row: int = 0) -> float:
+        """Measurement delay of the poses (s, either sign, within :data:`MAX_POSE_DELAY_S`): the
+        lag maximising the cross-correlation of the measured and simulated pose accelerations
+        (second differences of x, y, heading over :data:`POSE_ACCELERATION_S` on a grid of the
+        pose period, summed over one fixed window), with ``delay_s`` applied, refined by a
+        parabola; 0 without poses or motion. Accelerations, as the wheel speeds' changes, peak
+        sharply at the lag; the velocities' correlation is too flat to place it."""
+        blocks = self.pose_blocks
+        if not blocks:
+            return 0.0
+        t = blocks[0].t_s
+        step = max(float(np.median(np.diff(t))), 1.0 / trace.rate_hz)
+        grid = np.arange(t[0], t[-1], step)
+        lags = min(int(MAX_POSE_DELAY_S / step), grid.size // 4)  # a window of half the log
+        if lags < 1:
+            return 0.0
+        rel = relative_model_pose(trace, grid - self.delay_s)[:, row]
+        h = max(1, round(POSE_ACCELERATION_S / step))
+        total = np.zeros(2 * lags + 1)
+        for b in blocks:
+            dm = _second_difference(np.interp(grid, b.t_s, b.measured), h)
+            ds = _second_difference(rel[:, POSE_AXES.index(b.name)], h)
+            if not np.any(ds) or not np.any(dm):
+                continue
+            total += _fixed_window_correlation(dm, ds, lags)
+        if not np.any(total):
+            return 0.0
+        return _peak(total, lags) * step
+
+
+def _peak(total: NDArray[np.float64], lags: int) -> float:
+    """The lag (in samples, fractional) of the maximum of ``total`` (lags -lags .. lags)."""
+    i = int(np.argmax(total))
+    shift = float(i - lags)
+    if 0 < i < total.size - 1:
+        a, b_, c = total[i - 1], total[i], total[i + 1]
+        den = a - 2 * b_ + c
+        if den < 0:
+            shift += 0.5 * (a - c) / den
+    return shift
+
+
+def _ticks(trace: ModelTrace, t_s: NDArray[np.float64]) -> NDArray[np.int64]:
+    """The trace rows (ticks) nearest to times ``t_s`` (s from the log start), clipped."""
+    k = np.rint(np.asarray(t_s) * trace.rate_hz).astype(np.int64)
+    return np.clip(k, 0, trace.values.shape[0] - 1)
+
+
+def relative_model_pose(trace: ModelTrace, t_s: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(samples, N, 3) model pose at ``t_s`` relative to its pose at ``t_s[0]``: x, y in the
+    body frame of that first pose, heading change; as the measured poses are compared."""
+    pose = trace.signal("pose")[_ticks(trace, t_s)]
+    first = pose[0]
+    c, s = np.cos(first[:, 2]), np.sin(first[:, 2])
+    dx, dy = pose[:, :, 0] - first[:, 0], pose[:, :, 1] - first[:, 1]
+    return np.stack((c * dx + s * dy, -s * dx + c * dy, pose[:, :, 2] - first[:, 2]), axis=-1)
+
+
+def _second_difference(v: NDArray[np.float64], h: int) -> NDArray[np.float64]:
+    """``v[k + h] - 2 v[k] + v[k - h]``: acceleration times ``(h step)**2``."""
+    return np.asarray(v[2 * h :] - 2.0 * v[h:-h] + v[: -2 * h])
+
+
+def _fixed_window_correlation(
+    a: NDArray[np.float64], b: NDArray[np.float64], lags: int
+) -> NDArray[np.float64]:
+    """Normalised ``sum(a[k + lag] * b[k])`` over the same ``k`` (``lags .. n - lags``) for every
+    lag: a sum over the overlap alone would favour the lag that keeps the largest samples at
+    the ends."""
+    n = a.size
+    window = b[lags : n - lags]
+    out = np.array(
+        [np.dot(a[lags + lag : n - lags + lag], window) for lag in range(-lags, lags + 1)]
+    )
+    norm = np.linalg.norm(a) * np.linalg.norm(window)
+    return out / norm if norm > 0 else out
 
 
 def _lagged_correlation(
@@ -191,9 +270,9 @@ def _block(
 
 
 def _pose_blocks(pose: PoseLog, t0_s: float, duration_s: float) -> list[Block]:
+    """x, y (in the first pose's frame) and heading change of the poses within the log's span
+    (``pose`` on the log's clock, see :mod:`omnid.identify.pose_clock`)."""
     t = pose.t_s - t0_s
-    if t[0] > duration_s or t[-1] < 0:  # times relative to the log start, not its clock
-        t = pose.t_s - pose.t_s[0]
     keep = (t >= 0) & (t <= duration_s)
     if np.count_nonzero(keep) < 2:
         return []

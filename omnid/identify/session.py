@@ -12,7 +12,9 @@ from omnid.config import Config
 from omnid.errors import UsageError
 from omnid.identify.decoded import LogData, decode_log
 from omnid.identify.fit import DEFAULT_KEYS, FitKey, FitResult, Fitter, Problem, fit_keys
-from omnid.identify.logs import PoseLog, read_log, read_pose_csv
+from omnid.identify.logs import read_log
+from omnid.identify.pose_clock import on_log_clock
+from omnid.identify.pose_files import DEFAULT_POSE_OPTIONS, PoseOptions, read_poses
 from omnid.identify.replay import ModelTrace, Replay
 from omnid.identify.residuals import Signals
 from omnid.nodes import FirmwareParams
@@ -28,6 +30,8 @@ class Run:
     data: LogData
     replay: Replay
     signals: Signals
+    pose_source: str = ""
+    pose_warnings: tuple[str, ...] = ()
 
     def trace(self, params: Sequence[RobotParams]) -> ModelTrace:
         """The model trace of ``params`` on this log."""
@@ -77,16 +81,40 @@ def drive_protocol(config: Config) -> Protocol:
     return protocol
 
 
-def load_run(path: Path, pose_path: Path | None, config: Config, protocol: Protocol) -> Run:
-    """Read, decode and prepare one log (and its poses)."""
+def load_run(
+    path: Path,
+    pose_path: Path | None,
+    config: Config,
+    protocol: Protocol,
+    pose_options: PoseOptions = DEFAULT_POSE_OPTIONS,
+) -> Run:
+    """Read, decode and prepare one log (and its poses, put on the log's clock)."""
     base = config.robot_params()
     log = read_log(path)
     data = decode_log(log, protocol)
-    pose: PoseLog | None = read_pose_csv(pose_path) if pose_path is not None else None
     t0 = float(log.times_s[0])
+    pose = None
+    if pose_path is not None:
+        raw = read_poses(pose_path, pose_options)
+        pose = on_log_clock(raw, t0, t0 + data.duration_s, pose_options.offset_s, pose_path.name)
     replay = Replay(data, protocol, config.build(FirmwareParams), base.controller.rate_hz)
     signals = Signals(data, pose, t0, base.encoder.counts_per_rev)
-    return Run(path, data, replay, signals)
+    if pose is None:
+        return Run(path, data, replay, signals)
+    return Run(path, data, replay, signals, pose.source, pose.warnings)
+
+
+def _pose_delays(runs: Sequence[Run], params: RobotParams) -> list[str]:
+    """Estimate and apply each run's pose measurement delay; a progress line per run."""
+    lines = []
+    for r in runs:
+        if r.signals.pose_blocks:
+            r.signals.pose_delay_s = r.signals.estimate_pose_delay(r.trace([params]))
+            lines.append(
+                f"{r.path.name}: pose measurement delay {r.signals.pose_delay_s * 1e3:.3g} ms "
+                "(cross-correlation of the pose accelerations at the preset)"
+            )
+    return lines
 
 
 def identify(
@@ -100,6 +128,7 @@ def identify(
     starts: int = 2,
     max_evaluations: int = 12,
     fit_delay: bool = True,
+    pose_options: PoseOptions = DEFAULT_POSE_OPTIONS,
 ) -> Identification:
     """Fit ``keys`` of ``config``'s robot to ``logs``; ``poses[i]`` belongs to ``logs[i]``."""
     if not logs:
@@ -109,8 +138,10 @@ def identify(
     protocol = drive_protocol(config)
     base = config.robot_params()
     pose_for = list(poses) + [None] * (len(logs) - len(poses))
-    runs = [load_run(p, q, config, protocol) for p, q in zip(logs, pose_for, strict=True)]
-    warnings = [w for r in runs for w in r.data.warnings]
+    runs = [
+        load_run(p, q, config, protocol, pose_options) for p, q in zip(logs, pose_for, strict=True)
+    ]
+    warnings = [w for r in runs for w in (*r.data.warnings, *r.pose_warnings)]
     delay = 0.0
     period = 1.0 / base.controller.rate_hz
     if fit_delay:
@@ -123,6 +154,9 @@ def identify(
                 f"command-to-effect delay {estimate * 1e3:.3g} ms (cross-correlation at the "
                 f"preset){'' if delay else ': below 2 controller periods, not applied'}"
             )
+        for line in _pose_delays(runs, base):
+            if progress is not None:
+                progress(line)
     problem = Problem(
         [(r.replay, r.signals) for r in runs],
         base,
