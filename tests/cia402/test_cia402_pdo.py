@@ -159,3 +159,18 @@ def test_rpdo_timeout_by_event_timer(rig: Rig) -> None:
     # EMCY 0x8250, register generic + communication; the drive faults
     assert (0x081, h("50 82 11 00 00 00 00 00")) in rig.run(0.002)
     assert dict(rig.sync())[0x181][:2] == h("08 02")
+
+
+def test_muted_tpdos_are_not_sent_and_the_drive_runs_the_same(rig: Rig) -> None:
+    """``Cia402Bank.mute_tpdos`` (omnid identify's replay): no TPDO, the same drive."""
+    rig.start()
+    for cw in ("06", "07", "0F"):
+        rig.send(0x201, f"{cw} 00 00 00 00 00")
+    rig.bank.mute_tpdos()
+    rig.send(0x201, "0F 00 E8 03 00 00")  # 1000 rpm
+    sent = rig.sync() + rig.run(0.5) + rig.sync()
+    assert [i for i, _ in sent if 0x180 < i < 0x500] == []
+    # the drive still answers SDO: operation enabled, near 1000 rpm
+    assert rig.sdo(1, "40 41 60 00 00 00 00 00")[4] & 0x6F == 0x27
+    velocity = rig.sdo(1, "40 6C 60 00 00 00 00 00")[4:]
+    assert 950 <= int.from_bytes(velocity, "little", signed=True) <= 1050

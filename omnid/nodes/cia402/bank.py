@@ -8,6 +8,7 @@ node's CANopen ID is ``nodes[n].node_id`` (``cia402.node_ids[n - 1]``).
 from __future__ import annotations
 
 import enum
+import functools
 from typing import TYPE_CHECKING
 
 from omnid.nodes.bank_base import BankBase
@@ -65,6 +66,13 @@ ERROR_FLAG: dict[EmcyCode, ErrorFlag] = {
 }
 
 
+@functools.lru_cache(maxsize=32)
+def _dictionary(eds_text: str, node_id: int) -> ObjectDictionary:
+    """The EDS of one node ID, parsed once: it is read-only, so banks share it (a team's robots
+    of one node ID, and omnid identify's replay, which builds a bank per candidate)."""
+    return ObjectDictionary.from_eds_text(eds_text, node_id)
+
+
 class Cia402Bank(BankBase[Cia402Node]):
     """CANopen nodes ``params.node_ids`` of one robot; never raises on any frame."""
 
@@ -85,7 +93,7 @@ class Cia402Bank(BankBase[Cia402Node]):
         self.dt_s = 1.0 / float(controller_params.rate_hz)
         max_rpm = firmware_params.max_target_motor_radps * RADPS_TO_RPM
         for wheel, node_id in enumerate(params.node_ids[:WHEELS]):
-            od = ObjectDictionary.from_eds_text(eds_text, node_id)
+            od = _dictionary(eds_text, node_id)
             self.nodes[wheel + 1] = Cia402Node(
                 node_id, wheel, od, view, params, max_rpm, self._log.emit
             )
@@ -126,6 +134,12 @@ class Cia402Bank(BankBase[Cia402Node]):
         """Lockstep: controller ticks per SYNC, from the cycle period 0x1006 (us)."""
         period_s = self._node_list[0].store.get_int(0x1006) * 1e-6
         return max(1, round(period_s * rate_hz))
+
+    def mute_tpdos(self) -> None:
+        """Build no TPDO any more (omnid identify's replay reads the same values from the
+        state); sending is all a TPDO does, so the drives behave the same."""
+        for node in self._node_list:
+            node.pdo.muted = True
 
     # counters and states --------------------------------------------------------------------
     @property

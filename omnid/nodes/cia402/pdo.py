@@ -74,6 +74,8 @@ class PdoEngine:
     #: incremented on every rebuild (the bank re-routes COB-IDs when it changes)
     version: int = 0
     on_rebuild: Callable[[], None] | None = None
+    #: build and send no TPDO (:meth:`Cia402Bank.mute_tpdos`)
+    muted: bool = False
 
     def install_hooks(self) -> None:
         """Guard the communication and mapping objects with the CiA 301 rules."""
@@ -230,6 +232,8 @@ class PdoEngine:
 
     def on_sync(self, counter: int | None, t_s: float) -> list[tuple[int, bytes]]:
         """Synchronous TPDOs due at this SYNC: ``(cob_id, data)``."""
+        if self.muted:
+            return []
         out = []
         for p in self.tpdos:
             t = p.transmission
@@ -248,6 +252,8 @@ class PdoEngine:
 
     def on_tick(self, t_s: float) -> list[tuple[int, bytes]]:
         """Event-driven TPDOs due: event timer elapsed, or data changed after the inhibit time."""
+        if self.muted:
+            return []
         out = []
         for p in self.tpdos:
             if is_synchronous(p.transmission):
