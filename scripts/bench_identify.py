@@ -22,7 +22,7 @@ import numpy as np
 from omnid.config import load_config
 from omnid.identify.fit import DEFAULT_KEYS, Fitter, Problem, fit_keys
 from omnid.identify.logs import write_pose_csv
-from omnid.identify.session import drive_protocol, identify, load_run
+from omnid.identify.session import drive_protocol, drive_reader, identify, load_run
 from omnid.identify.synthetic import generate_log, steps, write_candump
 from omnid.nodes import FirmwareParams
 
@@ -60,7 +60,7 @@ def main() -> int:
         f"{time.perf_counter() - t:.1f} s ({log})"
     )
 
-    run = load_run(log, poses, base, drive_protocol(base))
+    run = load_run(log, poses, base, drive_reader(base))
     params = base.robot_params()
     problem = Problem(
         [(run.replay, run.signals)], params, fit_keys(base.index, params, DEFAULT_KEYS)

@@ -28,14 +28,17 @@ def add_parser(subparsers: Any) -> None:
         "identify",
         SUMMARIES["identify"],
         "Replay the logged commands into the model (its firmware closes its own loop), compare "
-        "what the nodes would have sent (wheel speed, current, encoder counts, terminal voltage) "
-        "and the poses with the log, and fit the chosen keys by trust-region least squares. "
+        "what the nodes would have sent (wheel speed, current, encoder counts, terminal voltage; "
+        "CiA 402: the TPDOs' velocity, position and current) and the poses with the log, and fit "
+        "the chosen keys by trust-region least squares. Frames decode with the configured "
+        "protocol (protocol.profile dbc: the DBC and its roles; cia402: PDOs and SDOs). "
         "Writes DIR/fitted.toml (an overlay for --config), DIR/report.md and PNG figures. "
         "Ctrl+C writes the best fit so far. See docs/identify.md.",
         [
             "omnid identify run.log --out fit/",
             "omnid identify run.log --poses mocap.csv --holdout other.log --out fit/",
             "omnid identify run.log --fit motor.resistance_ohm,robot.mass_kg --out fit/",
+            "omnid identify --config cia402.toml run.log --out fit/   # CANopen drives",
             "omnid run --config fit/fitted.toml",
         ],
     )

@@ -1,7 +1,8 @@
 """``omnid identify``: fit the model's parameters to a robot's own CAN logs (and poses).
 
-``logs`` reads candump -L / MCAP / pose CSV, ``decoded`` decodes a log with the configured
-protocol, ``replay`` drives a batch of candidates through their node banks, ``residuals``
+``logs`` reads candump -L / MCAP / pose CSV, ``decoded`` decodes a log with the configured DBC
+protocol and ``cia402_log`` one of CiA 402 drives (``readers`` picks by the configured drive),
+``replay`` drives a batch of candidates through their node banks, ``residuals``
 compares, ``fit`` fits (scipy's trust-region least squares), ``session`` ties them together,
 ``report`` writes ``fitted.toml``, ``report.md`` and figures; ``synthetic`` generates logs
 with omnid itself (tests, benchmark). See docs/identify.md.

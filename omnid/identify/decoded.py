@@ -1,4 +1,5 @@
-"""A frame log decoded with the configured protocol: the host's inputs and the nodes' measurements.
+"""A frame log decoded with the configured DBC protocol: the host's inputs and the nodes'
+measurements (the CiA 402 profile's logs: :mod:`omnid.identify.cia402_log`).
 
 Times are seconds since the log's first frame. Encoder counts are unwrapped (the Feedback
 signal wraps at its width) and taken relative to each node's first Feedback.
@@ -55,8 +56,25 @@ class NodeStatus:
 
 
 @dataclass(frozen=True)
+class Measured:
+    """One measured signal of one node (wheel ``node``): a residual block's samples.
+
+    ``name`` is the block (``speed`` rpm, ``counts`` from 0, ``current`` A, ``voltage`` V).
+    """
+
+    name: str
+    node: int
+    t_s: NDArray[np.float64]
+    values: NDArray[np.float64]
+
+
+@dataclass(frozen=True)
 class LogData:
-    """What the replay needs of one log."""
+    """What the replay needs of one log: the host's frames, the nodes' measured signals.
+
+    ``feedback`` and ``status`` are the DBC frames (empty for other profiles); ``measured`` is
+    what every profile's log gives the residuals.
+    """
 
     name: str
     inputs: tuple[tuple[float, CanFrame], ...]
@@ -66,9 +84,41 @@ class LogData:
     duration_s: float
     counts: dict[str, int] = field(default_factory=dict)
     warnings: tuple[str, ...] = ()
+    measured: tuple[Measured, ...] = ()
+
+    @property
+    def end_s(self) -> float:
+        """The last measured sample or input, s."""
+        ends = [float(m.t_s[-1]) for m in self.measured] + [self.inputs[-1][0]]
+        return max(ends)
 
 
-def _unwrap_counts(raw: NDArray[np.float64], bits: int = 32) -> NDArray[np.float64]:
+def frames_text(undecoded: Counter[int]) -> str:
+    """``N frames of IDs 0x181 (300), ...`` (the eight most frequent)."""
+    ids = ", ".join(f"0x{i:X} ({c})" for i, c in undecoded.most_common(8))
+    return f"{sum(undecoded.values())} frames of IDs {ids}"
+
+
+def check_excitation(
+    name: str,
+    duration_s: float,
+    command_rpm: dict[int, tuple[NDArray[np.float64], NDArray[np.float64]]],
+) -> None:
+    """UsageError for a log too short, or whose commanded speeds never change."""
+    if duration_s < MIN_DURATION_S:
+        raise UsageError(
+            f"{name}: the log is too short ({duration_s:.3g} s < {MIN_DURATION_S:g} s): "
+            "record steps with their settling (omnid excite records one minute)"
+        )
+    spread = max((float(np.ptp(v)) for _t, v in command_rpm.values()), default=0.0)
+    if spread < FLAT_RPM:
+        raise UsageError(
+            f"{name}: the log is too flat: the commanded speeds never change (spread "
+            f"{spread:.3g} rpm): nothing to identify; record steps, ramps and reversals"
+        )
+
+
+def unwrap_counts(raw: NDArray[np.float64], bits: int = 32) -> NDArray[np.float64]:
     span = float(2**bits)
     steps = np.diff(raw)
     steps = (steps + span / 2) % span - span / 2
@@ -112,17 +162,25 @@ def decode_log(log: FrameLog, protocol: Protocol, counts_bits: int = 32) -> LogD
             pass
     warnings = list(log.warnings)
     name = log.path.name
-    ids = ", ".join(f"0x{i:X} ({c})" for i, c in undecoded.most_common(8))
+    other = (
+        "is this log from another protocol (set [protocol] dbc/roles, or protocol.profile = "
+        '"cia402" for CANopen drives)?'
+    )
     if not inputs and not any(fb.values()):
         raise UsageError(
             f"{name}: no frame decodes with protocol {protocol.describe()}: "
-            f"{sum(undecoded.values())} frames of IDs {ids} did not decode; "
-            "is this log from another protocol (set [protocol] dbc/roles or protocol.profile)?"
+            f"{frames_text(undecoded)} did not decode; {other}"
+        )
+    if not any(fb.values()) and undecoded:
+        reasons = ", ".join(sorted(k.removeprefix("rejected ") for k in kinds if "rejected" in k))
+        raise UsageError(
+            f"{name}: no Feedback frame decodes with protocol {protocol.describe()}: "
+            f"{frames_text(undecoded)} did not decode ({reasons}); {other}"
         )
     if undecoded:
         warnings.append(
-            f"{name}: {sum(undecoded.values())} frames did not decode and were ignored "
-            f"(IDs {ids}): another node on the bus, or another protocol"
+            f"{name}: {frames_text(undecoded)} did not decode and were ignored: "
+            "another node on the bus, or another protocol"
         )
     if not inputs:
         raise UsageError(
@@ -134,7 +192,7 @@ def decode_log(log: FrameLog, protocol: Protocol, counts_bits: int = 32) -> LogD
         if len(rows) < 2:
             continue
         a = np.array(rows, dtype=np.float64)
-        feedback[n] = NodeFeedback(a[:, 0], _unwrap_counts(a[:, 1], counts_bits), a[:, 2], a[:, 3])
+        feedback[n] = NodeFeedback(a[:, 0], unwrap_counts(a[:, 1], counts_bits), a[:, 2], a[:, 3])
     if not feedback:
         raise UsageError(
             f"{name}: no Feedback frames of nodes 1..3 decode: nothing to compare the model with"
@@ -145,22 +203,22 @@ def decode_log(log: FrameLog, protocol: Protocol, counts_bits: int = 32) -> LogD
         if len(rows) >= 2
     }
     duration = float(log.times_s[-1] - t0)
-    if duration < MIN_DURATION_S:
-        raise UsageError(
-            f"{name}: the log is too short ({duration:.3g} s < {MIN_DURATION_S:g} s): "
-            "record steps with their settling (omnid excite records one minute)"
-        )
     command_rpm = {
         n: (np.array([r[0] for r in rows]), np.array([r[1] for r in rows]))
         for n, rows in cmd.items()
         if rows
     }
-    spread = max((float(np.ptp(v)) for _t, v in command_rpm.values()), default=0.0)
-    if spread < FLAT_RPM:
-        raise UsageError(
-            f"{name}: the log is too flat: the commanded speeds never change (spread "
-            f"{spread:.3g} rpm): nothing to identify; record steps, ramps and reversals"
+    check_excitation(name, duration, command_rpm)
+    measured = [
+        Measured(block, n, f.t_s, values)
+        for n, f in sorted(feedback.items())
+        for block, values in (
+            ("speed", f.speed_rpm),
+            ("current", f.current_a),
+            ("counts", f.counts),
         )
+    ]
+    measured += [Measured("voltage", n, s.t_s, s.voltage_v) for n, s in sorted(status.items())]
     for n in NODES:
         if n not in feedback:
             warnings.append(f"{name}: no Feedback of node {n}: its wheel is not compared")
@@ -173,4 +231,5 @@ def decode_log(log: FrameLog, protocol: Protocol, counts_bits: int = 32) -> LogD
         duration,
         dict(kinds),
         tuple(warnings),
+        tuple(measured),
     )

@@ -1,13 +1,17 @@
 """Replay a log's commands into a batch of candidate robots: one code path for every candidate.
 
 Each row of one :class:`~omnid.physics.Robots` batch is a candidate parameter set (a start, or
-a finite-difference perturbation); each row has its own DBC :class:`~omnid.nodes.NodeBank` on
-its :class:`~omnid.nodes.DriveView`, so the model's firmware closes its own loop as on the
-robot. Every logged host frame goes to every row's bank at its timestamp (rounded to the
-controller tick); between frames the whole batch advances in one kernel call, recording the
-signals the nodes report. The banks' supervision (command timeout, overtemperature) runs at
-each input and every :data:`SUPERVISION_S`; their periodic frames (Feedback, Status, Heartbeat)
-are not built, since the replay reads the same values from the recorded state.
+a finite-difference perturbation); each row has its own node bank on its
+:class:`~omnid.nodes.DriveView`, built by the configured drive profile
+(:meth:`omnid.profiles.base.DriveConfig.build`: a DBC ``NodeBank``, or the CiA 402 drives), so
+the model's firmware closes its own loop as on the robot. Every logged host frame goes to every
+row's bank at its timestamp (rounded to the controller tick), after the bank's periodic work of
+that tick, in the daemon's order (a CiA 402 SYNC then acts from the next tick on, as in
+lockstep); between frames the whole batch advances in one kernel call, recording the signals the
+nodes report. The banks' periodic work runs at each input and every ``service_period_s`` (the
+DBC firmware's supervision: :data:`SUPERVISION_S`; the CiA 402 drives ramp and take their CSV
+target in it, so every tick); the frames they would send are not used, since the replay reads
+the same values from the recorded state.
 
 The batch runs the serial kernel: between two inputs (10 ms at a 100 Hz command rate) a
 segment is too short for numba's threads to pay for their start (measured in
@@ -19,18 +23,21 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, cast
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from omnid.identify.decoded import LogData
-from omnid.nodes import DriveView, FirmwareParams, NodeBank
+from omnid.nodes import DriveView, FirmwareParams
 from omnid.physics import Robots
 from omnid.physics.batch_step import advance_recorded
 from omnid.physics.kernel import NWK
 from omnid.physics.robot_params import RobotParams
 from omnid.protocol import CanFrame, Protocol
+
+if TYPE_CHECKING:
+    from omnid.profiles.base import DriveConfig
 
 #: period of the banks' supervision between inputs, s
 SUPERVISION_S = 0.01
@@ -66,23 +73,26 @@ class ModelTrace:
 
 
 class Replay:
-    """The commands of one decoded log, ready to drive any batch of candidates."""
+    """The host frames of one decoded log, ready to drive any batch of candidates."""
 
     def __init__(
-        self, data: LogData, protocol: Protocol, firmware: FirmwareParams, rate_hz: float
+        self,
+        data: LogData,
+        drive: DriveConfig,
+        firmware: FirmwareParams,
+        rate_hz: float,
+        service_period_s: float = SUPERVISION_S,
     ) -> None:
         self.data = data
-        self.protocol = protocol
+        self.drive = drive
         self.firmware = quiet_firmware(firmware)
         self.rate_hz = float(rate_hz)
-        ends = [float(f.t_s[-1]) for f in data.feedback.values()]
-        self.ticks = int(round(max(ends + [data.inputs[-1][0]]) * self.rate_hz)) + 2
+        self.ticks = int(round(data.end_s * self.rate_hz)) + 2
         by_tick: dict[int, list[CanFrame]] = {}
         for t, frame in data.inputs:
             by_tick.setdefault(max(0, int(round(t * self.rate_hz))), []).append(frame)
         self.frames_at = by_tick
-        self.decoder = cast(Protocol, DecodedOnce(protocol, [f for _t, f in data.inputs]))
-        every = max(1, int(round(SUPERVISION_S * self.rate_hz)))
+        every = max(1, int(round(service_period_s * self.rate_hz)))
         marks = set(by_tick) | set(range(0, self.ticks, every))
         self.marks = sorted(k for k in marks if k < self.ticks)
 
@@ -90,7 +100,7 @@ class Replay:
         """Replay into ``len(params)`` candidates at once; the trace of every row."""
         robots = Robots(list(params), validate=False)
         banks = [
-            NodeBank(self.decoder, DriveView(robots, i), self.firmware, p.controller)
+            self.drive.build(DriveView(robots, i), self.firmware, p.controller).bank
             for i, p in enumerate(params)
         ]
         for bank in banks:
@@ -102,11 +112,11 @@ class Replay:
         marks = self.marks + [self.ticks - 1]
         for a, b in zip(marks[:-1], marks[1:], strict=True):
             t = a / rate
+            for bank in banks:
+                bank.on_tick(t)
             for frame in self.frames_at.get(a, ()):
                 for bank in banks:
                     bank.handle(frame, t)
-            for bank in banks:
-                bank.on_tick(t)
             block = out[a + 1 : b + 1]
             robots.advance_through(advance_recorded, advance_recorded, 1, b - a, wk, COLUMNS, block)
         return ModelTrace(out, rate)

@@ -1,7 +1,9 @@
 """Residuals: the model's signals at the logged samples minus the logged values, normalised.
 
-Blocks (each wheel separately): Feedback speed (rpm), current (A), encoder counts (relative to
-the first Feedback), Status terminal voltage (V), and the pose (x, y in m, heading in rad,
+Blocks (each wheel separately), as the log's profile measured them (``LogData.measured``): speed
+(rpm; DBC Feedback, CiA 402 velocity actual 0x606C), current (A; Feedback, 0x2004 / 0x6078 /
+0x6077), encoder counts (relative to the first sample; Feedback, position actual 0x6064), terminal
+voltage (V; DBC Status), and the pose (x, y in m, heading in rad,
 relative to the first pose) when a pose log is given. Both sides are averaged over windows of
 :data:`WINDOW_S` (the same samples on both sides, so a dropped frame drops on both): the
 cost then sees the dynamics, not the speed loop's tick-to-tick chatter nor the encoder's
@@ -71,17 +73,9 @@ class Signals:
         self.data = data
         self.counts_per_rev = counts_per_rev
         self.delay_s = 0.0
-        blocks: list[Block] = []
-        for n, fb in sorted(data.feedback.items()):
-            w = n - 1
-            for name, values in (
-                ("speed", fb.speed_rpm),
-                ("current", fb.current_a),
-                ("counts", fb.counts),
-            ):
-                blocks.append(_block(name, w, fb.t_s, values, SCALE_FLOOR[name]))
-        for n, st in sorted(data.status.items()):
-            blocks.append(_block("voltage", n - 1, st.t_s, st.voltage_v, SCALE_FLOOR["voltage"]))
+        blocks = [
+            _block(m.name, m.node - 1, m.t_s, m.values, SCALE_FLOOR[m.name]) for m in data.measured
+        ]
         if pose is not None:
             blocks += _pose_blocks(pose, t0_s, data.duration_s)
         self.blocks = tuple(blocks)

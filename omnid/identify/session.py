@@ -10,9 +10,10 @@ from pathlib import Path
 
 from omnid.config import Config
 from omnid.errors import UsageError
-from omnid.identify.decoded import LogData, decode_log
+from omnid.identify.decoded import LogData
 from omnid.identify.fit import DEFAULT_KEYS, FitKey, FitResult, Fitter, Problem, fit_keys
 from omnid.identify.logs import PoseLog, read_log, read_pose_csv
+from omnid.identify.readers import LogReader, log_reader
 from omnid.identify.replay import ModelTrace, Replay
 from omnid.identify.residuals import Signals
 from omnid.nodes import FirmwareParams
@@ -63,28 +64,41 @@ def _delay(runs: Sequence[Run], params: RobotParams) -> float:
     return sum(estimates) / len(estimates)
 
 
-def drive_protocol(config: Config) -> Protocol:
-    """The configured DBC protocol; CiA 402 logs are not read (yet)."""
+def drive_reader(config: Config) -> LogReader:
+    """The reader of the configured drive's logs (``protocol.profile``: DBC or CiA 402)."""
     from omnid.profiles import configured_drive
 
-    drive = configured_drive(config)
-    protocol = getattr(drive, "protocol", None)
+    return log_reader(
+        configured_drive(config), config.robot_params().motor.torque_constant_nm_per_a
+    )
+
+
+def drive_protocol(config: Config) -> Protocol:
+    """The configured DBC protocol (to generate DBC logs); UsageError for another profile."""
+    from omnid.profiles import configured_drive
+
+    protocol = configured_drive(config).frame_decoder()
     if not isinstance(protocol, Protocol):
         raise UsageError(
-            f"protocol.profile = {config.value('protocol.profile')!r}: omnid identify reads "
-            "logs of the DBC profile only (CiA 402 PDO/SDO logs are not supported yet)"
+            f"protocol.profile = {config.value('protocol.profile')!r} has no DBC protocol"
         )
     return protocol
 
 
-def load_run(path: Path, pose_path: Path | None, config: Config, protocol: Protocol) -> Run:
+def load_run(path: Path, pose_path: Path | None, config: Config, reader: LogReader) -> Run:
     """Read, decode and prepare one log (and its poses)."""
     base = config.robot_params()
     log = read_log(path)
-    data = decode_log(log, protocol)
+    data = reader.decode(log)
     pose: PoseLog | None = read_pose_csv(pose_path) if pose_path is not None else None
     t0 = float(log.times_s[0])
-    replay = Replay(data, protocol, config.build(FirmwareParams), base.controller.rate_hz)
+    replay = Replay(
+        data,
+        reader.replay_drive(data),
+        config.build(FirmwareParams),
+        base.controller.rate_hz,
+        reader.service_period_s,
+    )
     signals = Signals(data, pose, t0, base.encoder.counts_per_rev)
     return Run(path, data, replay, signals)
 
@@ -106,10 +120,10 @@ def identify(
         raise UsageError("no log given")
     if len(poses) > len(logs):
         raise UsageError(f"{len(poses)} pose files for {len(logs)} logs (one per log, in order)")
-    protocol = drive_protocol(config)
+    reader = drive_reader(config)
     base = config.robot_params()
     pose_for = list(poses) + [None] * (len(logs) - len(poses))
-    runs = [load_run(p, q, config, protocol) for p, q in zip(logs, pose_for, strict=True)]
+    runs = [load_run(p, q, config, reader) for p, q in zip(logs, pose_for, strict=True)]
     warnings = [w for r in runs for w in r.data.warnings]
     delay = 0.0
     period = 1.0 / base.controller.rate_hz
@@ -141,7 +155,7 @@ def identify(
             )
     held = None
     if holdout is not None:
-        held = load_run(holdout, None, config, protocol)
+        held = load_run(holdout, None, config, reader)
         held.signals.delay_s = delay
         warnings += list(held.data.warnings)
     if not math.isfinite(result.cost):

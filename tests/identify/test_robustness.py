@@ -199,7 +199,7 @@ def test_the_can_frames_of_an_mcap_recording_are_read(tmp_path: Path, messages) 
 
 
 def test_the_command_to_effect_delay_is_estimated(tmp_path: Path, messages) -> None:
-    from omnid.identify.session import drive_protocol, load_run
+    from omnid.identify.session import drive_reader, load_run
 
     command_ids = {0x201, 0x202, 0x203}
     early = [  # the host's clock stamps its commands 20 ms before they act
@@ -213,7 +213,7 @@ def test_the_command_to_effect_delay_is_estimated(tmp_path: Path, messages) -> N
     ]
     path = _write(tmp_path, "late.log", sorted(early, key=lambda m: m.timestamp))
     config = base_config()
-    run = load_run(path, None, config, drive_protocol(config))
+    run = load_run(path, None, config, drive_reader(config))
     delay = run.signals.estimate_delay(run.trace([config.robot_params()]))
     assert delay == pytest.approx(0.02, abs=0.002)
 
