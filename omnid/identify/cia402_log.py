@@ -12,7 +12,9 @@ sampled at the SYNC before it (CiA 301), an event-driven one when it was sent. C
 actual 0x606C (rpm), position actual 0x6064 (counts, unwrapped from the first sample) and a
 current: motor current 0x2004 (mA), else current actual 0x6078 (per mille of 0x6075), else
 torque actual 0x6077 (per mille of 0x6076) divided by the configured torque constant (the
-constant a drive converts with). Statuswords showing a fault, and EMCYs, are warnings.
+constant a drive converts with). Statuswords showing a fault, and EMCYs, are warnings. A drive
+whose TPDOs come before any NMT command to it was running when the log started: frames at t = 0
+start it (and enable it, as its first statusword shows) for the replay, with a warning.
 Pure: the EDS comes as text.
 """
 
@@ -199,7 +201,7 @@ def decode_cia402_log(
     emcys: Counter[tuple[int, int]] = Counter()
     last_sync: float | None = None
     nmt_seen: set[int] = set()  #: wheels an NMT command addressed
-    running: set[int] = set()  #: wheels whose PDOs came before any NMT command to them
+    running: set[int] = set()  #: wheels whose TPDOs came before any NMT command to them
 
     def refuse(frame: CanFrame, reason: str) -> None:
         kinds[f"rejected {reason}"] += 1
@@ -239,8 +241,6 @@ def decode_cia402_log(
                 continue
             kinds["RPDO"] += 1
             inputs.append((t, frame))
-            if pdo.wheel not in nmt_seen:
-                running.add(pdo.wheel)
             for entry, value in _values(pdo, data):
                 if entry.index == TARGET_VELOCITY:
                     targets[pdo.wheel].append((t, value))
@@ -250,7 +250,7 @@ def decode_cia402_log(
                 refuse(frame, f"TPDO length other than its mapping ({pdo.size} bytes)")
                 continue
             kinds["TPDO"] += 1
-            if pdo.wheel not in nmt_seen:
+            if pdo.wheel not in nmt_seen:  # only an operational drive sends PDOs
                 running.add(pdo.wheel)
             sample_t = last_sync if pdo.synchronous and last_sync is not None else t
             drive = drives[pdo.wheel - 1]
@@ -389,7 +389,7 @@ def _already_running(
                 sdo = bytes([0x2B, 0x40, 0x60, 0, controlword, 0, 0, 0])
                 frames.append(CanFrame(SDO_RX_BASE + d.node_id, sdo))
         notes.append(
-            f"the log starts with node {d.node_id} running (its PDOs before any NMT command): "
+            f"the log starts with node {d.node_id} running (its TPDOs before any NMT command): "
             f"the replay starts it {what}; whatever the master set up before the log (SDO "
             "writes, PDO mapping) is taken as the EDS has it"
         )
