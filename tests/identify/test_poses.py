@@ -17,7 +17,7 @@ from omnid.errors import UsageError
 from omnid.identify.logs import PoseLog, write_pose_csv
 from omnid.identify.pose_clock import on_log_clock
 from omnid.identify.pose_files import PoseOptions, read_poses, yaw
-from omnid.identify.session import drive_protocol, load_run
+from omnid.identify.session import drive_reader, load_run
 from omnid.identify.synthetic import Noise, generate_log, steps, write_candump
 from omnid.nodes import FirmwareParams
 from omnid.protocol import load_default_protocol
@@ -197,7 +197,7 @@ def test_a_planted_pose_latency_is_estimated_within_a_pose_period(
     log, poses = tmp_path / "run.log", tmp_path / "poses.csv"
     write_candump(log, gen.messages)
     write_pose_csv(poses, _late(gen.pose, latency_s))
-    run = load_run(log, poses, cfg, drive_protocol(cfg))
+    run = load_run(log, poses, cfg, drive_reader(cfg))
     estimate = run.signals.estimate_pose_delay(run.trace([cfg.robot_params()]))
     assert estimate == pytest.approx(latency_s, abs=0.015)  # the poses' period: 10 ms
     if latency_s > 0:  # the last poses fall after the CAN log's end
