@@ -23,7 +23,7 @@ from omnid.physics.geometry import (
     motor_to_body,
     static_normal_forces_n,
 )
-from omnid.physics.modes import MODE_BRAKE, MODE_FREE, MODE_SPEED
+from omnid.physics.modes import MODE_BRAKE, MODE_FREE, MODE_SPEED, MODE_TORQUE
 from omnid.physics.params import (
     ANTI_WINDUP_MODES,
     FRICTION_MODELS,
@@ -46,6 +46,7 @@ __all__ = [
     "MODE_BRAKE",
     "MODE_FREE",
     "MODE_SPEED",
+    "MODE_TORQUE",
     "PHYSICS_SECTIONS",
     "ChassisParams",
     "ControllerParams",

@@ -60,6 +60,7 @@ from omnid.physics.layout import (
     W_FORCE,
     W_ILIM,
     W_INTEG,
+    W_ITGT,
     W_KD,
     W_KI,
     W_KP,
@@ -77,7 +78,7 @@ from omnid.physics.layout import (
     X,
     Y,
 )
-from omnid.physics.modes import MODE_BRAKE, MODE_FREE, MODE_SPEED
+from omnid.physics.modes import MODE_BRAKE, MODE_FREE, MODE_SPEED, MODE_TORQUE
 
 #: rows of the (NWK, 3) per-wheel scratch array
 (K_F, K_SEC, K_TNET, K_DAMP, K_EFF, K_CUR, K_VOLT, K_LIM, K_ROLL, K_RES, K_ALPHA, K_BETA) = range(
@@ -147,18 +148,22 @@ def bridge(
     ku: float,
     ilim: float,
     supply: float,
+    itgt: float,
 ) -> tuple:
     """H-bridge and winding: (current, terminal voltage, dI/dw, current-limited).
 
     Free-wheel or an open circuit carries no current; brake shorts the terminals; speed mode
-    applies the PID voltage, reduced so |I| <= ilim unless the supply cannot hold it.
+    applies the PID voltage, reduced so |I| <= ilim unless the supply cannot hold it; torque
+    mode makes the current follow ``itgt`` (:func:`current_loop`).
     """
-    if opened or (mode != MODE_SPEED and mode != MODE_BRAKE):
+    if opened or (mode != MODE_SPEED and mode != MODE_BRAKE and mode != MODE_TORQUE):
         return 0.0, 0.0, 0.0, False
     if mode == MODE_BRAKE:
         return -ku * w / res, 0.0, -ku / res, False
     if not ilim > 0.0:
         return 0.0, 0.0, 0.0, False
+    if mode == MODE_TORQUE:
+        return current_loop(itgt, w, res, ku, ilim, supply)
     i = (ucmd - ku * w) / res
     if abs(i) <= ilim:
         return i, ucmd, -ku / res, False
@@ -167,6 +172,24 @@ def bridge(
         u = supply if u > 0.0 else -supply
         return (u - ku * w) / res, u, -ku / res, False
     return (ilim if i > 0.0 else -ilim), u, 0.0, True
+
+
+@jit(inline="always")
+def current_loop(itgt: float, w: float, res: float, ku: float, ilim: float, supply: float) -> tuple:
+    """Ideal current controller: (current, terminal voltage, dI/dw, current-limited).
+
+    The target is clamped to +-ilim and the terminal voltage set to K_u w + R I; where that
+    passes the supply the voltage stays at +-supply and the current is what it drives
+    (back-EMF limits the current at speed). A non-finite target gives no current.
+    """
+    if not math.isfinite(itgt):
+        return 0.0, 0.0, 0.0, False
+    i = min(max(itgt, -ilim), ilim)
+    u = ku * w + res * i
+    if abs(u) > supply:
+        u = supply if u > 0.0 else -supply
+        return (u - ku * w) / res, u, -ku / res, False
+    return i, u, 0.0, i != itgt
 
 
 @jit(inline="always")
@@ -200,7 +223,15 @@ def terms(p, s, mode, opened, wk):
         c = 1.0 + sig * (1.0 / p[P_EFF] - 1.0) if sig >= 0.0 else 1.0 + sig * (1.0 - p[P_EFF])
         res = _resistance(p, j, s[W_TEMP + j])
         i, u, di, lim = bridge(
-            mode[j], opened[j], s[W_UCMD + j], w, res, p[P_KU + j], s[W_ILIM + j], p[P_SUPPLY]
+            mode[j],
+            opened[j],
+            s[W_UCMD + j],
+            w,
+            res,
+            p[P_KU + j],
+            s[W_ILIM + j],
+            p[P_SUPPLY],
+            s[W_ITGT + j],
         )
         coul = p[P_COUL + j] / max(abs(w), p[P_SMOOTH])
         tnet = p[P_KT + j] * i - (coul + p[P_VISC + j]) * w - c * rho * force
@@ -388,7 +419,7 @@ def control(p, s, j, mode, count, limited_before, tick):
     if mode != MODE_SPEED:
         s[W_INTEG + j] = 0.0
         s[W_UCMD + j] = 0.0
-        return False, False
+        return False, mode == MODE_TORQUE and not math.isfinite(s[W_ITGT + j])
     if not (math.isfinite(target) and math.isfinite(kp + ki + kd) and min(kp, ki, kd) >= 0.0):
         s[W_INTEG + j] = 0.0
         s[W_UCMD + j] = 0.0
@@ -434,7 +465,7 @@ def control_all(p, s, mode, enc, limited, vsat, tick):
         sat, bad = control(p, s, j, mode[j], enc[j], limited[j], tick)
         vsat[j] = sat
         limited[j] = False
-        if bad or mode[j] < MODE_FREE or mode[j] > MODE_BRAKE:
+        if bad or mode[j] < MODE_FREE or mode[j] > MODE_TORQUE:
             rejected += 1
     return rejected
 

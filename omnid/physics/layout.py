@@ -43,6 +43,7 @@ WHEEL_BLOCKS = (
     "kd",
     "current_limit_a",
     "encoder_noise_counts",
+    "target_current_a",
 )
 (
     W_MOTOR,
@@ -64,6 +65,7 @@ WHEEL_BLOCKS = (
     W_KD,
     W_ILIM,
     W_NOISE,
+    W_ITGT,
 ) = (CHASSIS + 3 * k for k in range(len(WHEEL_BLOCKS)))
 NS = CHASSIS + 3 * len(WHEEL_BLOCKS)
 

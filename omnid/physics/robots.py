@@ -67,8 +67,8 @@ def _chassis(col: int, doc: str) -> _Column:
 class Robots:
     """N robots simulated in lockstep; ``Robots(params)`` is N = 1, ``Robots([p] * n)`` a batch.
 
-    Inputs (writable between ticks): ``target_motor_radps``, ``mode``, ``kp``, ``ki``, ``kd``,
-    ``current_limit_a``, and the faults ``open_circuit``, ``encoder_stuck``,
+    Inputs (writable between ticks): ``target_motor_radps``, ``target_current_a``, ``mode``,
+    ``kp``, ``ki``, ``kd``, ``current_limit_a``, and the faults ``open_circuit``, ``encoder_stuck``,
     ``encoder_noise_counts``. Outputs are views of the state after the last tick.
     """
 
@@ -79,6 +79,7 @@ class Robots:
     kd = _wheel(L.W_KD, "derivative gain, V s^2/rad")
     current_limit_a = _wheel(L.W_ILIM, "bridge current limit, A")
     encoder_noise_counts = _wheel(L.W_NOISE, "std. deviation of encoder read noise, counts")
+    target_current_a = _wheel(L.W_ITGT, "current target of the torque mode (MODE_TORQUE), A")
     # chassis outputs
     x_m = _chassis(L.X, "field x of the robot centre, m")
     y_m = _chassis(L.Y, "field y of the robot centre, m")
@@ -125,8 +126,9 @@ class Robots:
         self.current_limited: NDArray[np.bool_] = np.zeros((n, 3), dtype=np.bool_)
         self.voltage_saturated: NDArray[np.bool_] = np.zeros((n, 3), dtype=np.bool_)
         self.encoder_count: NDArray[np.int64] = np.zeros((n, 3), dtype=np.int64)
-        #: per robot: wheel-periods with a rejected input (unknown mode, non-finite set speed or
-        #: gain); such a wheel free-wheels (unknown mode) or gets 0 V (bad set speed or gain)
+        #: per robot: wheel-periods with a rejected input (unknown mode, non-finite set speed,
+        #: gain or current target); such a wheel free-wheels (unknown mode, bad current target)
+        #: or gets 0 V (bad set speed or gain)
         self.rejected_inputs: NDArray[np.int64] = np.zeros(n, dtype=np.int64)
         self._wk = np.zeros((NWK, 3))
         self._tick = 0
