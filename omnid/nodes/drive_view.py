@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from omnid.physics.params import per_wheel
+
 if TYPE_CHECKING:
     from omnid.physics import Robots
 
@@ -36,7 +38,8 @@ class DriveView:
         self.robots.target_motor_radps[self.index, wheel] = value
 
     def set_mode(self, wheel: int, mode: int) -> None:
-        """Physics bridge mode: ``omnid.physics.MODE_FREE``, ``MODE_SPEED`` or ``MODE_BRAKE``."""
+        """Physics bridge mode: ``omnid.physics.MODE_FREE``, ``MODE_SPEED``, ``MODE_BRAKE`` or
+        ``MODE_TORQUE``."""
         self.robots.mode[self.index, wheel] = mode
 
     def mode(self, wheel: int) -> int:
@@ -46,6 +49,18 @@ class DriveView:
     def target_motor_radps(self, wheel: int) -> float:
         """The set speed currently in the physics."""
         return float(self.robots.target_motor_radps[self.index, wheel])
+
+    def set_target_current_a(self, wheel: int, value: float) -> None:
+        """Current target of the torque mode's current loop, A."""
+        self.robots.target_current_a[self.index, wheel] = value
+
+    def target_current_a(self, wheel: int) -> float:
+        """The current target currently in the physics, A."""
+        return float(self.robots.target_current_a[self.index, wheel])
+
+    def torque_constant_nm_per_a(self, wheel: int) -> float:
+        """Torque constant k_t of ``wheel``'s motor, N m/A (``motor.torque_constant_nm_per_a``)."""
+        return per_wheel(self.robots.params(self.index).motor.torque_constant_nm_per_a)[wheel]
 
     def gain(self, wheel: int, name: str) -> float:
         """PID gain ``name`` ("kp", "ki" or "kd") of ``wheel``."""

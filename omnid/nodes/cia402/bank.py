@@ -136,6 +136,9 @@ class Cia402Bank(BankBase[Cia402Node]):
         emcy_dropped = sum(n.emcy.dropped for n in self._node_list)
         if emcy_dropped:
             out["emcy_dropped"] = emcy_dropped  # more waited for the inhibit time than it keeps
+        clamped = sum(n.drive.torque.clamped for n in self._node_list)
+        if clamped:
+            out["torque_clamped"] = clamped  # target torques written above 0x6072
         return out
 
     def states(self) -> dict[int, NodeState]:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from omnid.nodes.cia402.torque import TORQUE_MODES, TorqueControl, demand_rpm_in_torque_mode
 from omnid.nodes.drive_view import DriveView
 from omnid.nodes.units import RADPS_TO_RPM, RPM_TO_RADPS
 from omnid.physics import MODE_FREE, MODE_SPEED
@@ -92,6 +93,7 @@ class Drive:
         self.speed_zero = True
         self.limited = False
         self.warning = False
+        self.torque = TorqueControl(view, wheel)  #: tq / cst (omnid.nodes.cia402.torque)
 
     # state -------------------------------------------------------------------------------
     def _go(self, new: DriveState, why: str) -> None:
@@ -107,10 +109,14 @@ class Drive:
     def _bridge(self) -> None:
         """Power the bridge only in operation enabled / an active quick stop ramp."""
         w, view = self.wheel, self.view
-        if self.state in (DriveState.OPERATION_ENABLED, DriveState.QUICK_STOP_ACTIVE):
+        if self.state is DriveState.OPERATION_ENABLED and self.mode in TORQUE_MODES:
+            self.torque.engage()
+        elif self.state in (DriveState.OPERATION_ENABLED, DriveState.QUICK_STOP_ACTIVE):
+            self.torque.release()
             view.set_mode(w, MODE_SPEED)
             view.set_target_motor_radps(w, self.demand_rpm * RPM_TO_RADPS)
         else:
+            self.torque.release()
             view.set_mode(w, MODE_FREE)
             view.set_target_motor_radps(w, 0.0)
             self.demand_rpm = 0.0
@@ -155,6 +161,7 @@ class Drive:
     def on_sync(self) -> None:
         """Cyclic synchronous velocity: the target takes effect at each SYNC."""
         self.csv_target_rpm = self.target_rpm
+        self.torque.on_sync()
 
     def tick(self, t_s: float, dt_s: float) -> None:
         """One controller period: ramp the demand, set the physics, update status bits."""
@@ -179,6 +186,12 @@ class Drive:
     def _move(self, dt_s: float) -> None:
         limit = min(self.max_profile_rpm, self.max_rpm)
         halted = bool(self.controlword & HALT_BIT)
+        if self.mode in TORQUE_MODES:
+            self.torque.move(self.mode, dt_s, halted)
+            self.limited = self.torque.limited
+            self.demand_rpm = demand_rpm_in_torque_mode(self.view, self.wheel)
+            return
+        self.torque.leave()
         if self.mode == OpMode.CYCLIC_SYNC_VELOCITY:
             target = 0.0 if halted else float(self.csv_target_rpm)
             self.limited = abs(target) > limit
@@ -224,7 +237,10 @@ class Drive:
             sw |= Status.WARNING
         if self.limited or self.warning:
             sw |= Status.INTERNAL_LIMIT
-        if self.state is DriveState.OPERATION_ENABLED:
+        if self.state is DriveState.OPERATION_ENABLED and self.mode in TORQUE_MODES:
+            halted = bool(self.controlword & HALT_BIT)
+            sw |= self.torque.status_bits(self.mode, halted, self.speed_zero)
+        elif self.state is DriveState.OPERATION_ENABLED:
             if self.target_reached and self.mode == OpMode.PROFILE_VELOCITY:
                 sw |= Status.TARGET_REACHED
             if self.mode == OpMode.CYCLIC_SYNC_VELOCITY or (

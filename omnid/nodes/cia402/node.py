@@ -15,6 +15,7 @@ from omnid.nodes.cia402.params import Cia402Params
 from omnid.nodes.cia402.pdo import PdoEngine, Rpdo
 from omnid.nodes.cia402.sdo_server import SdoServer
 from omnid.nodes.cia402.store import ObjectStore
+from omnid.nodes.cia402.torque import rated_torque_mnm
 from omnid.nodes.drive_view import DriveView
 from omnid.nodes.units import RADPS_TO_RPM
 from omnid.protocol.canopen.cobid import (
@@ -81,6 +82,9 @@ class Cia402Node:
             (0x2000, 2): view.gain(wheel, "ki"),
             (0x2000, 3): view.gain(wheel, "kd"),
             (0x2001, 0): view.current_limit_a(wheel),
+            (0x6076, 0): rated_torque_mnm(
+                view.torque_constant_nm_per_a(wheel), int(od.entries[0x6075 << 8].default)
+            ),
         }
         self._heartbeat_next_s = float("inf")
         self._consumer_last_s: float | None = None

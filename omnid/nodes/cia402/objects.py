@@ -13,9 +13,9 @@ from typing import Protocol
 from omnid.nodes.cia402.drive import Drive
 from omnid.nodes.cia402.emergency import Errors
 from omnid.nodes.cia402.store import ObjectStore
+from omnid.nodes.cia402.torque import wire_torque
 from omnid.nodes.drive_view import DriveView
 from omnid.nodes.units import wrap_int32
-from omnid.physics.params import per_wheel
 from omnid.protocol.canopen.datatypes import Value
 from omnid.protocol.canopen.ds402 import QUICK_STOP_OPTIONS, OpMode
 from omnid.protocol.canopen.sdo import SdoAbort, SdoAbortCode
@@ -156,11 +156,7 @@ def _drive(node: WiredNode) -> None:
     def per_mille(amps: float) -> int:
         return round(amps * 1e6 / max(st.get_int(0x6075), 1))
 
-    torque_nm_per_a = per_wheel(view.robots.params(view.index).motor.torque_constant_nm_per_a)[w]
     st.on_read(0x6078, 0, lambda: per_mille(view.current_a(w)))
-    st.on_read(
-        0x6077,
-        0,
-        lambda: round(view.current_a(w) * torque_nm_per_a * 1e6 / max(st.get_int(0x6076), 1)),
-    )
+    st.on_read(0x6077, 0, lambda: round(drive.torque.actual_permille()))
     st.on_read(0x6079, 0, lambda: round(view.supply_voltage_v() * 1e3))
+    wire_torque(st, drive.torque, lambda: drive.mode)

@@ -82,11 +82,14 @@ class OpMode(enum.IntEnum):
     """Modes of operation (0x6060) this drive supports."""
 
     PROFILE_VELOCITY = 3
+    PROFILE_TORQUE = 4
     CYCLIC_SYNC_VELOCITY = 9
+    CYCLIC_SYNC_TORQUE = 10
 
 
-#: 0x6502 supported drive modes: bit 2 pv, bit 8 csv
-SUPPORTED_MODES = 1 << 2 | 1 << 8
+#: 0x6502 supported drive modes (CiA 402 bit per mode): bit 0 pp, 2 pv, 3 tq, 5 hm, 6 ip,
+#: 7 csp, 8 csv, 9 cst. pp, hm, ip and csp come with the position modes (merged separately).
+SUPPORTED_MODES = 1 << 0 | 1 << 2 | 1 << 3 | 1 << 5 | 1 << 6 | 1 << 7 | 1 << 8 | 1 << 9
 
 #: quick stop option codes (0x605A) supported: 0 coast, 1/2 ramp then disable, 5/6 ramp and stay
 QUICK_STOP_OPTIONS = (0, 1, 2, 5, 6)
