@@ -49,3 +49,20 @@ def parse_nmt(data: bytes) -> tuple[int, int] | None:
     if len(data) != 2:
         return None
     return data[0], data[1]
+
+
+#: node guarding answer byte: bit 7 the toggle bit, bits 0..6 the NMT state
+GUARD_TOGGLE = 0x80
+
+
+def guard_answer(state: int, toggle: int) -> bytes:
+    """The node's answer to a guard RTR on 0x700 + node ID (CiA 301 node guarding).
+
+    The toggle bit starts at 0 after a reset communication and alternates with each answer.
+
+    >>> guard_answer(NmtState.OPERATIONAL, 1).hex()
+    '85'
+    >>> guard_answer(NmtState.PRE_OPERATIONAL, 0).hex()
+    '7f'
+    """
+    return bytes([(GUARD_TOGGLE if toggle else 0) | (state & 0x7F)])

@@ -8,9 +8,13 @@ from dataclasses import dataclass
 MAX_MAPPED = 8
 #: bits a classic CAN PDO carries
 MAX_PDO_BITS = 64
-#: transmission types: 0 acyclic synchronous, 1..240 every n-th SYNC, 254/255 event-driven
+#: transmission types: 0 acyclic synchronous, 1..240 every n-th SYNC, 252/253 RTR-only (TPDOs:
+#: sampled at SYNC / at the RTR, sent only on an RTR), 254/255 event-driven
 SYNC_ACYCLIC = 0
 SYNC_MAX = 240
+SYNC_RTR = 252
+EVENT_RTR = 253
+RTR_ONLY = (SYNC_RTR, EVENT_RTR)
 EVENT_MANUFACTURER = 254
 EVENT_PROFILE = 255
 
@@ -41,8 +45,14 @@ class MapEntry:
         return self.index << 16 | self.subindex << 8 | self.bits
 
 
-def valid_transmission_type(value: int) -> bool:
-    """0..240 synchronous, 254 and 255 event-driven (241..253 are reserved or RTR-only)."""
+def valid_transmission_type(value: int, transmit: bool = False) -> bool:
+    """0..240 synchronous, 254 and 255 event-driven; a TPDO also 252/253 (RTR-only).
+
+    >>> valid_transmission_type(253), valid_transmission_type(253, transmit=True)
+    (False, True)
+    """
+    if transmit and value in RTR_ONLY:
+        return True
     return 0 <= value <= SYNC_MAX or value in (EVENT_MANUFACTURER, EVENT_PROFILE)
 
 
