@@ -76,6 +76,7 @@ class Cia402Drive:
 
     params: Cia402Params = Cia402Params()
     description: str = CIA402_EDS_NAME
+    channel: str = ""  #: the robot's bus channel (names its nodes' state files)
 
     def own_ids(self) -> frozenset[int]:
         """The COB-IDs of its node IDs."""
@@ -95,7 +96,10 @@ class Cia402Drive:
         """The three drives on ``view``, their object dictionaries from the EDS."""
         from omnid.protocol.files import cia402_eds_text
 
-        return Cia402Unit(Cia402Bank(self.params, view, firmware, controller, cia402_eds_text()))
+        bank = Cia402Bank(
+            self.params, view, firmware, controller, cia402_eds_text(), channel=self.channel
+        )
+        return Cia402Unit(bank)
 
 
 class Cia402Profile:
@@ -105,7 +109,7 @@ class Cia402Profile:
 
     def configure(self, config: Config) -> Cia402Drive:
         """The drive of this robot's ``[cia402]`` section."""
-        return Cia402Drive(config.build(Cia402Params))
+        return Cia402Drive(config.build(Cia402Params), channel=str(config.value("bus.channel")))
 
 
 PROFILE = Cia402Profile()

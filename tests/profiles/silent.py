@@ -76,10 +76,10 @@ class SilentBank:
     def errors(self) -> dict[int, int]:
         return {n: 0 for n in (1, 2, 3)}
 
-    def inject_fault(self, node: int, kind: str) -> None:
+    def inject_fault(self, node: int, kind: str, **params: float) -> None:
         raise ValueError("the silent profile has no faults to inject")
 
-    def clear_fault(self, node: int) -> None:
+    def clear_fault(self, node: int, kind: str | None = None) -> None:
         raise ValueError("the silent profile has no faults to clear")
 
 

@@ -8,12 +8,14 @@ node's CANopen ID is ``nodes[n].node_id`` (``cia402.node_ids[n - 1]``).
 from __future__ import annotations
 
 import enum
+import functools
 from typing import TYPE_CHECKING
 
-from omnid.nodes.bank_base import BankBase
+from omnid.nodes.bank_base import BankBase, FaultKind
 from omnid.nodes.cia402.node import Cia402Node, Out
 from omnid.nodes.cia402.params import Cia402Params
 from omnid.nodes.cia402.pdo import Rpdo
+from omnid.nodes.cia402.state_file import StateFile, state_path
 from omnid.nodes.drive_view import WHEELS, DriveView
 from omnid.nodes.units import RADPS_TO_RPM
 from omnid.protocol.canopen.cobid import (
@@ -26,6 +28,7 @@ from omnid.protocol.canopen.cobid import (
 from omnid.protocol.canopen.ds402 import DriveState
 from omnid.protocol.canopen.eds import ObjectDictionary
 from omnid.protocol.canopen.emcy import EmcyCode
+from omnid.protocol.canopen.lss import LSS_MASTER_COB_ID, LSS_SLAVE_COB_ID
 from omnid.protocol.frames import CanFrame, ErrorFlag
 from omnid.protocol.frames import State as NodeState
 
@@ -40,6 +43,11 @@ class _Route(enum.Enum):
     SDO = "sdo"
     RPDO = "rpdo"
     HEARTBEAT = "heartbeat"
+    LSS = "lss"
+    TIME = "time"
+    EMCY = "emcy"  #: an EMCY this node consumes (0x1028)
+    GUARD = "guard"  #: remote frame on 0x700 + node-ID
+    TPDO_RTR = "tpdo_rtr"  #: remote frame on a TPDO's COB-ID
 
 
 Target = tuple[_Route, Cia402Node, Rpdo | None]
@@ -54,6 +62,13 @@ NODE_STATE: dict[DriveState, NodeState] = {
     DriveState.QUICK_STOP_ACTIVE: NodeState.ENABLED,
     DriveState.FAULT_REACTION_ACTIVE: NodeState.FAULT,
     DriveState.FAULT: NodeState.FAULT,
+}
+#: the parameter of each fault of the CANopen catalogue that takes one, and its default
+FAULT_PARAMETER: dict[FaultKind, tuple[str, float]] = {
+    FaultKind.SDO_ABORT: ("abort_code", 0x0800_0000),
+    FaultKind.SDO_DELAY: ("delay_s", 0.5),
+    FaultKind.PDO_LENGTH: ("length", 0),
+    FaultKind.EMCY: ("emcy_code", 0x1000),
 }
 #: active EMCY code -> the Status error flag telemetry shows
 ERROR_FLAG: dict[EmcyCode, ErrorFlag] = {
@@ -79,19 +94,25 @@ class Cia402Bank(BankBase[Cia402Node]):
         eds_text: str,
         *,
         max_events: int = 1024,
+        channel: str = "",
     ) -> None:
         super().__init__(view, max_events)
         self.params = params
         self.dt_s = 1.0 / float(controller_params.rate_hz)
         max_rpm = firmware_params.max_target_motor_radps * RADPS_TO_RPM
+        od_for = functools.lru_cache(maxsize=None)(
+            functools.partial(ObjectDictionary.from_eds_text, eds_text)
+        )
         for wheel, node_id in enumerate(params.node_ids[:WHEELS]):
-            od = ObjectDictionary.from_eds_text(eds_text, node_id)
+            state = StateFile(state_path(params.state_dir, channel, node_id))
             self.nodes[wheel + 1] = Cia402Node(
-                node_id, wheel, od, view, params, max_rpm, self._log.emit
+                node_id, wheel, od_for, view, params, max_rpm, self._log.emit, state
             )
         self.by_id = {n.node_id: n for n in self.nodes.values()}
         self._node_list = tuple(self.nodes.values())
         self._routes: dict[int, list[Target]] = {}
+        self._remote: dict[int, list[Target]] = {}  #: remote frames: guarding, TPDO RTRs
+        self._emcy_routes: dict[int, list[Target]] = {}  #: consumed EMCY COB-IDs
         self._route_version = -1
         self._rx_overrun_count = 0  #: the daemon's last reported count of dropped frames
 
@@ -133,6 +154,9 @@ class Cia402Bank(BankBase[Cia402Node]):
         """Frames by kind, SDO aborts, refused frames by reason, ..."""
         out = super().counters
         out["sdo_aborts"] = sum(n.sdo.aborts for n in self._node_list)
+        for node in self._node_list:
+            for name, count in node.counts.items():
+                out[name] = out.get(name, 0) + count
         emcy_dropped = sum(n.emcy.dropped for n in self._node_list)
         if emcy_dropped:
             out["emcy_dropped"] = emcy_dropped  # more waited for the inhibit time than it keeps
@@ -151,7 +175,7 @@ class Cia402Bank(BankBase[Cia402Node]):
         for n, node in self.nodes.items():
             flags = ErrorFlag(0)
             for code in node.errors.active:
-                flags |= ERROR_FLAG.get(code, ErrorFlag(0))
+                flags |= ERROR_FLAG.get(code, ErrorFlag(0))  # type: ignore[arg-type]
             if self.view.current_limited(node.wheel):
                 flags |= ErrorFlag.CURRENT_LIMIT
             if self.view.voltage_saturated(node.wheel):
@@ -167,14 +191,29 @@ class Cia402Bank(BankBase[Cia402Node]):
     def _frames(self, pairs: Out, counter: str) -> list[CanFrame]:
         if pairs:
             self._counts[counter] += len(pairs)
+            if self._route_version != self._version():
+                self._reroute()
+            if self._emcy_routes:
+                self._loop_back(pairs)
         return [CanFrame(cob, data) for cob, data in pairs]
+
+    def _loop_back(self, pairs: Out) -> None:
+        """EMCYs of one node that a sibling consumes (a node does not receive its own frames
+        from the bus); the reactions' frames leave with the next output."""
+        for cob, data in pairs:
+            for _route, node, _ in self._emcy_routes.get(cob, ()):
+                if node._emcy_cob() != cob:
+                    self._count_emcy(node.on_emcy(cob, data, self.now_s))
+
+    def _count_emcy(self, accepted: bool) -> None:
+        self._counts["rx_emcy" if accepted else "emcy_ignored"] += 1
 
     def boot(self, t_s: float) -> list[CanFrame]:
         """Power-on: each node sends its boot-up message and enters pre-operational."""
         self.now_s = t_s
         out: Out = []
         for node in self._node_list:
-            out += node.boot(t_s)
+            out += node.transmit(node.boot(t_s))
         self.booted = True
         self._reroute()
         return self._frames(out, "tx_bootup")
@@ -187,7 +226,7 @@ class Cia402Bank(BankBase[Cia402Node]):
         out: Out = []
         dt = self.dt_s
         for node in self._node_list:
-            out += node.on_tick(t_s, dt)
+            out += node.transmit(node.on_tick(t_s, dt))
         return self._frames(out, "tx_tick")
 
     # input ---------------------------------------------------------------------------------
@@ -216,11 +255,10 @@ class Cia402Bank(BankBase[Cia402Node]):
         if frame.is_extended:
             counts["rejected_extended_id"] += 1
             return []
-        if frame.is_remote:
-            counts["rejected_remote_frame"] += 1
-            return []
         if self._route_version != self._version():
             self._reroute()
+        if frame.is_remote:
+            return self._frames(self._remote_frame(frame.can_id, t_s), "tx_answer")
         targets = self._routes.get(frame.can_id)
         if targets is None:
             counts["foreign"] += 1
@@ -230,19 +268,31 @@ class Cia402Bank(BankBase[Cia402Node]):
         for route, node, rpdo in targets:
             if route is _Route.SDO:
                 counts["rx_sdo"] += 1
-                out += node.on_sdo(data, t_s)
+                out += node.transmit(node.on_sdo(data, t_s))
             elif route is _Route.RPDO:
                 assert rpdo is not None
                 pairs, ok = node.on_rpdo(rpdo, data, t_s)
                 counts["rx_rpdo" if ok else "rpdo_ignored"] += 1
-                out += pairs
+                out += node.transmit(pairs)
             elif route is _Route.SYNC:
                 if len(data) > 1:
                     counts["rejected_sync_length"] += 1
                     return []
-                out += node.on_sync(data[0] if data else None, t_s)
+                out += node.transmit(node.on_sync(data[0] if data else None, t_s))
             elif route is _Route.HEARTBEAT:
                 node.on_heartbeat(t_s)
+                out += node.transmit(node.take_pending())
+            elif route is _Route.LSS:
+                answer, outcome = node.on_lss(data, t_s)
+                counts[f"lss_{outcome}"] += 1
+                if answer is not None:
+                    out += node.transmit([(LSS_SLAVE_COB_ID, answer)])
+            elif route is _Route.TIME:
+                ok = node.on_time(data, t_s)
+                counts["rx_time" if ok else "time_ignored"] += 1
+            elif route is _Route.EMCY:
+                self._count_emcy(node.on_emcy(frame.can_id, data, t_s))
+                out += node.transmit(node.take_pending())
             else:
                 out += self._nmt(data, t_s)
                 break
@@ -266,8 +316,50 @@ class Cia402Bank(BankBase[Cia402Node]):
         counts["rx_nmt"] += 1
         out: Out = []
         for node in nodes:
-            out += node.nmt_command(command, t_s)
+            out += node.transmit(node.nmt_command(command, t_s))
         return out
+
+    def _remote_frame(self, can_id: int, t_s: float) -> Out:
+        """A remote frame: a guard RTR or a TPDO's RTR, answered where allowed, else counted."""
+        counts = self._counts
+        targets = self._remote.get(can_id)
+        if targets is None:
+            counts["rejected_remote_frame"] += 1
+            return []
+        out: Out = []
+        for route, node, _ in targets:
+            if route is _Route.GUARD:
+                out += node.transmit(node.on_guard_rtr(t_s))
+                continue
+            answer = node.on_remote(can_id, t_s)
+            if answer is None:
+                counts["rtr_ignored"] += 1  # RTR not allowed (COB-ID bit 30) or not operational
+            else:
+                counts["rx_rtr"] += 1
+                out += node.transmit(answer)
+        return out
+
+    # the CANopen fault catalogue -------------------------------------------------------------
+    def _protocol_fault(
+        self, node: int, fault: FaultKind, params: dict[str, float], active: bool
+    ) -> None:
+        """Inject or clear one fault of the catalogue (see :class:`FaultKind`) on wheel ``node``."""
+        target = self.nodes[node]
+        name, default = FAULT_PARAMETER.get(fault, ("", 0.0))
+        value = float(params.get(name, default)) if name else 0.0
+        target.now_s = self.now_s
+        target.set_fault(fault, value, active)
+        self._counts[f"fault_injected_{fault.value}" if active else "fault_cleared"] += 1
+        if active:
+            detail = fault.value + (f" {name}={_shown(name, value)}" if name else "")
+        else:
+            detail = f"{fault.value} cleared"
+        self._log.emit(self.now_s, node, "inject", detail)
+
+    def _clear_protocol_faults(self, node: int) -> None:
+        target = self.nodes[node]
+        for fault in list(target.faults):
+            target.set_fault(fault, 0.0, False)
 
     def report_rx_overrun(self, t_s: float, count: int) -> None:
         """The daemon's running count of received frames it dropped; a rise is a CAN overrun.
@@ -290,8 +382,22 @@ class Cia402Bank(BankBase[Cia402Node]):
 
     def _reroute(self) -> None:
         """COB-ID -> targets, from every node's current communication objects."""
+        self.by_id = {n.node_id: n for n in self._node_list}
         routes: dict[int, list[Target]] = {NMT_COB_ID: [(_Route.NMT, self._node_list[0], None)]}
+        remote: dict[int, list[Target]] = {}
+        emcy: dict[int, list[Target]] = {}
+        routes[LSS_MASTER_COB_ID] = [(_Route.LSS, n, None) for n in self._node_list]
         for node in self._node_list:
+            remote.setdefault(HEARTBEAT_BASE + node.node_id, []).append((_Route.GUARD, node, None))
+            for tpdo in node.pdo.tpdos:
+                remote.setdefault(tpdo.cob_id, []).append((_Route.TPDO_RTR, node, None))
+            time_cob = node.time_cob_id()
+            if time_cob is not None:
+                routes.setdefault(time_cob, []).append((_Route.TIME, node, None))
+            for cob in node.emcy_consumed():
+                target = (_Route.EMCY, node, None)
+                routes.setdefault(cob, []).append(target)
+                emcy.setdefault(cob, []).append(target)
             sync = node.store.get_int(0x1005) & 0x7FF
             routes.setdefault(sync, []).append((_Route.SYNC, node, None))
             routes.setdefault(SDO_RX_BASE + node.node_id, []).append((_Route.SDO, node, None))
@@ -302,5 +408,10 @@ class Cia402Bank(BankBase[Cia402Node]):
                 routes.setdefault(HEARTBEAT_BASE + producer, []).append(
                     (_Route.HEARTBEAT, node, None)
                 )
-        self._routes = routes
+        self._routes, self._remote, self._emcy_routes = routes, remote, emcy
         self._route_version = self._version()
+
+
+def _shown(name: str, value: float) -> str:
+    """A fault parameter as the event shows it (codes in hex)."""
+    return f"0x{int(value):X}" if name.endswith("_code") else f"{value:g}"

@@ -146,6 +146,12 @@ class Drive:
         self._go(DriveState.FAULT_REACTION_ACTIVE, why)
         self._go(DriveState.FAULT, why)
 
+    def quick_stop(self, why: str) -> None:
+        """A quick stop the node commands (0x6007 option 3, a consumed EMCY): from operation
+        enabled to quick stop active, which ramps as 0x605A says."""
+        if self.state is DriveState.OPERATION_ENABLED:
+            self._go(DriveState.QUICK_STOP_ACTIVE, why)
+
     def disable(self, why: str) -> None:
         """Power stage off (NMT stopped): switch on disabled unless faulted."""
         if self.state not in _FAULTED and self.state is not DriveState.NOT_READY_TO_SWITCH_ON:

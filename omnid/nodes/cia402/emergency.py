@@ -13,7 +13,8 @@ class Errors:
     """What is wrong now, what went wrong before, and the EMCY data to announce it."""
 
     def __init__(self) -> None:
-        self.active: dict[EmcyCode, str] = {}  #: code -> cause text
+        #: code -> cause text (any code: an injected EMCY may carry one omnid does not name)
+        self.active: dict[EmcyCode | int, str] = {}
         self.history: list[int] = []  #: 0x1003 sub1.. (newest first)
         self.last_code = 0
 
@@ -24,7 +25,7 @@ class Errors:
             return 0
         bits = ErrorRegister.GENERIC
         for code in self.active:
-            bits |= REGISTER_BIT.get(code, ErrorRegister.GENERIC)
+            bits |= REGISTER_BIT.get(code, ErrorRegister.GENERIC)  # type: ignore[arg-type]
         return int(bits)
 
     @property
@@ -32,7 +33,7 @@ class Errors:
         """0x603F: the code of the newest active error, 0 when none."""
         return self.last_code if self.last_code in self.active else 0
 
-    def raise_(self, code: EmcyCode, cause: str) -> bytes | None:
+    def raise_(self, code: EmcyCode | int, cause: str) -> bytes | None:
         """Record ``code``; the EMCY data when it is new, else None."""
         if code in self.active:
             return None
@@ -42,7 +43,7 @@ class Errors:
         del self.history[HISTORY_LENGTH:]
         return emcy(code, self.register)
 
-    def clear(self, code: EmcyCode) -> bytes | None:
+    def clear(self, code: EmcyCode | int) -> bytes | None:
         """Drop ``code``; the "error reset" EMCY (code 0, remaining register) if it was active."""
         if self.active.pop(code, None) is None:
             return None

@@ -43,6 +43,7 @@ class WiredNode(Protocol):
     wheel: int
 
     def bump_comm(self) -> None: ...
+    def persist(self) -> None: ...
     def fault_cleared(self) -> bool: ...
     def velocity_rpm(self) -> int: ...
 
@@ -80,11 +81,13 @@ def _communication(node: WiredNode) -> None:
         if _int(value) != SAVE_SIGNATURE:
             raise SdoAbort(SdoAbortCode.CANNOT_STORE)
         st.save(k for k, e in st.od.entries.items() if e.access.writable)
+        node.persist()
 
     def restore(value: Value) -> None:
         if _int(value) != LOAD_SIGNATURE:
             raise SdoAbort(SdoAbortCode.CANNOT_STORE)
         st.saved.clear()
+        node.persist()
 
     st.on_write(0x1010, 1, store)
     st.on_read(0x1010, 1, lambda: 1)  # saves on command

@@ -54,6 +54,13 @@ class Cia402Params:
         doc="EMCY 0x8110 (CAN overrun) clears after this long without another lost frame",
     )
 
+    state_dir: str = param(
+        "",
+        unit="-",
+        doc="Directory of the nodes' state files (0x1010 saved values, the LSS node-ID), one "
+        'per bus channel and node: they survive a daemon restart; "" = nothing persists',
+    )
+
     def validate(self) -> None:
         """Check ranges; node IDs must be distinct integers."""
         check_fields(self, SECTION)

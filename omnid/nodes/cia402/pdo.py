@@ -14,13 +14,15 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from omnid.nodes.cia402.store import ObjectStore
-from omnid.protocol.canopen.cobid import COB_ID_EXTENDED, COB_ID_INVALID
+from omnid.protocol.canopen.cobid import COB_ID_EXTENDED, COB_ID_INVALID, COB_ID_NO_RTR
 from omnid.protocol.canopen.datatypes import INTEGER_TYPES, encode, struct_of
 from omnid.protocol.canopen.eds import Entry
 from omnid.protocol.canopen.pdo import (
     MAX_MAPPED,
     MAX_PDO_BITS,
+    RTR_ONLY,
     SYNC_ACYCLIC,
+    SYNC_RTR,
     MapEntry,
     is_synchronous,
     valid_transmission_type,
@@ -47,6 +49,8 @@ class Tpdo:
     last_sent_s: float = -1e9
     last_data: bytes | None = None
     pending: bool = False  #: an event waits for the inhibit time
+    rtr_allowed: bool = False  #: COB-ID bit 30 clear: an RTR on its COB-ID is answered
+    sampled: bytes | None = None  #: type 252: the data sampled at the last SYNC
 
 
 @dataclass(slots=True)
@@ -109,7 +113,7 @@ class PdoEngine:
 
     def _type_writer(self, comm: int) -> Callable[[object], None]:
         def write(value: object) -> None:
-            if not valid_transmission_type(int(value)):  # type: ignore[call-overload]
+            if not valid_transmission_type(int(value), comm >= TPDO_COMM):  # type: ignore[call-overload]
                 raise SdoAbort(SdoAbortCode.VALUE_RANGE)
             self._after(comm, 2, value)
 
@@ -183,6 +187,7 @@ class PdoEngine:
                         st.get_int(comm, 5) * 1e-3,
                         entries,
                         tuple(map(_int_packer, entries)),
+                        rtr_allowed=not st.get_int(comm, 1) & COB_ID_NO_RTR,
                     )
                 )
             comm, mapping = RPDO_COMM + k, RPDO_MAP + k
@@ -233,6 +238,9 @@ class PdoEngine:
         out = []
         for p in self.tpdos:
             t = p.transmission
+            if t == SYNC_RTR:
+                p.sampled = self.tpdo_data(p)
+                continue
             if not is_synchronous(t):
                 continue
             if t == SYNC_ACYCLIC:
@@ -250,7 +258,7 @@ class PdoEngine:
         """Event-driven TPDOs due: event timer elapsed, or data changed after the inhibit time."""
         out = []
         for p in self.tpdos:
-            if is_synchronous(p.transmission):
+            if is_synchronous(p.transmission) or p.transmission in RTR_ONLY:
                 continue
             timer_due = p.event_s > 0 and t_s - p.last_sent_s >= p.event_s - 1e-9
             data = self.tpdo_data(p)
@@ -260,6 +268,21 @@ class PdoEngine:
             elif changed:
                 p.pending = True
         return out
+
+    def remote_request(self, cob_id: int, t_s: float) -> tuple[int, bytes] | None:
+        """An RTR on ``cob_id``: the TPDO's answer, or None when no valid TPDO there allows RTR.
+
+        Type 252 answers the data sampled at the last SYNC (sampled now before the first);
+        every other type samples now (CiA 301).
+        """
+        for p in self.tpdos:
+            if p.cob_id != cob_id:
+                continue
+            if not p.rtr_allowed:
+                return None
+            data = p.sampled if p.transmission == SYNC_RTR and p.sampled is not None else None
+            return self._sent(p, data if data is not None else self.tpdo_data(p), t_s)
+        return None
 
     @staticmethod
     def _sent(p: Tpdo, data: bytes, t_s: float) -> tuple[int, bytes]:
