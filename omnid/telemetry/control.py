@@ -11,6 +11,8 @@ from typing import TYPE_CHECKING, Any
 
 from omnid.schema import ParameterError
 from omnid.telemetry.requests import (
+    CANOPEN_FAULTS,
+    FAULT_PARAMETER,
     WHEEL_FAULTS,
     ControlError,
     ControlRequest,
@@ -23,9 +25,6 @@ if TYPE_CHECKING:
     from omnid.daemon.faults import FaultKnobs
     from omnid.nodes.drive_bank import DriveBank
     from omnid.physics import RobotParams, Robots
-
-#: faults the node bank injects (the firmware knows about them and sets its flags)
-_BANK_FAULTS = ("controller", "encoder_stuck", "open_circuit")
 
 
 class ControlTarget:
@@ -134,15 +133,18 @@ class ControlTarget:
             self._mark(key, counts if counts > 0 else None)
             return
         node = wheel + 1
-        self._mark(key, True if spec.active else None)
-        if spec.active:
-            self.bank.inject_fault(node, spec.kind)
-            return
-        # the bank clears every injected cause of a node: re-inject the ones still active
-        self.bank.clear_fault(node)
-        for kind in _BANK_FAULTS:
-            if self.active_faults.get(f"{kind}/{node}"):
-                self.bank.inject_fault(node, kind)
+        name = FAULT_PARAMETER.get(spec.kind) if spec.kind in CANOPEN_FAULTS else None
+        params = {name: getattr(spec, name)} if name else {}
+        try:
+            if spec.active:
+                self.bank.inject_fault(node, spec.kind, **params)
+            else:
+                self.bank.clear_fault(node, spec.kind)
+        except ValueError as exc:  # e.g. a CANopen fault on a DBC drive
+            raise ControlError(f"control.fault.kind: {exc}") from exc
+        one_shot = spec.kind == "restart"  # nothing stays injected
+        value = params.get(name, True) if name else True
+        self._mark(key, value if spec.active and not one_shot else None)
 
     def _mark(self, key: str, value: Any) -> None:
         if value is None:

@@ -17,16 +17,23 @@ from omnid.schema import ParameterError, check_fields, param
 
 CONTROL_NAMES = ("friction", "load", "pose", "fault")
 
-FAULT_KINDS = (
-    "encoder_stuck",
-    "encoder_noise",
-    "open_circuit",
-    "controller",
-    "frame_drop",
-    "frame_delay",
+#: the CANopen fault catalogue (cia402 profile): the bank's ``FaultKind``s of that name
+CANOPEN_FAULTS = (
+    "mute",
+    "heartbeat_stop",
+    "restart",
+    "sdo_abort",
+    "sdo_delay",
+    "sdo_drop",
+    "sdo_toggle",
+    "pdo_dropout",
+    "pdo_freeze",
+    "pdo_length",
+    "emcy",
 )
 #: faults that concern one wheel (or all three with wheel = 0)
-WHEEL_FAULTS = ("encoder_stuck", "encoder_noise", "open_circuit", "controller")
+WHEEL_FAULTS = ("encoder_stuck", "encoder_noise", "open_circuit", "controller", *CANOPEN_FAULTS)
+FAULT_KINDS = (*WHEEL_FAULTS, "frame_drop", "frame_delay")
 
 
 class ControlError(OperationError, ValueError):
@@ -68,7 +75,14 @@ class FaultRequest:
         2.0, unit="counts", ge=0.0, le=1e6, doc="encoder noise standard deviation"
     )
     rate: float = param(0.0, unit="-", ge=0.0, le=1.0, doc="CAN frame drop probability")
-    delay_s: float = param(0.0, unit="s", ge=0.0, le=10.0, doc="added CAN frame delay")
+    delay_s: float = param(
+        0.0, unit="s", ge=0.0, le=10.0, doc="added CAN frame delay; sdo_delay: SDO answer delay"
+    )
+    abort_code: int = param(
+        0x0800_0000, unit="-", ge=0, le=0xFFFF_FFFF, doc="sdo_abort: the SDO abort code"
+    )
+    emcy_code: int = param(0x1000, unit="-", ge=0, le=0xFFFF, doc="emcy: the EMCY error code")
+    length: int = param(0, unit="bytes", ge=0, le=8, doc="pdo_length: the TPDOs' data length")
 
 
 @dataclass(frozen=True)
@@ -88,7 +102,7 @@ class ControlRequest:
         out: dict[str, Any] = {"control": self.name}
         if isinstance(self.spec, FaultRequest):
             out.update(kind=self.spec.kind, wheel=self.spec.wheel, active=self.spec.active)
-            extra = _FAULT_PARAMETER.get(self.spec.kind)
+            extra = FAULT_PARAMETER.get(self.spec.kind)
             if extra is not None:
                 out[extra] = getattr(self.spec, extra)
         elif isinstance(self.spec, PoseRequest):
@@ -99,7 +113,15 @@ class ControlRequest:
 
 
 #: the numeric parameter that goes with a fault kind
-_FAULT_PARAMETER = {"encoder_noise": "noise_counts", "frame_drop": "rate", "frame_delay": "delay_s"}
+FAULT_PARAMETER = {
+    "encoder_noise": "noise_counts",
+    "frame_drop": "rate",
+    "frame_delay": "delay_s",
+    "sdo_abort": "abort_code",
+    "sdo_delay": "delay_s",
+    "pdo_length": "length",
+    "emcy": "emcy_code",
+}
 
 
 def _check_keys(section: str, cls: type, payload: Mapping[str, Any]) -> None:
@@ -163,4 +185,8 @@ def _parse_fault(payload: Mapping[str, Any]) -> ControlRequest:
         raise ControlError("control.fault.rate: frame_drop needs a rate in [0, 1]")
     if spec.kind == "frame_delay" and spec.active and "delay_s" not in payload:
         raise ControlError("control.fault.delay_s: frame_delay needs delay_s >= 0")
+    extra = FAULT_PARAMETER.get(spec.kind)
+    for key in ("abort_code", "emcy_code", "length", "delay_s", "rate", "noise_counts"):
+        if key in payload and key != extra:
+            raise ControlError(f"control.fault.{key}: {spec.kind} takes no {key}")
     return ControlRequest("fault", dict(payload), spec)
