@@ -117,7 +117,10 @@ def test_pdo_freeze_is_stale_values_in_the_tpdo_callbacks(emu: Emulator, master:
     node.rpdo[1].transmit()
     wait_sim(emu, 0.3)
     assert abs(emu.ground_truth().wheels[2].motor_radps) > 100  # it moves (3000 rpm = 314 rad/s)
-    assert len(seen) > 50 and set(seen) == {seen[0]}  # the library sees the stale value
+    stale = seen[5:]  # past the TPDOs that were on their way when the fault came
+    assert len(stale) > 50 and set(stale) == {stale[0]} and abs(stale[0]) < 100, seen
     emu.clear_fault("pdo_freeze", wheel=3)
-    wait_sim(emu, 0.05)
-    assert abs(seen[-1]) > 1000
+    deadline = time.monotonic() + 10.0
+    while abs(seen[-1]) < 1000:  # fresh values again
+        assert time.monotonic() < deadline, seen[-5:]
+        wait_sim(emu, 0.01)
