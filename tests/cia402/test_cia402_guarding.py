@@ -50,7 +50,7 @@ def test_life_guard_event_after_guard_time_times_factor(rig: Rig) -> None:
     for req in (HEARTBEAT_OFF, GUARD_100_MS, FACTOR_3):
         rig.sdo(1, req)
     rig.start()
-    assert rig.run(1.0) == [] or all(f[0] != 0x081 for f in rig.log)  # not armed before an RTR
+    assert all(i != 0x081 for i, _ in rig.run(1.0))  # life guarding waits for an RTR
     assert guard(rig) == [(0x701, h("05"))]
     sent = rig.run(0.3)
     assert (0x081, LIFE_GUARD_EMCY) not in sent  # 300 ms exactly: still alive
