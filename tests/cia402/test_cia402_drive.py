@@ -118,7 +118,7 @@ def test_halt_decelerates_and_keeps_operation_enabled(rig: Rig) -> None:
 
 
 def test_unsupported_mode_is_refused_and_csv_follows_sync(rig: Rig) -> None:
-    assert rig.sdo(1, "2F 60 60 00 01 00 00 00") == h("80 60 60 00 30 00 09 06")
+    assert rig.sdo(1, "2F 60 60 00 02 00 00 00") == h("80 60 60 00 30 00 09 06")  # vl: not listed
     assert rig.sdo(1, "2F 60 60 00 09 00 00 00") == h("60 60 60 00 00 00 00 00")
     assert rig.sdo(1, "40 61 60 00 00 00 00 00") == h("4F 61 60 00 09 00 00 00")
     rig.start()

@@ -38,9 +38,9 @@ EXPEDITED = [
     ("40 00 1A 02 00 00 00 00", "43 00 1A 02 20 00 6C 60"),
     # statusword in switch on disabled: 0x0240 (remote bit 9)
     ("40 41 60 00 00 00 00 00", "4B 41 60 00 40 02 00 00"),
-    # modes of operation display: profile velocity (3); supported modes pv + csv
+    # modes of operation display: profile velocity (3); supported modes pp pv tq hm ip csp csv cst
     ("40 61 60 00 00 00 00 00", "4F 61 60 00 03 00 00 00"),
-    ("40 02 65 00 00 00 00 00", "43 02 65 00 04 01 00 00"),
+    ("40 02 65 00 00 00 00 00", "43 02 65 00 ED 03 00 00"),
     # a REAL32: current limit 10.0 A = 0x41200000
     ("40 01 20 00 00 00 00 00", "43 01 20 00 00 00 20 41"),
 ]

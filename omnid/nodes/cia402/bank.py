@@ -133,6 +133,9 @@ class Cia402Bank(BankBase[Cia402Node]):
         """Frames by kind, SDO aborts, refused frames by reason, ..."""
         out = super().counters
         out["sdo_aborts"] = sum(n.sdo.aborts for n in self._node_list)
+        for n in self._node_list:
+            for name, count in n.drive.counts.items():  # drive refusals and events
+                out[name] = out.get(name, 0) + count
         emcy_dropped = sum(n.emcy.dropped for n in self._node_list)
         if emcy_dropped:
             out["emcy_dropped"] = emcy_dropped  # more waited for the inhibit time than it keeps

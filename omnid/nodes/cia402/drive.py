@@ -1,4 +1,8 @@
-"""CiA 402 device control and the velocity modes of one drive, over the physics DriveView.
+"""CiA 402 device control and the modes of one drive, over the physics DriveView.
+
+The velocity modes are here; the position modes and homing are in
+:mod:`~omnid.nodes.cia402.position` (called from :meth:`Drive.tick`, ``on_sync`` and
+``write_controlword``).
 
 The state machine is a transition table (:data:`TRANSITIONS`): (state, command) -> state.
 Only OPERATION ENABLED and QUICK STOP ACTIVE (while it ramps down) power the bridge; every
@@ -7,14 +11,17 @@ other state leaves the wheel free (``MODE_FREE``), as a drive with its power sta
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Callable
 
+from omnid.nodes.cia402.position import PositionModes
 from omnid.nodes.drive_view import DriveView
 from omnid.nodes.units import RADPS_TO_RPM, RPM_TO_RADPS
 from omnid.physics import MODE_FREE, MODE_SPEED
 from omnid.protocol.canopen.ds402 import (
     FAULT_RESET_BIT,
     HALT_BIT,
+    POSITION_MODES,
     STATE_BITS,
     Command,
     DriveState,
@@ -92,6 +99,9 @@ class Drive:
         self.speed_zero = True
         self.limited = False
         self.warning = False
+        self.now_s = 0.0
+        self.counts: Counter[str] = Counter()  #: refusals and events (the bank sums them)
+        self.position = PositionModes(view, wheel, self.counts)  #: pp, csp, ip, hm
 
     # state -------------------------------------------------------------------------------
     def _go(self, new: DriveState, why: str) -> None:
@@ -101,6 +111,10 @@ class Drive:
         self.state = new
         if new is DriveState.OPERATION_ENABLED and old is not DriveState.QUICK_STOP_ACTIVE:
             self.demand_rpm = self.view.measured_motor_radps(self.wheel) * RADPS_TO_RPM
+        if new is DriveState.OPERATION_ENABLED:
+            self.position.enable()
+        elif old is DriveState.OPERATION_ENABLED:
+            self.position.disable(faulted=new in _FAULTED)
         self._on_state(old, new, why)
         self._bridge()
 
@@ -119,11 +133,19 @@ class Drive:
         """Power-on / NMT reset node: not ready to switch on, then switch on disabled."""
         self.state = DriveState.NOT_READY_TO_SWITCH_ON
         self.controlword = 0
+        self.position.boot()
         self._bridge()
         self._go(DriveState.SWITCH_ON_DISABLED, "initialised")
 
     def write_controlword(self, cw: int, fault_cleared: Callable[[], bool]) -> None:
-        """A new controlword (SDO or RPDO): state transition, fault reset on bit 7's edge."""
+        """A new controlword (SDO or RPDO): state transition, then the mode's bits 4-6."""
+        old = self.controlword
+        self._device_control(cw, fault_cleared)
+        enabled = self.state is DriveState.OPERATION_ENABLED
+        self.position.write_controlword(old, cw, self.mode, enabled)
+
+    def _device_control(self, cw: int, fault_cleared: Callable[[], bool]) -> None:
+        """State transition of a controlword, fault reset on bit 7's edge."""
         rising = cw & FAULT_RESET_BIT and not self.controlword & FAULT_RESET_BIT
         self.controlword = cw
         if self.state is DriveState.FAULT:
@@ -153,13 +175,15 @@ class Drive:
 
     # motion ------------------------------------------------------------------------------
     def on_sync(self) -> None:
-        """Cyclic synchronous velocity: the target takes effect at each SYNC."""
+        """Cyclic synchronous velocity and position: the target takes effect at each SYNC."""
         self.csv_target_rpm = self.target_rpm
+        self.position.on_sync(self.mode)
 
     def tick(self, t_s: float, dt_s: float) -> None:
         """One controller period: ramp the demand, set the physics, update status bits."""
         view, w = self.view, self.wheel
         state = self.state
+        self.now_s = t_s
         actual = view.measured_motor_radps(w) * RADPS_TO_RPM
         self.warning = view.current_limited(w)
         if state is DriveState.OPERATION_ENABLED:
@@ -191,6 +215,12 @@ class Drive:
             accelerating = abs(target) > abs(d) and (d == 0.0 or (target > 0) == (d > 0))
             rate = self.profile_accel if accelerating and not halted else self.profile_decel
             self.demand_rpm = _toward(d, target, rate * dt_s)
+        elif self.mode in POSITION_MODES:
+            self.demand_rpm = self.position.tick(
+                self.now_s, dt_s, self.mode, halted,
+                self.profile_accel, self.profile_decel, limit,
+            )  # fmt: skip
+            self.limited = False  # the position modes report their limit in status_bits
         else:  # no mode (0): hold zero
             self.demand_rpm = 0.0
         self.view.set_target_motor_radps(self.wheel, self.demand_rpm * RPM_TO_RADPS)
@@ -224,6 +254,9 @@ class Drive:
             sw |= Status.WARNING
         if self.limited or self.warning:
             sw |= Status.INTERNAL_LIMIT
+        if self.mode in POSITION_MODES:
+            enabled = self.state is DriveState.OPERATION_ENABLED
+            sw |= self.position.status_bits(self.mode, enabled, self.state in _FAULTED)
         if self.state is DriveState.OPERATION_ENABLED:
             if self.target_reached and self.mode == OpMode.PROFILE_VELOCITY:
                 sw |= Status.TARGET_REACHED

@@ -44,7 +44,7 @@ NMT_NEXT: dict[NmtCommand, NmtState] = {
 #: producer heartbeat time (CiA 301), ms; 0: no heartbeat
 HEARTBEAT_TIME = 0x1017
 #: fault causes that a fault reset clears by itself (nothing live keeps them)
-_COMM_FAULTS = (EmcyCode.HEARTBEAT, EmcyCode.RPDO_TIMEOUT)
+_COMM_FAULTS = (EmcyCode.HEARTBEAT, EmcyCode.RPDO_TIMEOUT, EmcyCode.FOLLOWING_ERROR)
 
 
 class Cia402Node:
@@ -90,6 +90,9 @@ class Cia402Node:
         self.pending: Out = []  #: frames produced outside handle/on_tick (EMCY of writes)
         self.pdo.install_hooks()
         wire_objects(self)
+        self.drive.position.on_following_error = lambda: self._fault(
+            EmcyCode.FOLLOWING_ERROR, "following error"
+        )
         self.store.on_write(HEARTBEAT_TIME, 0, self._heartbeat_time_written)
 
     # events ------------------------------------------------------------------------------

@@ -12,12 +12,12 @@ from typing import Protocol
 
 from omnid.nodes.cia402.drive import Drive
 from omnid.nodes.cia402.emergency import Errors
+from omnid.nodes.cia402.position_objects import wire_position
 from omnid.nodes.cia402.store import ObjectStore
 from omnid.nodes.drive_view import DriveView
-from omnid.nodes.units import wrap_int32
 from omnid.physics.params import per_wheel
 from omnid.protocol.canopen.datatypes import Value
-from omnid.protocol.canopen.ds402 import QUICK_STOP_OPTIONS, OpMode
+from omnid.protocol.canopen.ds402 import QUICK_STOP_OPTIONS
 from omnid.protocol.canopen.sdo import SdoAbort, SdoAbortCode
 
 #: 0x1010 / 0x1011 signatures: "save" and "load" in ASCII, little-endian
@@ -129,14 +129,8 @@ def _drive(node: WiredNode) -> None:
 
     st.on_write(0x605A, 0, quick_stop_option)
 
-    def mode(value: Value) -> None:
-        if _int(value) not in OpMode._value2member_map_:
-            raise SdoAbort(SdoAbortCode.VALUE_RANGE)
-        drive.mode = _int(value)
-
-    st.on_write(0x6060, 0, mode)
     st.on_read(0x6061, 0, lambda: drive.mode)
-    st.on_read(0x6064, 0, lambda: wrap_int32(view.encoder_count(w)))
+    wire_position(node)  # 0x6060 (checked against 0x6502), 0x6064, pp/csp/ip/hm objects
     st.on_read(0x606B, 0, lambda: round(drive.demand_rpm))
     st.on_read(0x606C, 0, node.velocity_rpm)
     setters = {

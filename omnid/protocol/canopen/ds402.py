@@ -40,6 +40,8 @@ class Status(enum.IntFlag):
     TARGET_REACHED = 1 << 10
     INTERNAL_LIMIT = 1 << 11
     SPEED_ZERO = 1 << 12  #: pv: speed is zero; csv: the drive follows the target
+    SET_POINT_ACK = 1 << 12  #: pp: set-point acknowledge; hm: homing attained; csp/ip: active
+    FOLLOWING_ERROR = 1 << 13  #: pp, csp, ip: following error; hm: homing error
 
 
 class Command(enum.Enum):
@@ -55,6 +57,10 @@ class Command(enum.Enum):
 
 FAULT_RESET_BIT = 1 << 7
 HALT_BIT = 1 << 8
+#: controlword bits of the position modes (CiA 402 pp, hm, ip)
+NEW_SET_POINT_BIT = 1 << 4  #: pp: new set-point (rising edge); hm: start homing; ip: enable
+CHANGE_IMMEDIATELY_BIT = 1 << 5  #: pp: change set immediately
+RELATIVE_BIT = 1 << 6  #: pp: target position relative
 
 
 def command(controlword: int) -> Command:
@@ -79,14 +85,35 @@ def command(controlword: int) -> Command:
 
 
 class OpMode(enum.IntEnum):
-    """Modes of operation (0x6060) this drive supports."""
+    """Modes of operation (0x6060) this drive implements."""
 
+    PROFILE_POSITION = 1
     PROFILE_VELOCITY = 3
+    HOMING = 6
+    INTERPOLATED_POSITION = 7
+    CYCLIC_SYNC_POSITION = 8
     CYCLIC_SYNC_VELOCITY = 9
 
 
-#: 0x6502 supported drive modes: bit 2 pv, bit 8 csv
-SUPPORTED_MODES = 1 << 2 | 1 << 8
+#: modes closed by the drive's position loop
+POSITION_MODES = frozenset(
+    {
+        OpMode.PROFILE_POSITION,
+        OpMode.HOMING,
+        OpMode.INTERPOLATED_POSITION,
+        OpMode.CYCLIC_SYNC_POSITION,
+    }
+)
+
+
+def mode_bit(mode: int) -> int:
+    """The bit of mode ``mode`` in 0x6502 (CiA 402: bit ``mode - 1`` for modes 1..10).
+
+    >>> hex(mode_bit(1)), hex(mode_bit(9)), mode_bit(0), mode_bit(-1)
+    ('0x1', '0x100', 0, 0)
+    """
+    return 1 << (mode - 1) if 1 <= mode <= 16 else 0
+
 
 #: quick stop option codes (0x605A) supported: 0 coast, 1/2 ramp then disable, 5/6 ramp and stay
 QUICK_STOP_OPTIONS = (0, 1, 2, 5, 6)

@@ -19,6 +19,7 @@ class EmcyCode(enum.IntEnum):
     CAN_OVERRUN = 0x8110
     HEARTBEAT = 0x8130  #: life guard / heartbeat consumer timeout
     RPDO_TIMEOUT = 0x8250
+    FOLLOWING_ERROR = 0x8611  #: CiA 402: position following error (0x6065 / 0x6066)
 
 
 class ErrorRegister(enum.IntFlag):
@@ -42,6 +43,7 @@ REGISTER_BIT: dict[EmcyCode, ErrorRegister] = {
     EmcyCode.CAN_OVERRUN: ErrorRegister.COMMUNICATION,
     EmcyCode.HEARTBEAT: ErrorRegister.COMMUNICATION,
     EmcyCode.RPDO_TIMEOUT: ErrorRegister.COMMUNICATION,
+    EmcyCode.FOLLOWING_ERROR: ErrorRegister.DEVICE_PROFILE,
 }
 
 
