@@ -17,6 +17,7 @@ import pytest
 canopen = pytest.importorskip("canopen")
 
 from canopen.profiles.p402 import BaseNode402  # noqa: E402
+from canopen.sdo import SdoAbortedError  # noqa: E402
 
 from omnid.testing import Emulator  # noqa: E402
 from tests.cia402.canopen_master import Master  # noqa: E402
@@ -123,6 +124,14 @@ def profile_position_move(emu: Emulator, node: BaseNode402) -> None:
     # the trapezoid: up to the profile velocity, never beyond it (samples of the true speed)
     assert 500.0 < peak_rpm <= 1500 * 1.05, peak_rpm
     assert emu.counters().get("node.following_errors", 0) == 0
+    with pytest.raises(SdoAbortedError) as err:  # a mode 0x6502 does not list: refused, counted
+        node.sdo["Modes of operation"].raw = 2
+    assert err.value.code == 0x06090030
+    with pytest.raises(SdoAbortedError) as err:
+        node.sdo["Homing method"].raw = 17
+    assert err.value.code == 0x06090030
+    counters = emu.counters()
+    assert counters["node.rejected_op_mode"] == counters["node.rejected_homing_method"] == 1
 
 
 def test_cyclic_synchronous_position_rpdo_per_sync(emu: Emulator, master: Master) -> None:

@@ -148,8 +148,7 @@ class PositionModes:
         self._in_window_since = None
         self.p_from = self.p_to = self.gen.pos
         self.t_sync = self.now_s
-        if mode == OpMode.HOMING and self.homing.running:
-            self.homing.interrupt()
+        self.homing.interrupt()  # a mode change ends a homing run
 
     def write_controlword(self, old: int, new: int, mode: int, enabled: bool) -> None:
         """Controlword bits 4-6 (pp set-point, hm start, ip enable) after device control."""
