@@ -58,6 +58,10 @@ def test_profile_torque_step_clamp_and_the_model_behind_it(omnid_emulator) -> No
         a = emu.ground_truth()
         _wait_sim(emu, 0.2)
         b = emu.ground_truth()
+        # lockstep: no SYNC, no time; the reads below see the robot as it is (on a busy machine
+        # the SDO round trips would otherwise let the free wheel run on towards its no-load speed)
+        master.stop_sync()
+        master.cycle_tpdos.wait_quiet(0.3)
         p = RobotParams()
         g = p.drivetrain.total_ratio
         wa, wb = a.wheels[0].wheel_radps * g, b.wheels[0].wheel_radps * g
@@ -77,7 +81,10 @@ def test_profile_torque_step_clamp_and_the_model_behind_it(omnid_emulator) -> No
         # above max torque: clamped, flagged and counted
         node.sdo["Max torque"].raw = 50
         node.sdo["Target torque"].raw = 100
+        master.start_sync()
         _wait_sim(emu, 0.02)
+        master.stop_sync()
+        master.cycle_tpdos.wait_quiet(0.3)
         assert node.sdo["Torque demand"].raw == 50
         assert node.sdo["Torque actual value"].raw == 50
         assert node.statusword & 0x0C00 == 0x0800

@@ -165,8 +165,8 @@ class Cia402Bank(BankBase[Cia402Node]):
         """Frames by kind, SDO aborts, refused frames by reason, ..."""
         out = super().counters
         out["sdo_aborts"] = sum(n.sdo.aborts for n in self._node_list)
-        for node in self._node_list:
-            for name, count in node.counts.items():
+        for node in self._node_list:  # node services, then the drive's refusals and events
+            for name, count in (*node.counts.items(), *node.drive.counts.items()):
                 out[name] = out.get(name, 0) + count
         emcy_dropped = sum(n.emcy.dropped for n in self._node_list)
         if emcy_dropped:

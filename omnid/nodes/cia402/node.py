@@ -61,7 +61,7 @@ ABORT_CONNECTION = 0x6007  #: CiA 402 abort connection option code
 TIME_RECEIVED = 0x2100  #: manufacturer: the last TIME_OF_DAY consumed (sub 1 ms, sub 2 days)
 EMCY_RECEIVED = 0x2101  #: manufacturer: the last EMCY consumed; sub 4 the reaction to it
 #: fault causes that a fault reset clears by itself (nothing live keeps them)
-_COMM_FAULTS = (EmcyCode.HEARTBEAT, EmcyCode.RPDO_TIMEOUT)
+_COMM_FAULTS = (EmcyCode.HEARTBEAT, EmcyCode.RPDO_TIMEOUT, EmcyCode.FOLLOWING_ERROR)
 #: 0x1029 sub 1 values (CiA 301): what a communication error does to the NMT state
 COMM_ERROR_PRE_OPERATIONAL, COMM_ERROR_NO_CHANGE, COMM_ERROR_STOPPED = 0, 1, 2
 #: 0x2101 sub 4: what a consumed EMCY (other than an error reset) does to this drive
@@ -133,6 +133,9 @@ class Cia402Node:
         self.pending: Out = []  #: frames produced outside handle/on_tick (EMCY of writes)
         self.pdo.install_hooks()
         wire_objects(self)
+        self.drive.position.on_following_error = lambda: self._fault(
+            EmcyCode.FOLLOWING_ERROR, "following error"
+        )
         self.store.on_write(HEARTBEAT_TIME, 0, self._heartbeat_time_written)
         self.store.on_write(TIME_COB_ID, 0, self._time_cob_written)
         for sub in range(1, 5):
