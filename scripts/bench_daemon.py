@@ -24,8 +24,10 @@ Figures:
   it); latency = that frame's send time - the command's send time. A command with no such frame
   before the next one is counted lost.
 
-A fourth column, "cia402 1 kHz", runs ``--profile cia402`` in real time under a CANopen master
-that sends, every 1 ms, a SYNC then RPDO1 (controlword, target velocity) to the three drives:
+A fourth column, "cia402 pv 1 kHz", runs ``--profile cia402`` in real time under a CANopen master
+that sends, every 1 ms, a SYNC then RPDO1 (controlword, target velocity) to the three drives; a
+fifth, "csp 1 kHz", the same in cyclic synchronous position (RPDO1 remapped by SDO to
+controlword and target position 0x607A, a new target every cycle):
 the daemon's CPU, the SYNC-to-TPDO latency (send time of the SYNC to that of the sixth default
 TPDO answering it: TPDO1 and TPDO2 of three nodes) and RPDOs lost (sent - handled).
 
@@ -326,12 +328,37 @@ def phase(
     }
 
 
+def _sdo_write(index: int, sub: int, value: int, size: int) -> bytes:
+    """An expedited SDO download request of ``size`` bytes (CiA 301: 0x2F, 0x2B, 0x27, 0x23)."""
+    command = {1: 0x2F, 2: 0x2B, 3: 0x27, 4: 0x23}[size]
+    data = value.to_bytes(size, "little", signed=value < 0)
+    return bytes([command, index & 0xFF, index >> 8, sub]) + data.ljust(4, b"\0")
+
+
+#: csp: RPDO1 remapped (pre-operational, CiA 301's order) to controlword + target position
+CSP_SETUP = (
+    (0x1400, 1, 0x80000200, 4),  # RPDO1 invalid (bit 31) while it is remapped; + node below
+    (0x1600, 0, 0, 1),
+    (0x1600, 1, 0x60400010, 4),
+    (0x1600, 2, 0x607A0020, 4),
+    (0x1600, 0, 2, 1),
+    (0x1400, 1, 0x00000200, 4),  # valid again
+    (0x6060, 0, 8, 1),  # cyclic synchronous position
+)
+
+
 class CanopenHost:
-    """A CANopen master at 1 kHz: SYNC then RPDO1 to the three drives each cycle; TPDOs kept."""
+    """A CANopen master at 1 kHz: SYNC then RPDO1 to the three drives each cycle; TPDOs kept.
+
+    ``mode`` "pv": RPDO1 is controlword + target velocity (the EDS default), +-1000 rpm flipped
+    every 100 ms; "csp": RPDO1 remapped to controlword + target position, a triangle of
+    +-1000 rpm (33 increments per cycle) turning every 100 ms.
+    """
 
     TPDO_IDS = frozenset((0x181, 0x182, 0x183, 0x281, 0x282, 0x283))
 
-    def __init__(self, channel: str) -> None:
+    def __init__(self, channel: str, mode: str = "pv") -> None:
+        self.mode = mode
         self.bus = can.Bus(interface="virtual", channel=channel)
         self.syncs: list[float] = []  # send times of the SYNCs
         self.tpdos: list[float] = []  # send times of the TPDOs
@@ -348,7 +375,14 @@ class CanopenHost:
         return t
 
     def enable(self) -> None:
-        """NMT start all, then shutdown and enable operation on RPDO1 (profile velocity)."""
+        """(csp: remap RPDO1 by SDO and set mode 8,) NMT start all, then shutdown and enable
+        operation on RPDO1."""
+        if self.mode == "csp":
+            for index, sub, value, size in CSP_SETUP:
+                for node in (1, 2, 3):
+                    v = value + node if index == 0x1400 else value  # COB-ID 0x200 + node
+                    self.send(0x600 + node, _sdo_write(index, sub, v, size))
+                time.sleep(0.01)
         self.send(0x000, b"\x01\x00")
         for cw in (0x06, 0x0F):
             for node in (1, 2, 3):
@@ -369,12 +403,14 @@ class CanopenHost:
                     self.tpdos.append(msg.timestamp)
 
     def _cycle(self) -> None:
-        next_t, k = time.monotonic(), 0
+        next_t, k, position = time.monotonic(), 0, 0
         while self.running:
             self.syncs.append(self.send(0x080, b""))
             rpm = 1000 if (k // 100) % 2 == 0 else -1000  # flip every 100 ms
+            position += round(rpm / 60 * 2000 / 1000)  # increments per 1 ms cycle
+            value = position if self.mode == "csp" else rpm
             for node in (1, 2, 3):
-                self.send(0x200 + node, struct.pack("<Hi", 0x0F, rpm))
+                self.send(0x200 + node, struct.pack("<Hi", 0x0F, value))
             self.rpdos_sent += 3
             k += 1
             next_t += 0.001
@@ -399,15 +435,15 @@ def sync_latencies(host: CanopenHost, first: int) -> tuple[list[float], int]:
     return out, 6 * len(host.syncs) - len(tpdo)
 
 
-def cia402_phase(seconds: float, rt_priority: int) -> dict[str, float]:
-    """The CiA 402 profile in real time, driven by a 1 kHz SYNC with the default PDOs."""
-    channel = "bench-cia402"
+def cia402_phase(seconds: float, rt_priority: int, mode: str = "pv") -> dict[str, float]:
+    """The CiA 402 profile in real time, driven by a 1 kHz SYNC (``mode`` of CanopenHost)."""
+    channel = f"bench-cia402-{mode}"
     cfg = _config(channel, rt_priority).override({"protocol.profile": "cia402"}, "bench")
     setup = setup_from_config(cfg)
     setup = replace(setup, services=(), bus_factory=lambda: TimedVirtualBus(channel=channel))
     d = DaemonThread(setup)
     d.start()
-    host = CanopenHost(channel)
+    host = CanopenHost(channel, mode)
     host.enable()
     host.start()
     time.sleep(0.5)  # settle
@@ -440,6 +476,8 @@ def cia402_phase(seconds: float, rt_priority: int) -> dict[str, float]:
         "rpdo_lost": host.rpdos_sent - counters.get("node.rx_rpdo", 0),
         "rx_overflow": counters.get("rx_overflow", 0),
         "rpdo_window": host.rpdos_sent - rpdo0,
+        "sdo_aborts": counters.get("sdo_aborts", 0),
+        "rejected_op_mode": counters.get("node.rejected_op_mode", 0),
     }
 
 
@@ -526,6 +564,7 @@ ROWS: list[tuple[str, Any, str]] = [
         ("rpdo_sent", "rpdo_rx", "rpdo_lost"),
         "{:.0f} / {:.0f} / {:.0f}",
     ),
+    ("cia402: SDO aborts / modes refused", ("sdo_aborts", "rejected_op_mode"), "{:.0f} / {:.0f}"),
 ]
 
 
@@ -552,13 +591,17 @@ def main() -> None:
         results.append(phase(args.seconds, fps, args.rt_priority, tag))
     print(f"phase floor: {args.seconds:g} s, machine {pressure()}", flush=True)
     results.append(floor(args.seconds, args.rt_priority))
-    print(f"phase cia402: {args.seconds:g} s, machine {pressure()}", flush=True)
-    results.append(cia402_phase(args.seconds, args.rt_priority))
-    heads = ("no flood", f"flood {args.flood_fps}/s", "floor", "cia402 1 kHz")
-    print(f"\n{'':42s}{heads[0]:>12s}{heads[1]:>14s}{heads[2]:>10s}{heads[3]:>22s}")
+    for mode in ("pv", "csp"):
+        print(f"phase cia402 {mode}: {args.seconds:g} s, machine {pressure()}", flush=True)
+        results.append(cia402_phase(args.seconds, args.rt_priority, mode))
+    heads = ("no flood", f"flood {args.flood_fps}/s", "floor", "cia402 pv 1 kHz", "csp 1 kHz")
+    print(f"\n{'':42s}{heads[0]:>12s}{heads[1]:>14s}{heads[2]:>10s}{heads[3]:>22s}{heads[4]:>12s}")
     for label, key, fmt in ROWS:
         cells = [_cell(r, key, fmt) for r in results]
-        print(f"{label:42s}{cells[0]:>12s}{cells[1]:>14s}{cells[2]:>10s}{cells[3]:>22s}")
+        print(
+            f"{label:42s}{cells[0]:>12s}{cells[1]:>14s}{cells[2]:>10s}{cells[3]:>22s}"
+            f"{cells[4]:>12s}"
+        )
     print(
         "\nCPU: per-thread CPU clocks of the daemon's threads only; floor: an empty 1 kHz tick "
         "on the same event loop (this machine's wake-up cost)."

@@ -93,6 +93,8 @@ class Master:
         self.syncing = False
         #: the synchronous TPDOs of one cycle: TPDO1 and TPDO2 of every drive
         self.cycle_tpdos = TpdoCounter([m for n in self.nodes for m in (n.tpdo[1], n.tpdo[2])])
+        self._producer: threading.Thread | None = None
+        self._stop_producer = threading.Event()
 
     def close(self) -> None:
         self.stop_sync()
@@ -138,23 +140,53 @@ class Master:
         return str(seen)
 
     def start_sync(self) -> None:
+        """A SYNC producer (the library's ``network.sync.transmit``) at most every
+        :data:`SYNC_PERIOD_S`, paced by the drives: while their TPDOs answer the SYNCs, each
+        SYNC waits for the last one's. The library's own producer (``network.sync.start``) is
+        fixed-rate: a loaded machine's in-process daemon, sharing the GIL with the library's
+        TPDO handling, falls behind it, the SYNCs queue up and SDO answers time out."""
         if CYCLE_US != 1000:
             self.set_cycle()
-        self.network.sync.start(SYNC_PERIOD_S)
+        self._stop_producer.clear()
+        self._producer = threading.Thread(target=self._produce, name="paced-sync", daemon=True)
+        self._producer.start()
         self.syncing = True
+
+    def _produce(self) -> None:
+        expected = 2 * len(self.nodes)
+        counter = self.cycle_tpdos
+        paced = False  #: the drives answer the SYNCs: each waits for the last one's TPDOs
+        next_t = time.monotonic()
+        while not self._stop_producer.is_set():
+            before = counter.count
+            self.network.sync.transmit()
+            if paced:
+                paced = counter.wait_beyond(before + expected, CYCLE_TIMEOUT_S)
+            elif counter.count > before or counter.wait_beyond(before + 1, 0.0):
+                # the first TPDOs: let the SYNCs sent so far be answered, then pace
+                counter.wait_quiet(min(QUIET_S, 0.1))
+                paced = True
+            next_t = max(next_t + SYNC_PERIOD_S, time.monotonic())
+            self._stop_producer.wait(max(0.0, next_t - time.monotonic()))
 
     def stop_sync(self) -> None:
         if self.syncing:
-            self.network.sync.stop()
+            self._stop_producer.set()
+            if self._producer is not None:
+                self._producer.join()
+                self._producer = None
+            self.network.sync.stop()  # a caller may have started the library's own producer
             self.syncing = False
 
     def enable(self, op_mode: str = "PROFILED VELOCITY") -> None:
-        """Operational, SYNC, 402 state machine to operation enabled in ``op_mode``."""
+        """Operational, the PDO set-up read (from here the TPDOs are heard, so the SYNCs are
+        paced by them), SYNC, 402 state machine to operation enabled in ``op_mode``."""
         for node in self.nodes:
             node.nmt.state = "OPERATIONAL"
-        self.start_sync()
         for node in self.nodes:
             node.setup_402_state_machine()
+        self.start_sync()
+        for node in self.nodes:
             node.op_mode = op_mode
             node.state = "OPERATION ENABLED"
 

@@ -20,7 +20,7 @@ from canopen.profiles.p402 import BaseNode402  # noqa: E402
 from canopen.sdo import SdoAbortedError  # noqa: E402
 
 from omnid.testing import Emulator  # noqa: E402
-from tests.cia402.canopen_master import Master  # noqa: E402
+from tests.cia402.canopen_master import CYCLE_US, Master  # noqa: E402
 from tests.cia402.test_cia402_master import (  # noqa: E402
     DRIVE_TIMEOUT_S,
     START_TIMEOUT_S,
@@ -80,7 +80,7 @@ def enabled(master: Master, op_mode: str) -> Iterator[None]:
     for node in master.nodes:
         node.nmt.state = "OPERATIONAL"
         node.setup_402_state_machine()  # reads the PDO configuration: the TPDOs are heard
-    master.set_cycle(1000)
+    master.set_cycle(CYCLE_US)  # 1 ms; the VM tier sets 10 ms (fewer SYNCs, same motion)
     with stepping_sync(master):
         for node in master.nodes:
             node.op_mode = op_mode

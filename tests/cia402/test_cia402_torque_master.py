@@ -16,7 +16,7 @@ canopen = pytest.importorskip("canopen")
 
 from omnid.physics import RobotParams  # noqa: E402
 from omnid.testing import Emulator  # noqa: E402
-from tests.cia402.canopen_master import Master  # noqa: E402
+from tests.cia402.canopen_master import QUIET_S, Master  # noqa: E402
 from tests.cia402.test_cia402_master import DRIVE_TIMEOUT_S, START_TIMEOUT_S  # noqa: E402
 
 #: the paper motor: k_t 0.0302 N m/A; 0x6076 = 165 mN m, 0x6075 = 5480 mA
@@ -61,7 +61,7 @@ def test_profile_torque_step_clamp_and_the_model_behind_it(omnid_emulator) -> No
         # lockstep: no SYNC, no time; the reads below see the robot as it is (on a busy machine
         # the SDO round trips would otherwise let the free wheel run on towards its no-load speed)
         master.stop_sync()
-        master.cycle_tpdos.wait_quiet(0.3)
+        master.cycle_tpdos.wait_quiet(QUIET_S)
         p = RobotParams()
         g = p.drivetrain.total_ratio
         wa, wb = a.wheels[0].wheel_radps * g, b.wheels[0].wheel_radps * g
@@ -84,7 +84,7 @@ def test_profile_torque_step_clamp_and_the_model_behind_it(omnid_emulator) -> No
         master.start_sync()
         _wait_sim(emu, 0.02)
         master.stop_sync()
-        master.cycle_tpdos.wait_quiet(0.3)
+        master.cycle_tpdos.wait_quiet(QUIET_S)
         assert node.sdo["Torque demand"].raw == 50
         assert node.sdo["Torque actual value"].raw == 50
         assert node.statusword & 0x0C00 == 0x0800

@@ -20,8 +20,17 @@ pytestmark = pytest.mark.vcan
 ROOT = Path(__file__).resolve().parents[2]
 TIMEOUT_S = float(os.environ.get("OMNID_VCAN_CIA402_TIMEOUT_S", "1200"))
 #: NMT and heartbeat, the drive to (2, 0, 0) (its loop steps on the SYNCs it sends, so the VM's
-#: slowness changes its wall time only) and fault / EMCY / reset from fault
-TESTS = "test_bootup_nmt_and_heartbeat or test_drive_the_robot or test_fault_emcy"
+#: slowness changes its wall time only), fault / EMCY / reset from fault; and the library's
+#: BaseNode402 in profile position (the set-point handshake), cyclic synchronous position,
+#: homing (method 37 and the index pulse, 34) and profile torque
+TESTS = (
+    "test_bootup_nmt_and_heartbeat or test_drive_the_robot or test_fault_emcy"
+    " or test_profile_position_set_point_handshake or test_cyclic_synchronous_position"
+    " or test_homing_with_the_library or test_profile_torque_step"
+)
+FILES = ("test_cia402_master.py", "test_cia402_position_master.py", "test_cia402_torque_master.py")
+#: the tests TESTS selects (homing runs for methods 34, 33 and 37)
+EXPECTED = 9
 
 
 def test_canopen_master_drives_the_robot_on_vcan(
@@ -45,7 +54,7 @@ def test_canopen_master_drives_the_robot_on_vcan(
         "--omnid-process",
         "-k",
         TESTS,
-        str(ROOT / "tests" / "cia402" / "test_cia402_master.py"),
+        *(str(ROOT / "tests" / "cia402" / name) for name in FILES),
     ]
     env = {
         **os.environ,
@@ -66,7 +75,7 @@ def test_canopen_master_drives_the_robot_on_vcan(
         done = subprocess.run(argv, capture_output=True, text=True, timeout=TIMEOUT_S, env=env)
     (artifacts / "pytest.log").write_text(done.stdout + done.stderr)
     assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-2000:]
-    assert "3 passed" in done.stdout
+    assert f"{EXPECTED} passed" in done.stdout, done.stdout[-2000:]
     frames = dump.stop()
     ids = {f.can_id for f in frames}
     # NMT, SYNC, RPDO1, TPDO1/2, SDO both ways, heartbeat and boot-up, EMCY of the fault test
