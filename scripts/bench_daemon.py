@@ -595,12 +595,12 @@ def main() -> None:
         print(f"phase cia402 {mode}: {args.seconds:g} s, machine {pressure()}", flush=True)
         results.append(cia402_phase(args.seconds, args.rt_priority, mode))
     heads = ("no flood", f"flood {args.flood_fps}/s", "floor", "cia402 pv 1 kHz", "csp 1 kHz")
-    print(f"\n{'':42s}{heads[0]:>12s}{heads[1]:>14s}{heads[2]:>10s}{heads[3]:>22s}{heads[4]:>12s}")
+    print(f"\n{'':42s}{heads[0]:>12s}{heads[1]:>14s}{heads[2]:>10s}{heads[3]:>22s}{heads[4]:>22s}")
     for label, key, fmt in ROWS:
         cells = [_cell(r, key, fmt) for r in results]
         print(
             f"{label:42s}{cells[0]:>12s}{cells[1]:>14s}{cells[2]:>10s}{cells[3]:>22s}"
-            f"{cells[4]:>12s}"
+            f"{cells[4]:>22s}"
         )
     print(
         "\nCPU: per-thread CPU clocks of the daemon's threads only; floor: an empty 1 kHz tick "
