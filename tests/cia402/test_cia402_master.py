@@ -9,7 +9,6 @@ from __future__ import annotations
 import concurrent.futures
 import os
 import time
-from collections.abc import Iterator
 
 import pytest
 
@@ -30,7 +29,8 @@ SKIP_WRITE = {0x1010, 0x1011, 0x1003}
 
 #: wall-time bounds of a whole drive and of the start (a slow VM runs the robot in slow motion)
 DRIVE_TIMEOUT_S = float(os.environ.get("OMNID_CIA402_DRIVE_TIMEOUT_S", "60"))
-START_TIMEOUT_S = float(os.environ.get("OMNID_CIA402_START_TIMEOUT_S", "60"))
+from tests.cia402.conftest import START_TIMEOUT_S  # noqa: E402, F401 (re-exported)
+
 #: how long the master waits for an EMCY (the VM's fault request over zenoh takes seconds)
 EMCY_TIMEOUT_S = float(os.environ.get("OMNID_CIA402_EMCY_TIMEOUT_S", "10"))
 
@@ -42,20 +42,6 @@ def wait_sim(emu: Emulator, seconds: float) -> None:
     while emu.ground_truth().t_s < target:
         assert time.monotonic() < deadline, "simulated time does not advance"
         time.sleep(0.02)
-
-
-@pytest.fixture
-def emu(omnid_emulator) -> Emulator:  # type: ignore[no-untyped-def]
-    return omnid_emulator(profile="cia402", start_timeout_s=START_TIMEOUT_S)
-
-
-@pytest.fixture
-def master(emu: Emulator) -> Iterator[Master]:
-    m = Master(emu.bus_kwargs)
-    try:
-        yield m
-    finally:
-        m.close()
 
 
 def test_bootup_nmt_and_heartbeat(master: Master) -> None:

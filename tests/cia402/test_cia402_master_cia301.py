@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import concurrent.futures
 import time
-from collections.abc import Iterator
 
 import pytest
 
@@ -17,21 +16,7 @@ from canopen.sdo import SdoAbortedError, SdoCommunicationError  # noqa: E402
 
 from omnid.testing import Emulator  # noqa: E402
 from tests.cia402.canopen_master import EDS, Master  # noqa: E402
-from tests.cia402.test_cia402_master import EMCY_TIMEOUT_S, START_TIMEOUT_S, wait_sim  # noqa: E402
-
-
-@pytest.fixture
-def emu(omnid_emulator) -> Emulator:  # type: ignore[no-untyped-def]
-    return omnid_emulator(profile="cia402", start_timeout_s=START_TIMEOUT_S)
-
-
-@pytest.fixture
-def master(emu: Emulator) -> Iterator[Master]:
-    m = Master(emu.bus_kwargs)
-    try:
-        yield m
-    finally:
-        m.close()
+from tests.cia402.test_cia402_master import EMCY_TIMEOUT_S, wait_sim  # noqa: E402
 
 
 def test_node_guarding_and_a_life_guard_event(emu: Emulator, master: Master) -> None:

@@ -23,27 +23,12 @@ from omnid.testing import Emulator  # noqa: E402
 from tests.cia402.canopen_master import CYCLE_US, Master  # noqa: E402
 from tests.cia402.test_cia402_master import (  # noqa: E402
     DRIVE_TIMEOUT_S,
-    START_TIMEOUT_S,
     wait_sim,
 )
 
 COUNTS_PER_REV = 2000
 WINDOW = 20  #: position window 0x6067 (EDS default), increments
 RAD_PER_S_TO_RPM = 60.0 / 6.283185307179586
-
-
-@pytest.fixture
-def emu(omnid_emulator) -> Emulator:  # type: ignore[no-untyped-def]
-    return omnid_emulator(profile="cia402", start_timeout_s=START_TIMEOUT_S)
-
-
-@pytest.fixture
-def master(emu: Emulator) -> Iterator[Master]:
-    m = Master(emu.bus_kwargs)
-    try:
-        yield m
-    finally:
-        m.close()
 
 
 @contextlib.contextmanager
