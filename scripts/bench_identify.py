@@ -20,7 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from omnid.config import load_config
-from omnid.identify.fit import DEFAULT_KEYS, Fitter, Problem, fit_keys
+from omnid.identify.fit import Fitter, Problem
+from omnid.identify.keys import DEFAULT_KEYS, fit_keys
 from omnid.identify.logs import write_pose_csv
 from omnid.identify.session import drive_protocol, drive_reader, identify, load_run
 from omnid.identify.synthetic import generate_log, steps, write_candump

@@ -12,7 +12,7 @@ from omnid.cli.commands import SUMMARIES
 from omnid.cli.options import add_command, add_config_args, config_from_args
 from omnid.errors import UsageError
 
-#: the default keys (omnid.identify.fit.DEFAULT_KEYS, repeated here to keep --help import-light;
+#: the default keys (omnid.identify.keys.DEFAULT_KEYS, repeated here to keep --help import-light;
 #: tests/identify/test_cli.py checks they agree)
 DEFAULT_FIT = (
     "motor.resistance_ohm,motor.torque_constant_nm_per_a,drivetrain.bearing_friction_nm,"

@@ -6,7 +6,7 @@ import math
 from pathlib import Path
 
 from omnid.config.values import format_value
-from omnid.identify.fit import split_key
+from omnid.identify.keys import split_key
 from omnid.identify.residuals import window_means
 from omnid.identify.session import Identification, Run
 

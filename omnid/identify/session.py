@@ -11,7 +11,8 @@ from pathlib import Path
 from omnid.config import Config
 from omnid.errors import UsageError
 from omnid.identify.decoded import LogData
-from omnid.identify.fit import DEFAULT_KEYS, FitKey, FitResult, Fitter, Problem, fit_keys
+from omnid.identify.fit import FitResult, Fitter, Problem
+from omnid.identify.keys import DEFAULT_KEYS, FitKey, fit_keys
 from omnid.identify.logs import read_log
 from omnid.identify.pose_clock import on_log_clock
 from omnid.identify.pose_files import DEFAULT_POSE_OPTIONS, PoseOptions, read_poses

@@ -26,7 +26,7 @@ PLANTED = {
 
 def planted_values() -> dict[str, object]:
     """The planted values as config keys (the wheels' values as one list)."""
-    from omnid.identify.fit import apply_values
+    from omnid.identify.keys import apply_values
     from omnid.physics import RobotParams
 
     truth = apply_values(RobotParams(), {k: v for k, (v, _tol) in PLANTED.items()})

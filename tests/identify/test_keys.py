@@ -6,7 +6,7 @@ import pytest
 
 from omnid.config import load_config
 from omnid.errors import UsageError
-from omnid.identify.fit import apply_values, expand_keys, fit_keys
+from omnid.identify.keys import apply_values, expand_keys, fit_keys
 from omnid.physics import RobotParams
 
 

@@ -13,7 +13,7 @@ from omnid.cli import main
 from omnid.config import load_config
 from omnid.errors import UsageError
 from omnid.identify.decoded import decode_log
-from omnid.identify.fit import DEFAULT_KEYS
+from omnid.identify.keys import DEFAULT_KEYS
 from omnid.identify.logs import read_candump, read_log
 from omnid.identify.session import identify
 from omnid.identify.synthetic import Manoeuvre, Noise, generate_log, steps, write_candump
