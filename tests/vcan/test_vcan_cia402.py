@@ -20,17 +20,12 @@ pytestmark = pytest.mark.vcan
 ROOT = Path(__file__).resolve().parents[2]
 TIMEOUT_S = float(os.environ.get("OMNID_VCAN_CIA402_TIMEOUT_S", "1200"))
 #: NMT and heartbeat, the drive to (2, 0, 0) (its loop steps on the SYNCs it sends, so the VM's
-#: slowness changes its wall time only), fault / EMCY / reset from fault; and the library's
-#: BaseNode402 in profile position (the set-point handshake), cyclic synchronous position,
-#: homing (method 37 and the index pulse, 34) and profile torque
-TESTS = (
-    "test_bootup_nmt_and_heartbeat or test_drive_the_robot or test_fault_emcy"
-    " or test_profile_position_set_point_handshake or test_cyclic_synchronous_position"
-    " or test_homing_with_the_library or test_profile_torque_step"
-)
-FILES = ("test_cia402_master.py", "test_cia402_position_master.py", "test_cia402_torque_master.py")
-#: the tests TESTS selects (homing runs for methods 34, 33 and 37)
-EXPECTED = 9
+#: slowness changes its wall time only) and fault / EMCY / reset from fault. The position,
+#: homing and torque modes run with the same library in the fast tier only: with them this
+#: test took over 900 s in the emulated VM (against about 320 s), too much for the tier's budget
+TESTS = "test_bootup_nmt_and_heartbeat or test_drive_the_robot or test_fault_emcy"
+FILES = ("test_cia402_master.py",)
+EXPECTED = 3
 
 
 def test_canopen_master_drives_the_robot_on_vcan(
