@@ -5,7 +5,7 @@ scripts/vm-test) a missing interface or tool fails them instead, so a broken VM 
 skipping. Logs (candump captures, daemon output) go to ``$OMNID_VCAN_ARTIFACTS/<test>/`` when
 set, else to the test's tmp_path.
 
-Knobs: OMNID_VCAN_TIME_SCALE (default 0.1), OMNID_VCAN_START_TIMEOUT_S (300),
+Knobs: OMNID_VCAN_TIME_SCALE (default 0.1), OMNID_VCAN_START_TIMEOUT_S (600),
 OMNID_VCAN_DAEMON_ARGS (extra ``omnid run`` options), OMNID_VCAN_COMMAND (the omnid command).
 """
 
@@ -44,7 +44,7 @@ BASE_ARGS = (
     *shlex.split(os.environ.get("OMNID_VCAN_DAEMON_ARGS", "")),
 )
 #: seconds a daemon may take from exec to its first feedback frame (imports, JIT in a slow VM)
-START_TIMEOUT_S = float(os.environ.get("OMNID_VCAN_START_TIMEOUT_S", "300"))
+START_TIMEOUT_S = float(os.environ.get("OMNID_VCAN_START_TIMEOUT_S", "600"))
 REQUIRED = os.environ.get("OMNID_VCAN_REQUIRED", "") == "1"
 
 

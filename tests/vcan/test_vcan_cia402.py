@@ -64,7 +64,7 @@ def test_canopen_master_drives_the_robot_on_vcan(
         "OMNID_CIA402_EMCY_TIMEOUT_S": "300",
         "OMNID_CIA402_QUIET_S": "2.0",
         "OMNID_CIA402_CYCLE_TIMEOUT_S": "60",
-        "OMNID_CIA402_START_TIMEOUT_S": os.environ.get("OMNID_VCAN_START_TIMEOUT_S", "300"),
+        "OMNID_CIA402_START_TIMEOUT_S": os.environ.get("OMNID_VCAN_START_TIMEOUT_S", "600"),
     }
     with progress.reporting(request, f"child pytest ({TESTS})"):
         done = subprocess.run(argv, capture_output=True, text=True, timeout=TIMEOUT_S, env=env)
