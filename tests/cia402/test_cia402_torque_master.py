@@ -8,27 +8,16 @@ is clamped and counted, and a cst torque beyond traction makes the wheel slip.
 
 from __future__ import annotations
 
-import time
-
 import pytest
 
 canopen = pytest.importorskip("canopen")
 
 from omnid.physics import RobotParams  # noqa: E402
-from omnid.testing import Emulator  # noqa: E402
 from tests.cia402.canopen_master import QUIET_S, Master  # noqa: E402
-from tests.cia402.test_cia402_master import DRIVE_TIMEOUT_S, START_TIMEOUT_S  # noqa: E402
+from tests.cia402.test_cia402_master import START_TIMEOUT_S, wait_sim  # noqa: E402
 
 #: the paper motor: k_t 0.0302 N m/A; 0x6076 = 165 mN m, 0x6075 = 5480 mA
 KT, RATED_NM, RATED_A = 0.0302, 0.165, 5.48
-
-
-def _wait_sim(emu: Emulator, seconds: float) -> None:
-    target = emu.ground_truth().t_s + seconds
-    deadline = time.monotonic() + DRIVE_TIMEOUT_S
-    while emu.ground_truth().t_s < target:
-        assert time.monotonic() < deadline, "simulated time does not advance"
-        time.sleep(0.01)
 
 
 def _enable(master: Master, node: canopen.BaseNode402, op_mode: str) -> None:
@@ -54,9 +43,9 @@ def test_profile_torque_step_clamp_and_the_model_behind_it(omnid_emulator) -> No
         assert node.op_mode == "PROFILED TORQUE"
         node.sdo["Torque slope"].raw = 1_000_000  # a step: rated torque in 1 ms
         node.sdo["Target torque"].raw = 100  # 10 % of rated: 16.5 mN m
-        _wait_sim(emu, 0.02)
+        wait_sim(emu, 0.02)
         a = emu.ground_truth()
-        _wait_sim(emu, 0.2)
+        wait_sim(emu, 0.2)
         b = emu.ground_truth()
         # lockstep: no SYNC, no time; the reads below see the robot as it is (on a busy machine
         # the SDO round trips would otherwise let the free wheel run on towards its no-load speed)
@@ -82,7 +71,7 @@ def test_profile_torque_step_clamp_and_the_model_behind_it(omnid_emulator) -> No
         node.sdo["Max torque"].raw = 50
         node.sdo["Target torque"].raw = 100
         master.start_sync()
-        _wait_sim(emu, 0.02)
+        wait_sim(emu, 0.02)
         master.stop_sync()
         master.cycle_tpdos.wait_quiet(QUIET_S)
         assert node.sdo["Torque demand"].raw == 50
