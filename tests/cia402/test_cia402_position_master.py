@@ -19,6 +19,7 @@ canopen = pytest.importorskip("canopen")
 from canopen.profiles.p402 import BaseNode402  # noqa: E402
 from canopen.sdo import SdoAbortedError  # noqa: E402
 
+from omnid.physics.geometry import body_to_motor_radps  # noqa: E402
 from omnid.testing import Emulator  # noqa: E402
 from tests.cia402.canopen_master import CYCLE_US, Master  # noqa: E402
 from tests.cia402.test_cia402_master import (  # noqa: E402
@@ -178,3 +179,54 @@ def test_homing_with_the_library(
         assert abs(truth.encoder_count - start) <= WINDOW
         actual = int(node.sdo["Position actual value"].raw)
         assert abs(actual - 500 - (truth.encoder_count - start)) <= WINDOW
+
+
+def test_drive_the_robot_2_m_in_csp(emu: Emulator, master: Master) -> None:
+    """The robot's 2 m straight line as a csp master drives it: each 10 ms cycle the three
+    wheels' target positions from the inverse kinematics of a trapezoid along x (0.5 m/s,
+    0.3 m/s^2), sent in RPDO2 before the SYNC; the ground truth shows where the robot went."""
+    per_m = [float(w) / master.rad_per_count for w in body_to_motor_radps(master.params, 1.0, 0, 0)]
+    starts = []
+    for node in master.nodes:
+        node.rpdo.read()
+        rpdo = node.rpdo[2]
+        rpdo.clear()
+        rpdo.add_variable(0x607A)
+        rpdo.trans_type = 1
+        rpdo.enabled = True
+        rpdo.save()
+        starts.append(int(node.sdo["Position actual value"].raw))
+        node.sdo["Target position"].raw = starts[-1]
+    with enabled(master, "CYCLIC SYNCHRONOUS POSITION"):
+        pass
+    master.set_cycle(10_000)
+    t0_s = emu.ground_truth().t_s
+    v_mps, a_mps2, goal_m, cycle_s = 0.5, 0.3, 2.0, 0.01
+    ramp_s = v_mps / a_mps2
+    total_s = ramp_s + goal_m / v_mps
+    for k in range(1, round(total_s / cycle_s) + 50):
+        t = min(k * cycle_s, total_s)
+        x = trapezoid_m(t, v_mps, a_mps2, total_s)
+        for node, start, counts in zip(master.nodes, starts, per_m, strict=True):
+            node.rpdo[2]["Target position"].raw = start + round(x * counts)
+            node.rpdo[2].transmit()
+        master.step()
+    truth = emu.ground_truth()
+    assert truth.pose.distance_to_m(2.0, 0.0) < 0.05, truth.summary()
+    assert abs(truth.pose.heading_rad) < 0.05, truth.summary()
+    assert 5.0 < truth.t_s - t0_s < 7.0, truth.t_s - t0_s  # 5.67 s of motion, 0.5 s at rest
+    assert all(abs(w.motor_radps) < 1.0 for w in truth.wheels), truth.summary()
+    counters = emu.counters()
+    assert counters.get("node.following_errors", 0) == 0
+    assert counters.get("node.rpdo_ignored", 0) == 0
+
+
+def trapezoid_m(t_s: float, v_mps: float, a_mps2: float, total_s: float) -> float:
+    """Distance along a symmetric trapezoid at ``t_s`` (ramps of ``v/a``, ends at ``total_s``)."""
+    ramp_s = v_mps / a_mps2
+    if t_s < ramp_s:
+        return 0.5 * a_mps2 * t_s**2
+    if t_s <= total_s - ramp_s:
+        return v_mps * (t_s - 0.5 * ramp_s)
+    left_s = total_s - t_s
+    return v_mps * (total_s - ramp_s) - 0.5 * a_mps2 * left_s**2
