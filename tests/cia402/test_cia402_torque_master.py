@@ -3,7 +3,8 @@
 Against the in-process daemon in lockstep on python-can's virtual bus (as
 test_cia402_master.py); the physics shows in the ground truth (zenoh): a torque step accelerates
 a lifted wheel at the motor law's rate, 0x6077 reports the model's torque, a target above 0x6072
-is clamped and counted, and a cst torque beyond traction makes the wheel slip.
+is clamped and counted, a cst torque beyond traction makes the wheel slip and one beyond the
+bridge's current limit holds the current at it.
 """
 
 from __future__ import annotations
@@ -112,6 +113,17 @@ def test_cyclic_synchronous_torque_beyond_traction_slips(omnid_emulator) -> None
         wheel = truth.wheels[0]
         assert wheel.slip_mps > 10 * p.friction.slip_velocity_mps, truth.summary()
         assert wheel.force_n == pytest.approx(cap, rel=1e-6)  # traction saturated at mu N
+        # a step to max torque 0x6072 (2000 per mille, 11.0 A): the bridge's limit holds 10 A
+        limit_a = p.controller.current_limit_a
+        assert limit_a < 2.0 * RATED_NM / KT
+        for _ in range(20):
+            rpdo["Target torque"].raw = 2000
+            rpdo.transmit()
+            master.step()
+        wheel = emu.ground_truth().wheels[0]
+        assert wheel.current_a == pytest.approx(limit_a, rel=1e-6), wheel
+        assert node.sdo["Torque demand"].raw == 2000
+        assert node.sdo["Torque actual value"].raw == round(KT * limit_a * 1e3 / RATED_NM)
         assert emu.counters().get("node.rpdo_ignored", 0) == 0
     finally:
         master.close()

@@ -19,13 +19,21 @@ pytestmark = pytest.mark.vcan
 
 ROOT = Path(__file__).resolve().parents[2]
 TIMEOUT_S = float(os.environ.get("OMNID_VCAN_CIA402_TIMEOUT_S", "1200"))
-#: NMT and heartbeat, the drive to (2, 0, 0) (its loop steps on the SYNCs it sends, so the VM's
-#: slowness changes its wall time only) and fault / EMCY / reset from fault. The position,
-#: homing and torque modes run with the same library in the fast tier only: with them this
-#: test took over 900 s in the emulated VM (against about 320 s), too much for the tier's budget
-TESTS = "test_bootup_nmt_and_heartbeat or test_drive_the_robot or test_fault_emcy"
-FILES = ("test_cia402_master.py",)
-EXPECTED = 3
+#: the library's tests run against the child daemon on vcan0: NMT and heartbeat, the drive to
+#: (2, 0, 0) in pv, fault / EMCY / reset from fault, a pp move with its set-point handshake, the
+#: robot's 2 m line in csp, homing on the index pulse (method 34) and a cst torque step to the
+#: bridge's current limit. Each cycle-stepped loop steps on the SYNCs it sends, so the VM's
+#: slowness changes its wall time only. The other position, homing and torque tests run in the
+#: fast tier (the same library and code paths, another interface)
+TESTS = (
+    "test_cia402_master.py::test_bootup_nmt_and_heartbeat",
+    "test_cia402_master.py::test_drive_the_robot_to_2_0_0",
+    "test_cia402_master.py::test_fault_emcy_and_reset_from_fault",
+    "test_cia402_position_master.py::test_profile_position_set_point_handshake",
+    "test_cia402_position_master.py::test_drive_the_robot_2_m_in_csp",
+    "test_cia402_position_master.py::test_homing_with_the_library[34-1]",
+    "test_cia402_torque_master.py::test_cyclic_synchronous_torque_beyond_traction_slips",
+)
 
 
 def test_canopen_master_drives_the_robot_on_vcan(
@@ -47,9 +55,8 @@ def test_canopen_master_drives_the_robot_on_vcan(
         "--omnid-channel",
         vcan0,
         "--omnid-process",
-        "-k",
-        TESTS,
-        *(str(ROOT / "tests" / "cia402" / name) for name in FILES),
+        "--durations=0",
+        *(str(ROOT / "tests" / "cia402" / name) for name in TESTS),
     ]
     env = {
         **os.environ,
@@ -66,11 +73,11 @@ def test_canopen_master_drives_the_robot_on_vcan(
         "OMNID_CIA402_CYCLE_TIMEOUT_S": "60",
         "OMNID_CIA402_START_TIMEOUT_S": os.environ.get("OMNID_VCAN_START_TIMEOUT_S", "600"),
     }
-    with progress.reporting(request, f"child pytest ({TESTS})"):
+    with progress.reporting(request, f"child pytest of {len(TESTS)} CiA 402 tests"):
         done = subprocess.run(argv, capture_output=True, text=True, timeout=TIMEOUT_S, env=env)
     (artifacts / "pytest.log").write_text(done.stdout + done.stderr)
     assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-2000:]
-    assert f"{EXPECTED} passed" in done.stdout, done.stdout[-2000:]
+    assert f"{len(TESTS)} passed" in done.stdout, done.stdout[-2000:]
     frames = dump.stop()
     ids = {f.can_id for f in frames}
     # NMT, SYNC, RPDO1, TPDO1/2, SDO both ways, heartbeat and boot-up, EMCY of the fault test
