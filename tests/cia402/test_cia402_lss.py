@@ -6,6 +6,7 @@ vendor 0x00000000, product 0x00000402, revision 0x00010000, serial = the configu
 
 from __future__ import annotations
 
+from omnid.protocol.canopen.ds402 import DriveState
 from tests.cia402.cia402_rig import Rig, h
 
 WAITING, CONFIGURATION = "04 00 00 00 00 00 00 00", "04 01 00 00 00 00 00 00"
@@ -117,3 +118,34 @@ def test_fast_scan_finds_the_lowest_serial(rig: Rig) -> None:
         assert len(lss(rig, frame.hex())) == (1 if sub == 3 else 3)
     # node 1 is in configuration state now: it alone answers inquire node-ID
     assert lss(rig, "5E 00 00 00 00 00 00 00") == [h("5E 01 00 00 00 00 00 00")]
+
+
+def test_a_configured_and_stored_node_id_reroutes_every_service(rig: Rig) -> None:
+    """LSS configure node-ID 0x11 + store, then NMT reset communication: node 2's SDO, NMT,
+    guarding, RPDO and heartbeat are on 0x11's COB-IDs, its old ones are nobody's."""
+    assert select_node_2(rig) == [h("44 00 00 00 00 00 00 00")]
+    assert lss(rig, "11 11 00 00 00 00 00 00") == [h("11 00 00 00 00 00 00 00")]
+    assert lss(rig, "17 00 00 00 00 00 00 00") == [h("17 00 00 00 00 00 00 00")]
+    assert lss(rig, WAITING) == []
+    assert rig.send(0x000, "82 02") == [(0x711, h("00"))]  # boot-up as node 0x11
+    upload_1000 = "40 00 10 00 00 00 00 00"
+    assert rig.send(0x611, upload_1000) == [(0x591, h("43 00 10 00 92 01 02 00"))]
+    assert rig.send(0x602, upload_1000) == []  # the old ID's SDO server is gone
+    assert rig.bank.counters["foreign"] == 1
+    beats = sorted(i for i, _ in rig.run(0.1) if i >> 7 == 0x700 >> 7)
+    assert beats == [0x701, 0x703, 0x711]  # 0x1017 = 100 ms on each node
+    # node guarding needs the producer heartbeat off (CiA 301)
+    assert rig.sdo(0x11, "2B 17 10 00 00 00 00 00") == h("60 17 10 00 00 00 00 00")
+    assert rig.send(0x711, b"", is_remote=True) == [(0x711, h("7F"))]  # pre-operational, t 0
+    assert rig.send(0x702, b"", is_remote=True) == []
+    assert rig.bank.counters["rejected_remote_frame"] == 1
+    assert rig.send(0x000, "02 02") == []  # NMT stop to the old ID: nobody
+    assert rig.bank.counters["nmt_other_node"] == 1
+    assert rig.send(0x000, "01 11") == []  # NMT start to the new ID
+    assert rig.send(0x711, b"", is_remote=True) == [(0x711, h("85"))]  # operational, t 1
+    assert rig.send(0x202, "06 00 00 00 00 00") == []  # RPDO1 of the old ID: foreign
+    assert rig.bank.counters["foreign"] == 2
+    assert rig.bank.drive_states()[2] is DriveState.SWITCH_ON_DISABLED
+    assert rig.send(0x211, "06 00 00 00 00 00") == []  # RPDO1 of 0x11: shutdown
+    assert rig.bank.drive_states()[2] is DriveState.READY_TO_SWITCH_ON
+    assert rig.bank.counters["rx_rpdo"] == 1
