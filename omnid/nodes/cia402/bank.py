@@ -12,7 +12,8 @@ import functools
 from typing import TYPE_CHECKING
 
 from omnid.nodes.bank_base import BankBase, FaultKind
-from omnid.nodes.cia402.node import Cia402Node, Out
+from omnid.nodes.cia402.frame_pairs import Out
+from omnid.nodes.cia402.node import Cia402Node
 from omnid.nodes.cia402.params import Cia402Params
 from omnid.nodes.cia402.pdo import Rpdo
 from omnid.nodes.cia402.state_file import StateFile, state_path
@@ -216,7 +217,7 @@ class Cia402Bank(BankBase[Cia402Node]):
         from the bus); the reactions' frames leave with the next output."""
         for cob, data in pairs:
             for _route, node, _ in self._emcy_routes.get(cob, ()):
-                if node._emcy_cob() != cob:
+                if node.emcy_link.cob() != cob:
                     self._count_emcy(node.on_emcy(cob, data, self.now_s))
 
     def _count_emcy(self, accepted: bool) -> None:

@@ -75,7 +75,7 @@ def _communication(node: WiredNode) -> None:
         node.bump_comm()
 
     st.on_write(0x1005, 0, sync_cob)
-    st.on_write(0x1014, 0, lambda value: _reject_extended(value))
+    st.on_write(0x1014, 0, reject_29_bit)
 
     def store(value: Value) -> None:
         if _int(value) != SAVE_SIGNATURE:
@@ -96,7 +96,8 @@ def _communication(node: WiredNode) -> None:
     st.on_write(0x1016, 1, lambda value: node.bump_comm())
 
 
-def _reject_extended(value: Value) -> None:
+def reject_29_bit(value: Value) -> None:
+    """Abort 0x06090030 for a COB-ID with bit 29 (no 29-bit IDs)."""
     if _int(value) & 0x2000_0000:
         raise SdoAbort(SdoAbortCode.VALUE_RANGE)
 
