@@ -21,6 +21,7 @@ if TYPE_CHECKING:
     from omnid.config import Config
     from omnid.nodes import DriveView, FirmwareParams
     from omnid.physics.params import ControllerParams
+    from omnid.profiles.base import FrameKey
     from omnid.protocol import CanFrame
 
 #: every COB-ID base of one node; NMT (0x000) and SYNC (0x080) are broadcasts, not owned
@@ -38,8 +39,11 @@ class Cia402Unit:
 
     def __init__(self, bank: Cia402Bank) -> None:
         self.bank = bank
-        #: the heartbeats (TPDOs need a SYNC); node IDs are fixed once the bank is built
-        self.feedback_keys = bank.feedback_keys
+
+    @property
+    def feedback_keys(self) -> frozenset[FrameKey]:
+        """The heartbeats (TPDOs need a SYNC), on the nodes' current IDs (LSS may move one)."""
+        return self.bank.feedback_keys
 
     @property
     def jitter_period_s(self) -> float:

@@ -134,6 +134,8 @@ def test_a_configured_and_stored_node_id_reroutes_every_service(rig: Rig) -> Non
     assert rig.bank.counters["foreign"] == 1
     beats = sorted(i for i, _ in rig.run(0.1) if i >> 7 == 0x700 >> 7)
     assert beats == [0x701, 0x703, 0x711]  # 0x1017 = 100 ms on each node
+    # the daemon's feedback (jitter, READY) follows: the heartbeat on the new ID
+    assert rig.bank.feedback_keys == {(0x701, False), (0x703, False), (0x711, False)}
     # node guarding needs the producer heartbeat off (CiA 301)
     assert rig.sdo(0x11, "2B 17 10 00 00 00 00 00") == h("60 17 10 00 00 00 00 00")
     assert rig.send(0x711, b"", is_remote=True) == [(0x711, h("7F"))]  # pre-operational, t 0

@@ -120,13 +120,17 @@ class Cia402Bank(BankBase[Cia402Node]):
         self._remote: dict[int, list[Target]] = {}  #: remote frames: guarding, TPDO RTRs
         self._emcy_routes: dict[int, list[Target]] = {}  #: consumed EMCY COB-IDs
         self._route_version = -1
+        self._feedback_keys: frozenset[tuple[int, bool]] = frozenset()
         self._rx_overrun_count = 0  #: the daemon's last reported count of dropped frames
 
     # daemon interface ----------------------------------------------------------------------
     @property
     def feedback_keys(self) -> frozenset[tuple[int, bool]]:
-        """Frames that mark the daemon's realtime jitter and READY: the heartbeats."""
-        return frozenset((HEARTBEAT_BASE + n.node_id, False) for n in self._node_list)
+        """Frames that mark the daemon's realtime jitter and READY: the heartbeats (on the
+        current node-IDs: an LSS-configured ID counts from the reset that takes it)."""
+        if self._route_version != self._version():
+            self._reroute()
+        return self._feedback_keys
 
     @property
     def tpdo1_keys(self) -> frozenset[tuple[int, bool]]:
@@ -424,6 +428,8 @@ class Cia402Bank(BankBase[Cia402Node]):
                     (_Route.HEARTBEAT, node, None)
                 )
         self._routes, self._remote, self._emcy_routes = routes, remote, emcy
+        nodes = self._node_list
+        self._feedback_keys = frozenset((HEARTBEAT_BASE + n.node_id, False) for n in nodes)
         self._route_version = self._version()
 
 
