@@ -36,8 +36,14 @@ With ``--robots N`` (N > 1) the columns are instead: one robot, a team of N robo
 1 as above), and the floor; added rows: frames/s out, CPU per robot. The team's bus CPU is not
 sampled (a team opens its buses itself): its row shows "-". Jitter is the worst robot's.
 
+``--cia402-only`` runs just the two cia402 columns; ``--set SECTION.KEY=VALUE`` (repeatable)
+overrides a key for every daemon, e.g. ``--set daemon.switch_interval_s=0.005`` for Python's
+default thread switch interval (old against new in one run: call the script twice in turn).
+The SYNC-to-TPDO figure is taken on the host's receiving thread in this process: it includes
+that thread's wait for the interpreter lock, which a master in its own process does not share.
+
 Usage: .venv/bin/python scripts/bench_daemon.py [--seconds 10] [--flood-fps 8000] [--rt-priority N]
-       [--robots N]
+       [--robots N] [--cia402-only] [--set SECTION.KEY=VALUE]
 """
 
 from __future__ import annotations
@@ -66,6 +72,10 @@ RX_POLL_S = 0.005
 SPEED_RPM = 1000.0
 
 
+#: ``--set`` items, applied to every phase's daemon
+EXTRA_SETS: list[str] = []
+
+
 def _config(channel: str, rt_priority: int) -> Any:
     # the window holds the whole run (percentiles are taken once, at the end: the status
     # loop computes none with no notify socket and no debug log)
@@ -74,6 +84,7 @@ def _config(channel: str, rt_priority: int) -> Any:
         f'bus.channel="{channel}"',
         "daemon.jitter_window=100000",
         f"daemon.rt_priority={rt_priority}",
+        *EXTRA_SETS,
     ]
     return load_config(preset=None, files=[], env={}, sets=sets)
 
@@ -581,9 +592,21 @@ def main() -> None:
     ap.add_argument("--flood-fps", type=int, default=8000)
     ap.add_argument("--rt-priority", type=int, default=0, help="daemon.rt_priority (SCHED_FIFO)")
     ap.add_argument("--robots", type=int, default=1, help="N > 1: 1 robot, a team of N, floor")
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        help="a configuration override for every daemon (e.g. daemon.switch_interval_s=0.005)",
+    )
+    ap.add_argument("--cia402-only", action="store_true", help="only the two cia402 columns")
     args = ap.parse_args()
+    EXTRA_SETS.extend(args.set)
     if args.robots > 1:
         team(args)
+        return
+    if args.cia402_only:
+        cia402_only(args)
         return
     results = []
     for tag, fps in (("quiet", 0), ("flood", args.flood_fps)):
@@ -606,6 +629,19 @@ def main() -> None:
         "\nCPU: per-thread CPU clocks of the daemon's threads only; floor: an empty 1 kHz tick "
         "on the same event loop (this machine's wake-up cost)."
     )
+
+
+def cia402_only(args: argparse.Namespace) -> None:
+    """``--cia402-only``: the pv and csp columns."""
+    results = []
+    for mode in ("pv", "csp"):
+        print(f"phase cia402 {mode}: {args.seconds:g} s, machine {pressure()}", flush=True)
+        results.append(cia402_phase(args.seconds, args.rt_priority, mode))
+    print(f"\n{'':42s}{'cia402 pv 1 kHz':>22s}{'csp 1 kHz':>22s}")
+    for label, key, fmt in ROWS:
+        cells = [_cell(r, key, fmt) for r in results]
+        if any(c != "-" for c in cells):
+            print(f"{label:42s}{cells[0]:>22s}{cells[1]:>22s}")
 
 
 def team(args: argparse.Namespace) -> None:
