@@ -76,21 +76,3 @@ def serial_kernel() -> Iterator[None]:
         yield
     finally:
         numba.set_num_threads(threads)
-
-
-@contextlib.contextmanager
-def switch_interval(interval_s: float) -> Iterator[None]:
-    """Python's thread switch interval at ``interval_s`` while omnid runs (restored after).
-
-    A thread that wants the interpreter lock waits up to this interval before the holder is
-    asked to drop it (Python's default: 5 ms). The bus reader thread answers SYNCs at once; with
-    the default, a SYNC that arrives while the event loop runs Python waits up to 5 ms.
-    """
-    import sys
-
-    before = sys.getswitchinterval()
-    sys.setswitchinterval(interval_s)
-    try:
-        yield
-    finally:
-        sys.setswitchinterval(before)

@@ -20,7 +20,7 @@ from collections.abc import Callable, Coroutine
 from typing import Any
 
 from omnid.daemon.channels import Channel, ChannelRouter
-from omnid.daemon.clock import serial_kernel, set_realtime_priority, switch_interval
+from omnid.daemon.clock import serial_kernel, set_realtime_priority
 from omnid.daemon.composition import DaemonSetup, Notifier
 from omnid.daemon.events import DaemonEvent, EventSink
 from omnid.daemon.faults import FaultKnobs
@@ -126,7 +126,6 @@ class Daemon:
         self.outbox.loop = self.reporter.loop = loop
         async with contextlib.AsyncExitStack() as stack:
             stack.enter_context(serial_kernel())
-            stack.enter_context(switch_interval(self.params.switch_interval_s))
             self._warm_up()
             set_realtime_priority(self.params.rt_priority)
             self.reporter.wall_start_s = loop.time()

@@ -151,15 +151,6 @@ class DaemonParams:
         le=99,
         doc="SCHED_FIFO priority of the control thread (needs CAP_SYS_NICE); 0 = normal",
     )
-    switch_interval_s: float = param(
-        0.0005,
-        unit="s",
-        gt=0.0,
-        le=0.1,
-        doc="Python's thread switch interval while omnid runs (sys.setswitchinterval; Python's "
-        "default 0.005): the longest a frame arriving on the bus reader thread (a SYNC) waits "
-        "for the interpreter lock",
-    )
     fault_seed: int = param(0, unit="-", ge=0, doc="seed of the frame-drop fault injection RNG")
 
     def validate(self) -> None:

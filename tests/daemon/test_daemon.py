@@ -6,7 +6,6 @@ import random
 import re
 import socket
 import struct
-import sys
 import threading
 import time
 from pathlib import Path
@@ -137,15 +136,6 @@ def test_graceful_shutdown_closes_everything(channel: str, host: can.BusABC) -> 
     assert d.stopped_in_s < 1.0
     assert d.counters["ticks"] > 0 and d.counters["tx_frames"] > 0
     assert not d.daemon.transports[0].attached  # type: ignore[union-attr]
-
-
-def test_switch_interval_while_running_restored_after(channel: str, host: can.BusABC) -> None:
-    before = sys.getswitchinterval()
-    d = RunningDaemon(make_setup(channel, ["daemon.switch_interval_s=0.0002"]))
-    with d:
-        collect(host, 0.1)
-        assert sys.getswitchinterval() == pytest.approx(0.0002)  # process-wide, set in run()
-    assert sys.getswitchinterval() == before
 
 
 def random_frame(rng: random.Random) -> can.Message:
