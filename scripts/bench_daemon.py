@@ -37,8 +37,8 @@ With ``--robots N`` (N > 1) the columns are instead: one robot, a team of N robo
 sampled (a team opens its buses itself): its row shows "-". Jitter is the worst robot's.
 
 ``--cia402-only`` runs just the two cia402 columns; ``--set SECTION.KEY=VALUE`` (repeatable)
-overrides a key for every daemon, e.g. ``--set daemon.switch_interval_s=0.005`` for Python's
-default thread switch interval (old against new in one run: call the script twice in turn).
+overrides a key for every daemon, e.g. ``--set daemon.rt_priority=10`` (old against new in
+one run: call the script twice in turn).
 The SYNC-to-TPDO figure is taken on the host's receiving thread in this process: it includes
 that thread's wait for the interpreter lock, which a master in its own process does not share.
 
@@ -597,7 +597,7 @@ def main() -> None:
         action="append",
         default=[],
         metavar="SECTION.KEY=VALUE",
-        help="a configuration override for every daemon (e.g. daemon.switch_interval_s=0.005)",
+        help="a configuration override for every daemon (TOML value, as omnid run --set)",
     )
     ap.add_argument("--cia402-only", action="store_true", help="only the two cia402 columns")
     args = ap.parse_args()
