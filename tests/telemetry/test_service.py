@@ -19,7 +19,10 @@ async def test_state_published_and_queried_after_motion(
     sub = client.declare_subscriber(
         "omnid/robot1/state", lambda s: received.append(json.loads(s.payload.to_bytes()))
     )
-    service = telemetry_service(endpoint)
+    # the lockstep drive makes its 100 records faster than wall time: a queue for all of them,
+    # so that what arrives does not depend on how loaded the machine is (the default queue of 8
+    # drops the oldest, as test_plumbing checks)
+    service = telemetry_service(endpoint, queue_length=256)
     async with running(service) as h:
         await wait_alive(client)
         before = (await ask(client, "omnid/robot1/state"))[0]
@@ -37,7 +40,8 @@ async def test_state_published_and_queried_after_motion(
         assert state["twist"]["vx_mps"] > 0.3
         assert [w["state"] for w in state["wheels"]] == ["enabled"] * 3
         # the published stream carries the same kind of record at about 100 Hz
-        await asyncio.to_thread(wait_for, lambda: len(received) > 50)
+        await asyncio.to_thread(wait_for, lambda: len(received) > 50, 30.0)
+        assert service.telemetry_counters()["state_dropped"] == 0
     sub.undeclare()
     ts = [r["t_s"] for r in received]
     assert ts == sorted(ts)
