@@ -1,4 +1,5 @@
-"""The injected faults of the CANopen catalogue on one node (``omnid inject``, the test API).
+"""The injected faults of the CANopen catalogue on one node (``omnid control fault``, scenario
+files, the pytest plugin).
 
 :class:`CommFaults` holds the active faults (kind -> parameter) and applies them where they act:
 mute and the PDO faults (dropout, freeze, wrong length) on every frame that leaves
