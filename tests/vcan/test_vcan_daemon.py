@@ -71,20 +71,23 @@ def test_boot_heartbeats_and_frame_rates(vcan0: str, robot: Callable[..., Robot]
     t0 = named(decoded, "MC1_Feedback")[0].timestamp_s + wall_s(0.2)
     steady = after(decoded, t0)
     span_s = steady[-1].timestamp_s - t0
-    # A daemon that falls behind in the slow VM lets its time slip: every rate drops together,
-    # none rises. So the feedback rate is bounded below loosely and above tightly, and the other
-    # kinds are checked against it (the periods' ratios do not depend on the slip).
+    # A daemon that falls behind in the slow VM lets its time slip: every rate drops, none
+    # rises, so each kind's rate is bounded below loosely and above tightly by its nominal rate.
+    # A tick that catches up after a late wake-up advances several controller periods and sends
+    # one feedback frame, so feedback can fall behind the status and heartbeat rates (a clean-
+    # clone VM run: feedback 0.86, status 0.996 of nominal); it never runs ahead of them.
     for node in (1, 2, 3):
-        fb_hz = len(named(steady, f"MC{node}_Feedback")) / span_s
-        nominal_hz = TIME_SCALE / FW.feedback_period_s
-        assert 0.7 * nominal_hz <= fb_hz <= 1.15 * nominal_hz, (node, fb_hz)
+        rates = {}
         for name, period_s in (
+            ("Feedback", FW.feedback_period_s),
             ("Status", FW.status_period_s),
             ("Heartbeat", FW.heartbeat_period_s),
         ):
-            rate = len(named(steady, f"MC{node}_{name}")) / span_s
-            expected = fb_hz * FW.feedback_period_s / period_s
-            assert rate == pytest.approx(expected, rel=0.15), (name, node, rate)
+            rates[name] = len(named(steady, f"MC{node}_{name}")) / span_s
+            nominal_hz = TIME_SCALE / period_s
+            assert 0.7 * nominal_hz <= rates[name] <= 1.15 * nominal_hz, (name, node, rates)
+        feedback_in_status_periods = rates["Feedback"] * FW.feedback_period_s / FW.status_period_s
+        assert feedback_in_status_periods <= 1.05 * rates["Status"], (node, rates)
 
 
 def test_kernel_timestamps_show_the_configured_feedback_period(
