@@ -368,9 +368,9 @@ class CanopenHost:
 
     TPDO_IDS = frozenset((0x181, 0x182, 0x183, 0x281, 0x282, 0x283))
 
-    def __init__(self, channel: str, mode: str = "pv", bus: can.BusABC | None = None) -> None:
+    def __init__(self, channel: str, mode: str = "pv") -> None:
         self.mode = mode
-        self.bus = bus if bus is not None else can.Bus(interface="virtual", channel=channel)
+        self.bus = can.Bus(interface="virtual", channel=channel)
         self.syncs: list[float] = []  # send times of the SYNCs
         self.tpdos: list[float] = []  # send times of the TPDOs
         self.rpdos_sent = 0
