@@ -58,3 +58,24 @@ def test_import_without_a_writable_cache_compiles_uncached_and_warns_once() -> N
     assert r.vx_mps[0] > 0.1
     assert (got["x_m"], got["vx_mps"]) == (float(r.x_m[0]), float(r.vx_mps[0]))
     assert np.isfinite(got["x_m"])
+
+
+_BLAS_CHILD = """
+import json, sys
+import omnid.physics as ph
+r = ph.Robots(ph.RobotParams())
+r.tick(10)
+before = "scipy.linalg" in sys.modules
+import scipy.linalg
+print(json.dumps({"before": before, "solve": float(scipy.linalg.solve([[2.0]], [1.0])[0])}))
+"""
+
+
+def test_running_the_kernel_leaves_scipy_linalg_unimported_and_importable() -> None:
+    """numba's BLAS probe (an import of scipy.linalg) is skipped; scipy works afterwards."""
+    done = subprocess.run(
+        [sys.executable, "-c", _BLAS_CHILD], capture_output=True, text=True, timeout=600
+    )
+    assert done.returncode == 0, done.stderr
+    out = json.loads(done.stdout.strip().splitlines()[-1])
+    assert out == {"before": False, "solve": 0.5}
