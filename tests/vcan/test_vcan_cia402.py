@@ -19,18 +19,18 @@ pytestmark = pytest.mark.vcan
 
 ROOT = Path(__file__).resolve().parents[2]
 TIMEOUT_S = float(os.environ.get("OMNID_VCAN_CIA402_TIMEOUT_S", "1200"))
-#: the library's tests run against the child daemon on vcan0: NMT and heartbeat, the drive to
-#: (2, 0, 0) in pv, fault / EMCY / reset from fault, the robot's 2 m line in csp and a cst torque
-#: step to the bridge's current limit. Each cycle-stepped loop steps on the SYNCs it sends, so
-#: the VM's slowness changes its wall time only. The pp handshake and homing tests run in the
-#: fast tier only: in the VM their ground-truth queries, sent while a thread sends SYNCs back to
-#: back, got no answer within 30 s (a clean-clone run); the other modes' tests also stay there
+#: the library's tests run against the child daemon on vcan0: the drive to (2, 0, 0) in pv
+#: (NMT, SDO setup, RPDO/TPDO over SYNC), fault / EMCY / reset from fault, and the robot's 2 m
+#: line in csp. Each cycle-stepped loop steps on the SYNCs it sends, so the VM's slowness
+#: changes its wall time only. Each test starts its own child daemon (a minute in the emulated
+#: VM), so the other library tests (boot-up and heartbeat, pp, homing, the torque modes) run in
+#: the fast tier only; this capture still shows the boot-up and heartbeats. In one VM run the pp
+#: and homing tests' ground-truth queries, sent while a thread sent SYNCs back to back, got no
+#: answer within 30 s.
 TESTS = (
-    "test_cia402_master.py::test_bootup_nmt_and_heartbeat",
     "test_cia402_master.py::test_drive_the_robot_to_2_0_0",
     "test_cia402_master.py::test_fault_emcy_and_reset_from_fault",
     "test_cia402_position_master.py::test_drive_the_robot_2_m_in_csp",
-    "test_cia402_torque_master.py::test_cyclic_synchronous_torque_beyond_traction_slips",
 )
 
 

@@ -1,26 +1,43 @@
 """``omnid run`` on a real kernel bus, as candump, cansend, cantools and python-can see it.
 
-Every daemon runs at TIME_SCALE (slow motion): expected wall-clock figures are the simulated
-ones divided by it, and the bounds are generous where the VM's emulated timing shows through.
+One daemon serves the whole module (a start costs about a minute in the software-emulated VM):
+the boot is captured before the first test and read by the boot and cantools tests; each other
+test captures from its own start and works on nodes the earlier ones leave alone (encoder: node
+1, command timeout: node 2, parameters: node 3, bad frame: node 1 after its command timed out).
+The daemon runs at TIME_SCALE (slow motion): expected wall-clock figures are the simulated ones
+divided by it, and the bounds are generous where the VM's emulated timing shows through.
 """
 
 from __future__ import annotations
 
+import os
 import statistics
 import struct
 import subprocess
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
 
 import pytest
 
 from omnid.config import load_config
 from omnid.nodes import FirmwareParams
-from tests.vcan.conftest import TIME_SCALE, Robot, settled_feedback, speed_tolerance_rpm, wall_s
+from tests.vcan.conftest import (
+    BASE_ARGS,
+    TIME_SCALE,
+    Robot,
+    _require,
+    settled_feedback,
+    speed_tolerance_rpm,
+    wait_for_feedback,
+    wall_s,
+)
 from tests.vcan.vcan_harness import (
     Candump,
     Client,
+    Daemon,
     Decoded,
     LoggedFrame,
     cansend,
@@ -57,10 +74,46 @@ def float32(x: float) -> float:
     return float(struct.unpack("<f", struct.pack("<f", x))[0])
 
 
-def test_boot_heartbeats_and_frame_rates(vcan0: str, robot: Callable[..., Robot]) -> None:
-    r = robot(vcan0)
-    time.sleep(wall_s(1.0))
-    decoded = decode_frames(r.dump.stop())
+@dataclass
+class Shared:
+    """The module's daemon and the capture of its first second (boot included)."""
+
+    proc: Daemon
+    boot: Candump
+
+
+@pytest.fixture(scope="module")
+def shared(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Shared]:
+    """``omnid run`` on vcan0 for the module; its boot captured for ``wall_s(1.2)``."""
+    iface = _require("vcan0")
+    root = os.environ.get("OMNID_VCAN_ARTIFACTS")
+    logs = Path(root) / "test_vcan_daemon" if root else tmp_path_factory.mktemp("daemon")
+    logs.mkdir(parents=True, exist_ok=True)
+    boot = Candump(iface, logs / "candump-boot.log").start()
+    proc = Daemon(iface, BASE_ARGS, logs / "omnid.log").start()
+    try:
+        wait_for_feedback(boot, proc)
+        time.sleep(wall_s(1.2))
+        boot.stop()
+        yield Shared(proc, boot)
+        assert proc.alive(), proc.log_text()
+    finally:
+        boot.stop()
+        if proc.alive():
+            rc, _ = proc.terminate()
+            assert rc == 0, proc.log_text()
+
+
+@pytest.fixture
+def r(shared: Shared, vcan0: str, capture: Callable[[str], Candump]) -> Robot:
+    """The shared daemon with a capture started for this test (after its first feedback)."""
+    dump = capture(vcan0)
+    wait_for_feedback(dump, shared.proc, timeout_s=60.0)
+    return Robot(vcan0, shared.proc, dump)
+
+
+def test_boot_heartbeats_and_frame_rates(shared: Shared) -> None:
+    decoded = decode_frames(shared.boot.frames())
 
     for node in (1, 2, 3):
         beats = named(decoded, f"MC{node}_Heartbeat")
@@ -90,24 +143,9 @@ def test_boot_heartbeats_and_frame_rates(vcan0: str, robot: Callable[..., Robot]
         assert feedback_in_status_periods <= 1.05 * rates["Status"], (node, rates)
 
 
-def test_kernel_timestamps_show_the_configured_feedback_period(
-    vcan0: str, robot: Callable[..., Robot]
-) -> None:
-    period_s = 0.01
-    r = robot(vcan0, "--set", f"controller.feedback_period_s={period_s}")
-    time.sleep(wall_s(1.5))
-    stamps = [d.timestamp_s for d in named(decode_frames(r.dump.stop()), "MC1_Feedback")][5:]
-    gaps = [b - a for a, b in zip(stamps, stamps[1:], strict=False)]
-    expected = wall_s(period_s)
-    assert len(gaps) > 50
-    assert statistics.median(gaps) == pytest.approx(expected, rel=0.05)
-    assert (stamps[-1] - stamps[0]) / len(gaps) == pytest.approx(expected, rel=0.05)
-
-
-def test_encoder_progress_matches_commanded_speed(vcan0: str, robot: Callable[..., Robot]) -> None:
+def test_encoder_progress_matches_commanded_speed(vcan0: str, r: Robot) -> None:
     rpm = 1000.0
     counts_per_rev = load_config(preset=None, env={}).robot_params().encoder.counts_per_rev
-    r = robot(vcan0)
     client = Client(
         vcan0,
         "--send",
@@ -148,14 +186,13 @@ def test_encoder_progress_matches_commanded_speed(vcan0: str, robot: Callable[..
     assert abs(seen[-1].signals["ActualSpeed"] - rpm) <= speed_tolerance_rpm(rpm)
 
 
-def test_command_timeout_disables_and_flags(vcan0: str, robot: Callable[..., Robot]) -> None:
-    r = robot(vcan0)
-    cansend(vcan0, command(1, 500.0, 1, 1))
+def test_command_timeout_disables_and_flags(vcan0: str, r: Robot) -> None:
+    cansend(vcan0, command(2, 500.0, 1, 1))
     time.sleep(wall_s(3 * FW.command_timeout_s) + 0.5)
     decoded = decode_frames(r.dump.stop())
 
-    t_cmd = named(decoded, "MC1_Command")[0].timestamp_s
-    status = after(named(decoded, "MC1_Status"), t_cmd)
+    t_cmd = named(decoded, "MC2_Command")[0].timestamp_s
+    status = after(named(decoded, "MC2_Status"), t_cmd)
     enabled = [s for s in status if s.signals["State"] == STATE_ENABLED]
     timed_out = [
         s
@@ -169,31 +206,30 @@ def test_command_timeout_disables_and_flags(vcan0: str, robot: Callable[..., Rob
     assert lo <= delay_s <= hi
     assert enabled[-1].timestamp_s < timed_out[0].timestamp_s
     # the node no command went to never enabled and never timed out
-    other = named(decoded, "MC2_Status")
+    other = named(decoded, "MC3_Status")
     assert all(
         s.signals["State"] == STATE_DISABLED and not s.signals["Errors"] & FLAG_TIMEOUT
         for s in other
     )
 
 
-def test_parameter_read_and_write(vcan0: str, robot: Callable[..., Robot]) -> None:
-    r = robot(vcan0)
-    cansend(vcan0, request(1, OP_READ, INDEX_KP))
-    first = wait_decoded(r.dump, "MC1_Response", 1)[0].signals
+def test_parameter_read_and_write(vcan0: str, r: Robot) -> None:
+    cansend(vcan0, request(3, OP_READ, INDEX_KP))
+    first = wait_decoded(r.dump, "MC3_Response", 1)[0].signals
     assert (first["Op"], first["Index"], first["ErrorCode"]) == (OP_READ_OK, INDEX_KP, 0)
     kp = float32(first["Value"] * 0.5)
     assert kp > 0.0
 
     for frame in (
-        request(1, OP_WRITE, INDEX_KP, kp),
-        request(1, OP_READ, INDEX_KP),
-        request(1, OP_WRITE, INDEX_MOTOR_SPEED, 1.0),
-        request(1, OP_READ, 0x7E),
+        request(3, OP_WRITE, INDEX_KP, kp),
+        request(3, OP_READ, INDEX_KP),
+        request(3, OP_WRITE, INDEX_MOTOR_SPEED, 1.0),
+        request(3, OP_READ, 0x7E),
     ):
         cansend(vcan0, frame)
-    cansend(vcan0, request(2, OP_READ, INDEX_KP))
-    replies = [d.signals for d in wait_decoded(r.dump, "MC1_Response", 5)]
-    other = wait_decoded(r.dump, "MC2_Response", 1)[0].signals
+    cansend(vcan0, request(1, OP_READ, INDEX_KP))
+    replies = [d.signals for d in wait_decoded(r.dump, "MC3_Response", 5)]
+    other = wait_decoded(r.dump, "MC1_Response", 1)[0].signals
 
     got = [(s["Op"], s["Index"], s["ErrorCode"]) for s in replies[1:]]
     assert got == [
@@ -206,8 +242,7 @@ def test_parameter_read_and_write(vcan0: str, robot: Callable[..., Robot]) -> No
     assert other["Value"] == first["Value"]  # each node keeps its own parameters
 
 
-def test_bad_frame_flag_latches_until_cleared(vcan0: str, robot: Callable[..., Robot]) -> None:
-    r = robot(vcan0)
+def test_bad_frame_flag_latches_until_cleared(vcan0: str, r: Robot) -> None:
     wait_decoded(r.dump, "MC1_Status", 1)  # a status before the bad frame (a fast cansend beat it)
     cansend(vcan0, "201#0102")  # MC1_Command with 2 data bytes instead of 8
     time.sleep(wall_s(5 * FW.status_period_s) + 0.5)
@@ -236,11 +271,8 @@ def test_bad_frame_flag_latches_until_cleared(vcan0: str, robot: Callable[..., R
     assert not any(s.signals["Errors"] & FLAG_BAD_FRAME for s in named(decoded, "MC2_Status"))
 
 
-def test_cantools_decode_cli_reads_the_capture(vcan0: str, robot: Callable[..., Robot]) -> None:
-    r = robot(vcan0)
-    time.sleep(wall_s(0.3))
-    r.dump.stop()
-    with r.dump.path.open("rb") as log, shipped_dbc_path() as dbc:
+def test_cantools_decode_cli_reads_the_capture(shared: Shared) -> None:
+    with shared.boot.path.open("rb") as log, shipped_dbc_path() as dbc:
         out = subprocess.run(
             [sys.executable, "-m", "cantools", "decode", "--single-line", str(dbc)],
             stdin=log,
@@ -248,7 +280,7 @@ def test_cantools_decode_cli_reads_the_capture(vcan0: str, robot: Callable[..., 
             text=True,
             timeout=300,
         )
-    (r.dump.path.parent / "cantools-decode.txt").write_text(out.stdout)
+    (shared.boot.path.parent / "cantools-decode.txt").write_text(out.stdout)
     assert out.returncode == 0, out.stderr
     lines = out.stdout.splitlines()
     for name in ("Feedback", "Status", "Heartbeat"):

@@ -1,7 +1,7 @@
 """A team in one ``omnid run`` on real kernel buses: a robot per vcan, and two on one vcan.
 
-``omnid run --robot a=vcan0 --robot b=vcan1`` (and ``--robot b=vcan0@0x20``): a command on
-one robot's IDs moves that robot and never the other (docs/team.md).
+``omnid run --robot r1=vcan0 ... --robot r5=vcan4 --robot o=vcan0@0x20``: a command on one
+robot's IDs moves that robot and never another (docs/team.md).
 """
 
 from __future__ import annotations
@@ -43,55 +43,36 @@ def _drive(iface: str, base_id_offset: int, seconds_wall: float) -> None:
         time.sleep(0.2)  # the command timeout is 100 ms simulated: 1 s wall at x0.1
 
 
-def test_vcan_team_command_on_vcan0_moves_a_not_b(
-    vcan0: str,
-    vcan1: str,
-    capture: Callable[[str], Candump],
-    daemon: Callable[..., Daemon],
-) -> None:
-    dump0, dump1 = capture(vcan0), capture(vcan1)
-    proc = daemon(vcan0, *BASE_ARGS, "--robot", f"a={vcan0}", "--robot", f"b={vcan1}")
-    wait_for_feedback(dump0, proc)
-    wait_for_feedback(dump1, proc)
-    _drive(vcan0, 0, 5.0)
-    assert proc.alive(), proc.log_text()
-    a = _speeds_rpm(dump0.frames(), 0x181)
-    b = [v for i in (0x181, 0x182, 0x183) for v in _speeds_rpm(dump1.frames(), i)]
-    assert "team of 2 robot(s)" in proc.log_text()
-    assert max(abs(v) for v in a[-20:]) > 500.0, a[-20:]  # a follows its 1000 rpm
-    assert len(b) > 100 and all(v == 0.0 for v in b), sorted(set(b))  # b never moved
-
-
-def test_vcan_team_two_robots_on_one_vcan_by_id_offset(
-    vcan0: str, capture: Callable[[str], Candump], daemon: Callable[..., Daemon]
-) -> None:
-    dump = capture(vcan0)
-    proc = daemon(vcan0, *BASE_ARGS, "--robot", f"a={vcan0}", "--robot", f"b={vcan0}@0x20")
-    wait_for_feedback(dump, proc)
-    _drive(vcan0, 0x20, 5.0)  # robot b's nodes: 0x221..0x223
-    assert proc.alive(), proc.log_text()
-    frames = dump.frames()
-    b = _speeds_rpm(frames, 0x1A1, 0x20)
-    a = [v for i in (0x181, 0x182, 0x183) for v in _speeds_rpm(frames, i)]
-    assert max(abs(v) for v in b[-20:]) > 500.0, b[-20:]
-    assert len(a) > 100 and all(v == 0.0 for v in a), sorted(set(a))
-
-
-def test_vcan_team_five_robots_a_vcan_each(
+def test_vcan_team_of_six_on_five_vcans_each_robot_obeys_its_own_ids_only(
     capture: Callable[[str], Candump], daemon: Callable[..., Daemon]
 ) -> None:
+    """One ``omnid run`` with a robot on each of vcan0..vcan4 and a sixth on vcan0 by ID offset
+    (a start costs about a minute in the emulated VM, so one team covers both layouts)."""
     ifaces = [_require(f"vcan{i}") for i in range(5)]  # scripts/vm-test creates vcan0..vcan4
     dumps = [capture(iface) for iface in ifaces]
     robots = [arg for i, iface in enumerate(ifaces, 1) for arg in ("--robot", f"r{i}={iface}")]
-    proc = daemon(ifaces[0], *BASE_ARGS, *robots)
+    proc = daemon(ifaces[0], *BASE_ARGS, *robots, "--robot", f"o={ifaces[0]}@0x20")
     for dump in dumps:
         wait_for_feedback(dump, proc)
-    _drive(ifaces[2], 0, 5.0)  # robot r3 only
+    assert "team of 6 robot(s)" in proc.log_text()
+
+    def speeds(i: int, offset: int = 0) -> list[float]:
+        frames = dumps[i].frames()
+        return [v for n in (0x181, 0x182, 0x183) for v in _speeds_rpm(frames, n + offset, offset)]
+
+    # robot o, on vcan0 at 0x221..0x223: o moves; r1, its neighbour on vcan0, does not
+    _drive(ifaces[0], 0x20, 5.0)
     assert proc.alive(), proc.log_text()
-    assert "team of 5 robot(s)" in proc.log_text()
-    for i, dump in enumerate(dumps):
-        speeds = [v for n in (0x181, 0x182, 0x183) for v in _speeds_rpm(dump.frames(), n)]
+    o = _speeds_rpm(dumps[0].frames(), 0x1A1, 0x20)
+    assert max(abs(v) for v in o[-20:]) > 500.0, o[-20:]
+    r1 = speeds(0)
+    assert len(r1) > 100 and all(v == 0.0 for v in r1), sorted(set(r1))
+    # robot r3 on vcan2: r3 moves; no other robot on any vcan does
+    _drive(ifaces[2], 0, 5.0)
+    assert proc.alive(), proc.log_text()
+    for i in range(5):
+        got = speeds(i)
         if i == 2:
-            assert max(abs(v) for v in speeds[-30:]) > 500.0, speeds[-30:]
+            assert max(abs(v) for v in got[-30:]) > 500.0, got[-30:]
         else:
-            assert len(speeds) > 100 and all(v == 0.0 for v in speeds), (i, sorted(set(speeds)))
+            assert len(got) > 100 and all(v == 0.0 for v in got), (i, sorted(set(got)))
