@@ -103,6 +103,11 @@ def add_parser(subparsers: Any) -> None:
         metavar="N",
         help="model evaluations per start (default: 12)",
     )
+    parser.add_argument(
+        "--no-figures",
+        action="store_true",
+        help="write fitted.toml and report.md only, no PNG figures (no matplotlib needed)",
+    )
     add_config_args(parser)
     parser.set_defaults(handler=run)
 
@@ -145,7 +150,7 @@ def run(args: argparse.Namespace) -> int:
         max_evaluations=args.max_evaluations,
         pose_options=PoseOptions(args.pose_topic, args.pose_frame, args.pose_offset),
     )
-    written = write_outputs(ident, args.out)
+    written = write_outputs(ident, args.out, draw=not args.no_figures)
     r = ident.result
     for i, (key, value) in enumerate(r.values.items()):
         lo, hi = r.interval(i)

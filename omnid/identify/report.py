@@ -194,10 +194,11 @@ def figures(ident: Identification, out_dir: Path) -> list[str]:
     return names
 
 
-def write_outputs(ident: Identification, out_dir: Path) -> list[Path]:
-    """Write ``fitted.toml``, the figures and ``report.md`` into ``out_dir``."""
+def write_outputs(ident: Identification, out_dir: Path, draw: bool = True) -> list[Path]:
+    """Write ``fitted.toml``, the figures (unless not ``draw``) and ``report.md`` into
+    ``out_dir``."""
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / FITTED).write_text(fitted_toml(ident), encoding="utf-8")
-    names = figures(ident, out_dir)
+    names = figures(ident, out_dir) if draw else []
     (out_dir / REPORT).write_text(report_markdown(ident, names), encoding="utf-8")
     return [out_dir / FITTED, out_dir / REPORT, *(out_dir / n for n in names)]

@@ -247,3 +247,15 @@ def test_the_command_line_fits_a_cia402_log(pv_log: Path, tmp_path: Path) -> Non
     report = (out / "report.md").read_text()
     assert "| `friction.mu_max` |" in report and "| counts wheel 3 |" in report
     assert (out / "pv-current.png").stat().st_size > 1000
+
+
+def test_no_figures_writes_the_fit_and_the_report_only(pv_log: Path, tmp_path: Path) -> None:
+    config = tmp_path / "cia402.toml"
+    config.write_text('[protocol]\nprofile = "cia402"\n')
+    out = tmp_path / "fit"
+    args = ["identify", "--config", str(config), str(pv_log), "--fit", "friction.mu_max"]
+    args += ["--samples", "1", "--starts", "1", "--max-evaluations", "2", "--no-figures"]
+    assert main([*args, "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["fitted.toml", "report.md"]
+    report = (out / "report.md").read_text()
+    assert "| `friction.mu_max` |" in report and "## Figures" not in report

@@ -3,9 +3,10 @@ recording of a real kernel bus identifies the emulator's own, non-default parame
 
 Both run in lockstep (excite sends the Syncs), so the slow VM changes the wall time only. The
 VM's share is kept short: steps only (each wheel, each body direction), 2.5 s of simulated time,
-2,500 Syncs at the default 1 ms feedback period, and a short fit: four global candidates, one
-trust-region start of at most eight function evaluations (on the host this fit of a VM log
-gives the same values as the default's, 0.4543 ohm and 0.3514). (At a 10 ms feedback period, a
+2,500 Syncs at the default 1 ms feedback period, and a short fit without figures: four global
+candidates, one trust-region start of at most eight function evaluations (on the host this fit
+of a VM log gives the same values as the default's, 0.4543 ohm and 0.3514; the two PNGs took
+86 s of the VM's 189 s identify). (At a 10 ms feedback period, a
 tenth of the frames, a trial on the host missed the resistance by 11 %; at 1 ms by 1 %. A 6.5 s
 log took 75 s to record and 330 s to fit in the VM; on the host its fit and the 2.5 s log's
 both come back within 1 % of the planted values.) Depends on
@@ -73,7 +74,7 @@ def test_excite_log_identifies_the_emulators_parameters(
                  artifacts / "excite.out", TIMEOUT_S)  # fmt: skip
         report.phase = "omnid identify"
         run_step([*omnid, "identify", str(log), "--fit", ",".join(PLANTED), "--out", str(out),
-                  "--starts", "1", "--samples", "4", "--max-evaluations", "8"],
+                  "--starts", "1", "--samples", "4", "--max-evaluations", "8", "--no-figures"],
                  artifacts / "identify.out", TIMEOUT_S)  # fmt: skip
     for key, planted in PLANTED.items():
         for value in fitted_values(out / "fitted.toml", key):
