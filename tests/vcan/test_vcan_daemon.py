@@ -271,10 +271,19 @@ def test_bad_frame_flag_latches_until_cleared(vcan0: str, r: Robot) -> None:
     assert not any(s.signals["Errors"] & FLAG_BAD_FRAME for s in named(decoded, "MC2_Status"))
 
 
+#: ``python -m cantools`` with matplotlib hidden, as on a machine without it: cantools' CLI
+#: imports it for its plot command (3.1 s of a start on the host, 0.5 s without; 89 s in the
+#: emulated VM). The decode command is the same code either way.
+CANTOOLS = (
+    "import runpy, sys; sys.modules['matplotlib'] = None; "
+    "runpy.run_module('cantools', run_name='__main__', alter_sys=True)"
+)
+
+
 def test_cantools_decode_cli_reads_the_capture(shared: Shared) -> None:
     with shared.boot.path.open("rb") as log, shipped_dbc_path() as dbc:
         out = subprocess.run(
-            [sys.executable, "-m", "cantools", "decode", "--single-line", str(dbc)],
+            [sys.executable, "-c", CANTOOLS, "decode", "--single-line", str(dbc)],
             stdin=log,
             capture_output=True,
             text=True,
