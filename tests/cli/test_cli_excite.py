@@ -6,6 +6,7 @@ robot is refused without --i-have-space."""
 from __future__ import annotations
 
 import _thread
+import statistics
 import struct
 import threading
 import uuid
@@ -126,8 +127,10 @@ def test_ctrl_c_stops_the_robot_and_keeps_the_log(
     assert 150 < len(commands) < 60 * 100 * 3  # cut short of the 60 s manoeuvre
     assert all(command_of(m) == (0.0, 1) for m in commands[-50 * 3 :])  # --stop-s 0.5
     assert max(abs(speed_rpm(m)) for m in frames if m.arbitration_id == 0x181) > 100
-    last = [[m for m in frames if m.arbitration_id == i][-1] for i in FEEDBACK_IDS]
-    assert all(abs(speed_rpm(m)) < 40 for m in last), [speed_rpm(m) for m in last]
+    # stopped: each wheel's mean speed over its last 20 feedback frames (one frame's speed is
+    # quantised to 30 rpm per encoder count in 1 ms; a near-stopped wheel reads -60, 0 or 30)
+    last = [[speed_rpm(m) for m in frames if m.arbitration_id == i][-20:] for i in FEEDBACK_IDS]
+    assert all(abs(statistics.fmean(speeds)) < 40 for speeds in last), last
 
 
 def test_lockstep_without_an_emulator_answering_is_a_clear_error(
