@@ -1,7 +1,8 @@
 """The pytest plugin (entry point ``pytest11``: ``omnid = omnid.testing.plugin``).
 
 Adds the ``omnid_emulator`` factory fixture, the ``omnid`` marker (per-test defaults) and the
-options ``--omnid-interface``, ``--omnid-channel``, ``--omnid-process``. Importing it costs
+options ``--omnid-interface``, ``--omnid-channel``, ``--omnid-process``,
+``--omnid-start-timeout``. Importing it costs
 only pytest: the emulator is loaded when the fixture is first used.
 """
 
@@ -42,11 +43,21 @@ def pytest_addoption(parser: pytest.Parser) -> None:
         default=None,
         help="run each emulator as an 'omnid run' child process",
     )
+    group.addoption(
+        "--omnid-start-timeout",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="wall-time bound of an emulator's boot (default 60; raise it on a slow machine)",
+    )
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    """Register the ``omnid`` marker (the project runs with --strict-markers)."""
+    """Register the ``omnid`` marker (the project runs with --strict-markers); check options."""
     config.addinivalue_line("markers", MARKER)
+    timeout_s = config.getoption("omnid_start_timeout", None)
+    if timeout_s is not None and not timeout_s > 0:
+        raise pytest.UsageError(f"--omnid-start-timeout must be > 0 s, not {timeout_s:g}")
 
 
 def command_line_defaults(config: pytest.Config) -> dict[str, Any]:
@@ -56,6 +67,9 @@ def command_line_defaults(config: pytest.Config) -> dict[str, Any]:
         value = config.getoption(f"omnid_{key}")
         if value is not None:
             out[key] = value
+    timeout_s = config.getoption("omnid_start_timeout")
+    if timeout_s is not None:
+        out["start_timeout_s"] = timeout_s
     return out
 
 

@@ -41,6 +41,7 @@ def test_command_line_options_and_marker_reach_the_factory(pytester: pytest.Pyte
         def test_defaults(omnid_emulator):
             opts = omnid_emulator.options()
             assert (opts.interface, opts.channel, opts.process) == ("socketcan", "vcan9", True)
+            assert opts.start_timeout_s == 240.0
 
         @pytest.mark.omnid(preset="paper", sets=["friction.mu_max=0.2"], lockstep=False)
         def test_marker(omnid_emulator):
@@ -51,9 +52,23 @@ def test_command_line_options_and_marker_reach_the_factory(pytester: pytest.Pyte
         """
     )
     result = pytester.runpytest(
-        *_ARGS, "--omnid-interface", "socketcan", "--omnid-channel", "vcan9", "--omnid-process"
+        *_ARGS,
+        "--omnid-interface",
+        "socketcan",
+        "--omnid-channel",
+        "vcan9",
+        "--omnid-process",
+        "--omnid-start-timeout",
+        "240",
     )
     result.assert_outcomes(passed=2)
+
+
+def test_a_start_timeout_that_is_not_positive_is_a_usage_error(pytester: pytest.Pytester) -> None:
+    pytester.makepyfile("def test_any(omnid_emulator):\n    omnid_emulator.options()\n")
+    result = pytester.runpytest(*_ARGS, "--omnid-start-timeout", "0")
+    assert result.ret != 0
+    result.stderr.fnmatch_lines(["*--omnid-start-timeout must be > 0 s, not 0*"])
 
 
 def test_without_options_the_emulator_is_in_process_on_a_unique_channel(

@@ -24,6 +24,9 @@ pytestmark = pytest.mark.vcan
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "examples" / "drive"
 TIMEOUT_S = float(os.environ.get("OMNID_VCAN_HIL_TIMEOUT_S", "900"))
+#: a child ``omnid run`` boots in 50-70 s in the emulated VM (numpy, numba, can imports and the
+#: cached kernel's load are each about 30 times slower than on the host): the default 60 s failed
+START_TIMEOUT_S = os.environ.get("OMNID_VCAN_START_TIMEOUT_S", "600")
 
 
 def test_drive_example_passes_on_vcan(
@@ -44,6 +47,8 @@ def test_drive_example_passes_on_vcan(
         "--omnid-channel",
         vcan0,
         "--omnid-process",
+        "--omnid-start-timeout",
+        START_TIMEOUT_S,
         str(target),
     ]
     with progress.reporting(request, f"child pytest of {target.relative_to(ROOT)}"):
