@@ -5,12 +5,8 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 import foxglove
-from foxglove.channels import (
-    FrameTransformChannel,
-    LogChannel,
-    PoseInFrameChannel,
-    SceneUpdateChannel,
-)
+from foxglove.channels import LogChannel
+from foxglove.messages import FrameTransform, PoseInFrame, SceneUpdate
 
 from omnid.foxglove.scene import (
     RobotShape,
@@ -33,19 +29,29 @@ def robot_shape(params: RobotParams) -> RobotShape:
     return RobotShape(w.angles_rad, w.distance_m, w.radius_m)
 
 
+def _protobuf_channel(topic: str, message: Any, context: foxglove.Context) -> foxglove.Channel:
+    """A channel of the SDK's protobuf schema of ``message`` (e.g. ``PoseInFrame``) that takes
+    encoded messages: those of ``scene.py`` or :mod:`omnid.foxglove.trace_encode`'s bulk ones."""
+    return foxglove.Channel(
+        topic, schema=message.get_schema(), message_encoding="protobuf", context=context
+    )
+
+
 class RobotChannels:
     """Pose, transform, scene, signals, log and CAN channels of ``robot`` in ``context``.
 
     Every message is logged with ``log_time`` = its simulation time (ns since t = 0), so the
-    ground truth and the bus share one time axis.
+    ground truth and the bus share one time axis. The pose, transform and scene channels take
+    encoded protobuf (``bytes``), so a message built one by one and one encoded in bulk go the
+    same way.
     """
 
     def __init__(self, context: foxglove.Context, robot: str, shape: RobotShape, field: Field):
         t = topics(robot)
         self.robot, self.shape, self.field = robot, shape, field
-        self.pose = PoseInFrameChannel(t["pose"], context=context)
-        self.tf = FrameTransformChannel(t["tf"], context=context)
-        self.scene = SceneUpdateChannel(t["scene"], context=context)
+        self.pose = _protobuf_channel(t["pose"], PoseInFrame, context)
+        self.tf = _protobuf_channel(t["tf"], FrameTransform, context)
+        self.scene = _protobuf_channel(t["scene"], SceneUpdate, context)
         self.signals = foxglove.Channel(t["signals"], schema=signals_schema(), context=context)
         self.log = LogChannel(t["log"], context=context)
         self.can = foxglove.Channel(t["can"], schema=can_schema(), context=context)
@@ -54,15 +60,29 @@ class RobotChannels:
     def log_pose(self, record: dict[str, Any]) -> None:
         """Pose, transform and scene of one state record."""
         when = log_time_ns(record["t_s"])
-        self.pose.log(pose_message(record), log_time=when)
-        self.tf.log(transform_message(record, self.robot), log_time=when)
-        self.scene.log(scene_message(record, self.robot, self.shape, self.field), log_time=when)
+        scene = scene_message(record, self.robot, self.shape, self.field)
+        self.log_pose_encoded(
+            pose_message(record).encode(),
+            transform_message(record, self.robot).encode(),
+            scene.encode(),
+            when,
+        )
+
+    def log_pose_encoded(self, pose: bytes, tf: bytes, scene: bytes, when_ns: int) -> None:
+        """Pose, transform and scene of one instant, encoded already."""
+        self.pose.log(pose, log_time=when_ns)
+        self.tf.log(tf, log_time=when_ns)
+        self.scene.log(scene, log_time=when_ns)
         self.counts["pose"] += 1
 
     def log_signals(self, record: dict[str, Any], command: dict[str, float] | None = None) -> None:
         """The numeric signals of one state record (and the body-velocity command, if known)."""
         message = signals_message(record, command)
-        self.signals.log(message, log_time=log_time_ns(record["t_s"]))
+        self.log_signals_encoded(message, log_time_ns(record["t_s"]))
+
+    def log_signals_encoded(self, message: dict[str, Any] | bytes, when_ns: int) -> None:
+        """One signal message: a dict, or its JSON text encoded already."""
+        self.signals.log(message, log_time=when_ns)
         self.counts["signals"] += 1
 
     def log_event(self, event: dict[str, Any]) -> None:

@@ -67,7 +67,7 @@ class McapRecording:
         self.channels = RobotChannels(self.context, robot, shape, field)
         self._pose: Decimator | None = None
         self._signals: Decimator | None = None
-        self._rates = (pose_rate_hz, signals_rate_hz)
+        self._rates = self.rates_hz = (pose_rate_hz, signals_rate_hz)
         self._next_flush = time.monotonic() + FLUSH_INTERVAL_S
 
     def state(self, record: dict[str, Any], command: dict[str, float] | None = None) -> None:

@@ -5,8 +5,7 @@
 
 from __future__ import annotations
 
-import functools
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -17,6 +16,7 @@ from omnid.trace import WHEEL_COLUMNS
 
 if TYPE_CHECKING:
     from omnid.config import Config
+    from omnid.foxglove.mcap_file import McapRecording
     from omnid.offline.metrics import BodyCommand
 
 
@@ -31,16 +31,18 @@ def trace_records(data: Mapping[str, np.ndarray]) -> list[dict[str, Any]]:
     return [trace_record(data, k) for k in range(len(data["t_s"]))]
 
 
-def trace_record(data: Mapping[str, np.ndarray], k: int) -> dict[str, Any]:
-    """The state record of row ``k`` of the trace columns."""
+def trace_record(
+    data: Mapping[str, np.ndarray], k: int, convert: Callable[[Any], Any] = float
+) -> dict[str, Any]:
+    """The state record of row ``k`` of the trace columns (each value through ``convert``)."""
     wheels = []
     for i in (1, 2, 3):
         cols = ((name, pattern.format(i=i)) for pattern, name in WHEEL_COLUMNS)
-        wheels.append({name: float(data[c][k]) for name, c in cols if c in data})
+        wheels.append({name: convert(data[c][k]) for name, c in cols if c in data})
     return {
-        "t_s": float(data["t_s"][k]),
-        "pose": {n: float(data[n][k]) for n in POSE_FIELDS if n in data},
-        "twist": {n: float(data[n][k]) for n in TWIST_FIELDS if n in data},
+        "t_s": convert(data["t_s"][k]),
+        "pose": {n: convert(data[n][k]) for n in POSE_FIELDS if n in data},
+        "twist": {n: convert(data[n][k]) for n in TWIST_FIELDS if n in data},
         "wheels": wheels,
     }
 
@@ -65,6 +67,40 @@ def write_trace_mcap(
     field = (fg.field_min_m, fg.field_max_m)
     shape = robot_shape(config.robot_params())
     with McapRecording(path, robot, shape, field, fg.pose_rate_hz, fg.signals_rate_hz) as rec:
-        for k, t_s in enumerate(data["t_s"].tolist()):
-            rec.state_at(t_s, functools.partial(trace_record, data, k), body)
+        write_trace_messages(rec, data, body)
     return path
+
+
+def write_trace_messages(
+    rec: McapRecording, data: Mapping[str, np.ndarray], command: dict[str, float]
+) -> None:
+    """Every message of a trace that ``rec``'s rates let through, encoded in bulk
+    (:mod:`omnid.foxglove.trace_encode`; the same messages as ``rec.state`` row by row)."""
+    from omnid.foxglove.trace_encode import (
+        ROW_COLUMNS,
+        due_rows,
+        log_times_ns,
+        pose_messages,
+        signals_messages,
+    )
+
+    t_s = np.asarray(data["t_s"], dtype=np.float64)
+    pose_rate_hz, signals_rate_hz = rec.rates_hz
+    pose_rows, signal_rows = due_rows(t_s, pose_rate_hz), due_rows(t_s, signals_rate_hz)
+    when = log_times_ns(t_s)
+    channels = rec.channels
+    shape = (channels.shape.angles_rad, channels.shape.distance_m, channels.shape.wheel_radius_m)
+    for start in range(0, max(len(pose_rows), len(signal_rows)), _BLOCK_ROWS):
+        # one block of each kind at a time bounds the encoded bytes held at once
+        poses = pose_rows[start : start + _BLOCK_ROWS]
+        signals = signal_rows[start : start + _BLOCK_ROWS]
+        table = np.stack([np.asarray(data[c], dtype=np.float64)[poses] for c in ROW_COLUMNS], 1)
+        pose, tf, scene = pose_messages(when[poses], table, channels.robot, shape, channels.field)
+        for k, row in enumerate(poses.tolist()):
+            channels.log_pose_encoded(pose[k], tf[k], scene[k], int(when[row]))
+        for k, text in enumerate(signals_messages(dict(data), signals, command)):
+            channels.log_signals_encoded(text, int(when[signals[k]]))
+
+
+#: due rows of each kind encoded per block
+_BLOCK_ROWS = 4096

@@ -37,11 +37,15 @@ from omnid.foxglove.signals import FIELD_FRAME, body_frame
 FORCE_SCALE_M_PER_N = 0.01
 #: arrow length per m/s of slip velocity, m/(m/s)
 SLIP_SCALE_M_PER_MPS = 0.5
-_BODY = Color(r=0.25, g=0.45, b=0.85, a=0.8)
-_WHEEL = Color(r=0.15, g=0.15, b=0.15, a=1.0)
-_FORCE = Color(r=0.9, g=0.3, b=0.1, a=1.0)
-_SLIP = Color(r=0.6, g=0.1, b=0.8, a=1.0)
-_FIELD = Color(r=0.2, g=0.6, b=0.2, a=1.0)
+#: RGBA of the body, a wheel, a force arrow, a slip arrow and the field outline
+COLOURS_RGBA: tuple[tuple[float, float, float, float], ...] = (
+    (0.25, 0.45, 0.85, 0.8),
+    (0.15, 0.15, 0.15, 1.0),
+    (0.9, 0.3, 0.1, 1.0),
+    (0.6, 0.1, 0.8, 1.0),
+    (0.2, 0.6, 0.2, 1.0),
+)
+_BODY, _WHEEL, _FORCE, _SLIP, _FIELD = (Color(r=r, g=g, b=b, a=a) for r, g, b, a in COLOURS_RGBA)
 
 
 class RobotShape(NamedTuple):

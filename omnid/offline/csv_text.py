@@ -148,7 +148,12 @@ def format_table(table: np.ndarray) -> str:
     block = np.ascontiguousarray(table, dtype=np.float64)
     if block.ndim != 2 or block.size == 0:
         return ""
-    values = block.ravel()
+    out, lengths = format_values(block.ravel())
+    return join_slots(out, lengths, block.shape[1]).tobytes().decode("ascii")
+
+
+def format_values(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each of ``values`` (1-D float64) as ``%.9g`` ASCII: (slots (n, SLOT) uint8, lengths)."""
     out = np.empty((values.size, SLOT), dtype=np.uint8)
     lengths = np.empty(values.size, dtype=np.int64)
     fallback = np.empty(values.size, dtype=np.bool_)
@@ -157,4 +162,4 @@ def format_table(table: np.ndarray) -> str:
         text = format(float(values[k]), ".9g").encode("ascii")
         out[k, : len(text)] = np.frombuffer(text, dtype=np.uint8)
         lengths[k] = len(text)
-    return join_slots(out, lengths, block.shape[1]).tobytes().decode("ascii")
+    return out, lengths
