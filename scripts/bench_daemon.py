@@ -102,10 +102,12 @@ HOST_THREADS = ("MainThread", "bench-rx", "bench-flood")
 
 
 class TimedVirtualBus(VirtualBus):
-    """The daemon's virtual bus, unchanged, with the thread CPU time spent in ``send`` sampled:
-    python-can copies every frame for each receiver (``deepcopy``), a cost of this in-process
-    bus that a SocketCAN send does not have. One send in ``SAMPLE`` is timed (a thread CPU clock
-    read is a system call) and the total estimated as ``timed * sends / timed sends``."""
+    """The daemon's virtual bus with ``--set daemon.fast_path=false`` (python-can's send), the
+    thread CPU time spent in ``send`` sampled: python-can copies every frame for each receiver
+    (``deepcopy``), a cost of this in-process bus that a SocketCAN send does not have. One send
+    in ``SAMPLE`` is timed (a thread CPU clock read is a system call) and the total estimated as
+    ``timed * sends / timed sends``. With the fast path (the default) the daemon puts frames on
+    the channel itself, so its bus is a plain ``VirtualBus`` and that row shows ``-``."""
 
     SAMPLE = 8
     sends = 0
@@ -129,6 +131,20 @@ class TimedVirtualBus(VirtualBus):
     def estimate_cpu_s(cls) -> float:
         """Estimated CPU seconds spent in all sends so far."""
         return cls.timed_cpu_s * cls.sends / cls.timed if cls.timed else 0.0
+
+
+def daemon_bus(channel: str) -> VirtualBus:
+    """The daemon's bus: timed when python-can's send is in use (``daemon.fast_path=false``)."""
+    if "daemon.fast_path=false" in EXTRA_SETS:
+        return TimedVirtualBus(channel=channel)
+    return VirtualBus(channel=channel)
+
+
+def bus_split(cpu: float, bus_cpu: float) -> dict[str, float]:
+    """The python-can send share of the daemon's CPU, when it was measured."""
+    if "daemon.fast_path=false" not in EXTRA_SETS:
+        return {}
+    return {"bus_cpu_pct": bus_cpu * 100.0, "own_cpu_pct": (cpu - bus_cpu) * 100.0}
 
 
 class DaemonThread:
@@ -273,7 +289,7 @@ def phase(
         cfg = cfg.with_team([TeamEntry(f"r{i}", ch) for i, ch in enumerate(channels, 1)])
     setup = replace(setup_from_config(cfg), services=())
     if robots == 1:
-        setup = replace(setup, bus_factory=lambda: TimedVirtualBus(channel=channel))
+        setup = replace(setup, bus_factory=lambda: daemon_bus(channel))
     d = DaemonThread(setup)
     d.start()
     hosts = [Host(ch, flood_fps if i == 0 else 0) for i, ch in enumerate(channels)]
@@ -313,11 +329,7 @@ def phase(
         "tx_fps": tx_fps,
         "cpu_pct": cpu * 100.0,
         "host_cpu_pct": host_cpu * 100.0,
-        **(
-            {"bus_cpu_pct": bus_cpu * 100.0, "own_cpu_pct": (cpu - bus_cpu) * 100.0}
-            if robots == 1
-            else {}
-        ),
+        **(bus_split(cpu, bus_cpu) if robots == 1 else {}),
         "jit_p50": counters["jitter_p50_us"],
         "jit_p99": counters["jitter_p99_us"],
         "jit_max": counters["jitter_max_us"],
@@ -451,7 +463,7 @@ def cia402_phase(seconds: float, rt_priority: int, mode: str = "pv") -> dict[str
     channel = f"bench-cia402-{mode}"
     cfg = _config(channel, rt_priority).override({"protocol.profile": "cia402"}, "bench")
     setup = setup_from_config(cfg)
-    setup = replace(setup, services=(), bus_factory=lambda: TimedVirtualBus(channel=channel))
+    setup = replace(setup, services=(), bus_factory=lambda: daemon_bus(channel))
     d = DaemonThread(setup)
     d.start()
     host = CanopenHost(channel, mode)
@@ -473,8 +485,7 @@ def cia402_phase(seconds: float, rt_priority: int, mode: str = "pv") -> dict[str
     return {
         "cpu_pct": cpu * 100.0,
         "host_cpu_pct": host_cpu * 100.0,
-        "bus_cpu_pct": bus_cpu * 100.0,
-        "own_cpu_pct": (cpu - bus_cpu) * 100.0,
+        **bus_split(cpu, bus_cpu),
         "overruns": counters.get("overruns", 0),
         "missed": counters.get("missed_ticks", 0),
         "sync_p50": float(np.percentile(lat_ms, 50)),

@@ -8,10 +8,14 @@ from __future__ import annotations
 
 import errno
 import logging
+import queue
+import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import can
+from can.interfaces.virtual import VirtualBus
 
 from omnid.errors import OperationError
 from omnid.protocol import CanFrame
@@ -81,6 +85,67 @@ def to_message(frame: CanFrame) -> can.Message:
         is_fd=frame.is_fd,
         check=False,
     )
+
+
+class VirtualSender:
+    """Puts frames on a python-can ``virtual`` channel as ``VirtualBus.send`` does, without its
+    per-receiver ``deepcopy``: one ``can.Message`` built per receiver straight from the frame.
+
+    Each receiver gets its own message (its own ``data`` bytearray, ``is_rx`` True but for the
+    sender's own queue, which gets one only with ``receive_own_messages``), stamped with
+    ``time.time()`` (``0.0`` with ``preserve_timestamps``, as a CanFrame carries no stamp); a
+    full queue raises ``CanOperationError`` after every other receiver got the frame, as
+    python-can does.
+    """
+
+    def __init__(self, bus: VirtualBus) -> None:
+        self.bus = bus
+
+    def send(self, frames: Sequence[CanFrame]) -> int:
+        """Put ``frames`` in order; returns how many went (all): :class:`VirtualQueueFull` says
+        how many went before the frame a queue had no room for."""
+        bus = self.bus
+        bus._check_if_open()
+        own, channel, own_too = bus.queue, bus.channel_id, bus.receive_own_messages
+        stamp = _stamp_zero if bus.preserve_timestamps else time.time
+        message = can.Message
+        for k, frame in enumerate(frames):
+            data, ts, full = frame.data, stamp(), False
+            for q in bus.channel:
+                if q is own and not own_too:
+                    continue
+                msg = message(
+                    timestamp=ts,
+                    arbitration_id=frame.can_id,
+                    is_extended_id=frame.is_extended,
+                    is_remote_frame=frame.is_remote,
+                    is_error_frame=frame.is_error,
+                    channel=channel,
+                    dlc=len(data),
+                    data=data,
+                    is_fd=frame.is_fd,
+                    is_rx=q is not own,
+                    check=False,
+                )
+                try:
+                    q.put_nowait(msg)
+                except queue.Full:
+                    full = True
+            if full:
+                raise VirtualQueueFull(k)
+        return len(frames)
+
+
+class VirtualQueueFull(can.CanOperationError):
+    """A receiver's queue was full for a frame (python-can's words); ``sent`` went before it."""
+
+    def __init__(self, sent: int) -> None:
+        super().__init__("Could not send message to one or more recipients")
+        self.sent = sent
+
+
+def _stamp_zero() -> float:
+    return 0.0
 
 
 def from_message(msg: can.Message) -> CanFrame:

@@ -89,6 +89,12 @@ class DaemonParams:
         le=1_000_000,
         doc="bound of the receive buffer; frames beyond it are dropped and counted",
     )
+    fast_path: bool = param(
+        True,
+        unit="-",
+        doc="on a virtual bus, put sent frames on the channel's queues directly (python-can's "
+        "send copies each frame per receiver with deepcopy); false: python-can's send",
+    )
     rx_batch_frames: int = param(
         256, unit="frames", ge=1, le=100_000, doc="frames handled per loop wake-up at most"
     )

@@ -26,6 +26,8 @@ from can.interfaces.virtual import VirtualBus
 from omnid.daemon.busio import (
     BusAttachError,
     BusSpec,
+    VirtualQueueFull,
+    VirtualSender,
     attach_hint,
     from_message,
     is_transient,
@@ -74,6 +76,7 @@ class BusTransport:
         self._factory = bus_factory or spec.open
         self.poll_rx = poll_rx  # the owner calls poll() regularly: read virtual buses there
         self._polled: VirtualBus | None = None
+        self._virtual: VirtualSender | None = None  # daemon.fast_path on a virtual bus
         self._loop: asyncio.AbstractEventLoop | None = None
         self.bus: can.BusABC | None = None
         self._fd: int | None = None
@@ -109,6 +112,9 @@ class BusTransport:
     def _start(self, bus: can.BusABC) -> None:
         assert self._loop is not None
         self.bus = bus
+        # python-can's own VirtualBus.send only: a subclass's send (a test double) stays in use
+        fast = self.params.fast_path and type(bus).send is VirtualBus.send
+        self._virtual = VirtualSender(bus) if fast else None  # type: ignore[arg-type]
         fd = -1
         try:
             fd = int(bus.fileno())
@@ -252,10 +258,15 @@ class BusTransport:
             return
         sent = 0
         try:
-            for frame in frames:
-                bus.send(to_message(frame), timeout=0.0)
-                sent += 1
+            if self._virtual is not None:
+                sent = self._virtual.send(frames)
+            else:
+                for frame in frames:
+                    bus.send(to_message(frame), timeout=0.0)
+                    sent += 1
         except Exception as exc:
+            if isinstance(exc, VirtualQueueFull):
+                sent = exc.sent
             if sent:
                 self.counters.inc("tx_frames", sent)
             if not self._send_failed(bus, frames[sent], exc):
@@ -292,7 +303,10 @@ class BusTransport:
             self.counters.inc("tx_dropped_detached")
             return True
         try:
-            bus.send(to_message(frame), timeout=0.0)
+            if self._virtual is not None:
+                self._virtual.send((frame,))
+            else:
+                bus.send(to_message(frame), timeout=0.0)
         except Exception as exc:
             return self._send_failed(bus, frame, exc)
         self.counters.inc("tx_frames")
