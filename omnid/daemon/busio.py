@@ -136,7 +136,7 @@ class VirtualSender:
         return len(frames)
 
 
-class VirtualQueueFull(can.CanOperationError):
+class VirtualQueueFull(OperationError, can.CanOperationError):
     """A receiver's queue was full for a frame (python-can's words); ``sent`` went before it."""
 
     def __init__(self, sent: int) -> None:

@@ -29,20 +29,43 @@ def test_two_clients_both_see_the_bus_and_each_others_frames(channel: str) -> No
     assert bytes(on_host.data) == b"\xaa"
 
 
+def _feedback(msgs: list[can.Message]) -> int:
+    return sum(m.arbitration_id == 0x181 for m in msgs)
+
+
+def _drain(bus: can.BusABC) -> list[can.Message]:
+    out = []
+    while (msg := bus.recv(0.0)) is not None:
+        out.append(msg)
+    return out
+
+
 def test_stalled_client_is_dropped_while_another_keeps_its_rate(channel: str) -> None:
-    with served(channel, queue_frames=256) as s, s.client() as reader:
+    """The reader gets what node 1 sends (counted on the bus itself, so a slow machine that
+    makes the daemon send fewer frames changes the figures, not the outcome)."""
+    with (
+        served(channel, queue_frames=256) as s,
+        s.client() as reader,
+        can.Bus(interface="virtual", channel=channel) as tap,
+    ):
         with RawClient(s.port, rcvbuf=4096) as stalled:
             stalled.handshake(channel)
             deadline = time.monotonic() + 20
-            counts = []
+            got, sent = [], []
+            _drain(tap)
             while s.counters()["clients_dropped"] == 0 and time.monotonic() < deadline:
-                counts.append(sum(m.arbitration_id == 0x181 for m in collect(reader, 0.5)))
+                got.append(_feedback(collect(reader, 0.5)))
+                sent.append(_feedback(_drain(tap)))
             assert s.counters()["clients_dropped"] == 1
             assert stalled.closed_by_server()
-            after = sum(m.arbitration_id == 0x181 for m in collect(reader, 1.0))
+            after = _feedback(collect(reader, 1.0))
+            sent_after = _feedback(_drain(tap))
         assert s.counters()["clients"] == 1
-    assert len(counts) >= 2  # the stalled client was held for a while, not dropped at once
-    assert min(counts[1:]) >= 400 and after >= 850  # 1000 feedback frames/s of node 1
+    assert len(got) >= 2  # the stalled client was held for a while, not dropped at once
+    # frames in flight over TCP move a few between windows; none is lost
+    assert sum(got[1:]) >= sum(sent[1:]) - 50, (got, sent)
+    assert after >= sent_after - 50, (after, sent_after)
+    assert min(sent[1:]) > 100 and sent_after > 200  # node 1 did send feedback (1000/s nominal)
 
 
 def test_client_that_keeps_reading_loses_no_frame(channel: str) -> None:
