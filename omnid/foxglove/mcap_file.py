@@ -67,7 +67,7 @@ class McapRecording:
         self.channels = RobotChannels(self.context, robot, shape, field)
         self._pose: Decimator | None = None
         self._signals: Decimator | None = None
-        self._rates = self.rates_hz = (pose_rate_hz, signals_rate_hz)
+        self.rates_hz = (pose_rate_hz, signals_rate_hz)  #: (pose, signals)
         self._next_flush = time.monotonic() + FLUSH_INTERVAL_S
 
     def state(self, record: dict[str, Any], command: dict[str, float] | None = None) -> None:
@@ -84,8 +84,8 @@ class McapRecording:
         at ``t_s`` (a 1 kHz trace at the default rates builds one row in ten)."""
         if self._pose is None or self._signals is None:
             self._pose, self._signals = (
-                Decimator(self._rates[0], t_s),
-                Decimator(self._rates[1], t_s),
+                Decimator(self.rates_hz[0], t_s),
+                Decimator(self.rates_hz[1], t_s),
             )
         pose_due, signals_due = self._pose.due(t_s), self._signals.due(t_s)
         if pose_due or signals_due:
