@@ -133,16 +133,21 @@ class TimedVirtualBus(VirtualBus):
         return cls.timed_cpu_s * cls.sends / cls.timed if cls.timed else 0.0
 
 
-def daemon_bus(channel: str) -> VirtualBus:
+def fast_path(cfg: Any) -> bool:
+    """``daemon.fast_path`` of a benchmark's configuration."""
+    from omnid.daemon.params import DaemonParams
+
+    return bool(cfg.build(DaemonParams).fast_path)
+
+
+def daemon_bus(channel: str, fast: bool) -> VirtualBus:
     """The daemon's bus: timed when python-can's send is in use (``daemon.fast_path=false``)."""
-    if "daemon.fast_path=false" in EXTRA_SETS:
-        return TimedVirtualBus(channel=channel)
-    return VirtualBus(channel=channel)
+    return VirtualBus(channel=channel) if fast else TimedVirtualBus(channel=channel)
 
 
-def bus_split(cpu: float, bus_cpu: float) -> dict[str, float]:
+def bus_split(cpu: float, bus_cpu: float, fast: bool) -> dict[str, float]:
     """The python-can send share of the daemon's CPU, when it was measured."""
-    if "daemon.fast_path=false" not in EXTRA_SETS:
+    if fast:
         return {}
     return {"bus_cpu_pct": bus_cpu * 100.0, "own_cpu_pct": (cpu - bus_cpu) * 100.0}
 
@@ -289,7 +294,7 @@ def phase(
         cfg = cfg.with_team([TeamEntry(f"r{i}", ch) for i, ch in enumerate(channels, 1)])
     setup = replace(setup_from_config(cfg), services=())
     if robots == 1:
-        setup = replace(setup, bus_factory=lambda: daemon_bus(channel))
+        setup = replace(setup, bus_factory=lambda: daemon_bus(channel, fast_path(cfg)))
     d = DaemonThread(setup)
     d.start()
     hosts = [Host(ch, flood_fps if i == 0 else 0) for i, ch in enumerate(channels)]
@@ -329,7 +334,7 @@ def phase(
         "tx_fps": tx_fps,
         "cpu_pct": cpu * 100.0,
         "host_cpu_pct": host_cpu * 100.0,
-        **(bus_split(cpu, bus_cpu) if robots == 1 else {}),
+        **(bus_split(cpu, bus_cpu, fast_path(cfg)) if robots == 1 else {}),
         "jit_p50": counters["jitter_p50_us"],
         "jit_p99": counters["jitter_p99_us"],
         "jit_max": counters["jitter_max_us"],
@@ -463,7 +468,7 @@ def cia402_phase(seconds: float, rt_priority: int, mode: str = "pv") -> dict[str
     channel = f"bench-cia402-{mode}"
     cfg = _config(channel, rt_priority).override({"protocol.profile": "cia402"}, "bench")
     setup = setup_from_config(cfg)
-    setup = replace(setup, services=(), bus_factory=lambda: daemon_bus(channel))
+    setup = replace(setup, services=(), bus_factory=lambda: daemon_bus(channel, fast_path(cfg)))
     d = DaemonThread(setup)
     d.start()
     host = CanopenHost(channel, mode)
@@ -485,7 +490,7 @@ def cia402_phase(seconds: float, rt_priority: int, mode: str = "pv") -> dict[str
     return {
         "cpu_pct": cpu * 100.0,
         "host_cpu_pct": host_cpu * 100.0,
-        **bus_split(cpu, bus_cpu),
+        **bus_split(cpu, bus_cpu, fast_path(cfg)),
         "overruns": counters.get("overruns", 0),
         "missed": counters.get("missed_ticks", 0),
         "sync_p50": float(np.percentile(lat_ms, 50)),
