@@ -22,6 +22,11 @@ SECTION_ROWS: tuple[tuple[str, str, str], ...] = (
     ("socketcand", "omnid.socketcand.params", "SocketcandParams"),
     ("cia402", "omnid.nodes.cia402.params", "Cia402Params"),
     ("foxglove", "omnid.foxglove.params", "FoxgloveParams"),
+    ("field", "omnid.physics.world_params", "FieldParams"),
+    ("ball", "omnid.physics.world_params", "BallParams"),
+    ("kicker", "omnid.physics.world_params", "KickerParams"),
+    ("kicker", "omnid.nodes.kicker", "KickerBoardParams"),
+    ("sensors", "omnid.physics.sensors", "SensorParams"),
 )
 
 #: Modules whose ``PROVIDER`` plugs a service into ``omnid run``; a missing module is skipped.

@@ -291,7 +291,13 @@ def phase(
         from omnid.config.team import TeamEntry
 
         channels = [f"{channel}-{i}" for i in range(1, robots + 1)]
-        cfg = cfg.with_team([TeamEntry(f"r{i}", ch) for i, ch in enumerate(channels, 1)])
+        # apart on the field, so that a world (--set field.preset=msl) can hold them
+        cfg = cfg.with_team(
+            [
+                TeamEntry(f"r{i}", ch, {"robot.start_x_m": 1.0 * i - robots / 2})
+                for i, ch in enumerate(channels, 1)
+            ]
+        )
     setup = replace(setup_from_config(cfg), services=())
     if robots == 1:
         setup = replace(setup, bus_factory=lambda: daemon_bus(channel, fast_path(cfg)))

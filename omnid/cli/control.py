@@ -36,6 +36,7 @@ def add_parser(subparsers: Any) -> None:
             "omnid control load extra_mass_kg=0.45",
             "omnid control load normal_forces_n=[60,50,55]",
             "omnid control pose x_m=0 y_m=0 heading_rad=0",
+            "omnid control ball x_m=9 vx_mps=4   (on a field: docs/field.md)",
             "omnid control fault kind=encoder_stuck wheel=2",
             "omnid control fault kind=encoder_stuck wheel=2 active=false",
             "omnid control fault kind=frame_drop rate=0.05",

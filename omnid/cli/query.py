@@ -27,7 +27,8 @@ def add_parser(subparsers: Any) -> None:
         SUMMARIES["query"],
         "Send a zenoh query and print one JSON object per reply and line: "
         '{"key": ..., "value": ...}. A SELECTOR without the omnid/ prefix is taken relative '
-        "to omnid/<robot>/. Keys: state, info, params, events, counters. Exit 1 when no "
+        "to omnid/<robot>/. Keys: state, info, params, events, counters, world (on a field: "
+        "docs/field.md). Exit 1 when no "
         "reply came or a reply was an error.",
         [
             "omnid query",

@@ -19,6 +19,7 @@ if TYPE_CHECKING:
     from omnid.config import Config
     from omnid.nodes import FirmwareParams
     from omnid.physics import RobotParams
+    from omnid.physics.world_params import BallParams, FieldParams, KickerParams
     from omnid.profiles.base import AuxiliaryNodes, DriveConfig
 
 
@@ -78,6 +79,15 @@ def check_channels(setups: Sequence[RobotSetup]) -> None:
         seen.append((setup, ids))
 
 
+@dataclass(frozen=True)
+class WorldSetup:
+    """The world around the robots (``field.preset`` other than ``none``): one for the daemon."""
+
+    field: FieldParams
+    ball: BallParams
+    kicker: KickerParams
+
+
 @dataclass
 class DaemonSetup:
     """Everything the daemon composes: daemon-wide values and the robots (never empty)."""
@@ -90,6 +100,7 @@ class DaemonSetup:
     services: Sequence[Service] = ()
     notifier: Notifier | None = None
     bus_factory: Callable[[], can.BusABC] | None = None  #: instead of ``can.Bus(...)``
+    world: WorldSetup | None = None  #: the field, ball and kicker; None: robots in empty space
 
     def __post_init__(self) -> None:
         self.robots = tuple(self.robots)

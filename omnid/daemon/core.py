@@ -32,6 +32,7 @@ from omnid.daemon.robot_slot import RobotSlot
 from omnid.daemon.service import CountingService, RobotHandle, ServiceContext
 from omnid.daemon.stats import Counters
 from omnid.physics import Robots
+from omnid.physics.world import World
 from omnid.schema import ParameterError
 from omnid.sdnotify import SdNotifier
 
@@ -51,6 +52,7 @@ class Daemon:
         self.events = EventSink(self.counters)
         self.named = setup.named
         self.robots = Robots([m.robot for m in setup.robots])
+        self.world = build_world(setup, self.robots)
         rate_hz = float(setup.robots[0].robot.controller.rate_hz)
         self.slots = [
             RobotSlot(m, self.robots, i, self.counters) for i, m in enumerate(setup.robots)
@@ -78,6 +80,7 @@ class Daemon:
             self.events,
             self.services,
             self._mark_ready,
+            self.world,
         )
         self.clock = RealtimeClock(
             self.robots,
@@ -142,6 +145,7 @@ class Daemon:
                 self.snapshot,
                 self.params.lockstep,
                 self.handles(),
+                self.world,
             )
             for svc in self.services:
                 await asyncio.wait_for(svc.start(ctx), _SERVICE_START_TIMEOUT_S)
@@ -162,7 +166,9 @@ class Daemon:
     def _warm_up(self) -> None:
         """Compile the physics kernel on a scratch robot so the first real tick is on time."""
         t0 = time.perf_counter()
-        Robots([m.robot for m in self.setup.robots]).tick()
+        scratch = Robots([m.robot for m in self.setup.robots])
+        build_world(self.setup, scratch)
+        scratch.tick()
         # Everything loaded so far (numpy, numba, cantools) is long-lived: keep it out of the
         # cyclic GC, whose full collections would otherwise stall a tick for tens of ms.
         gc.collect()
@@ -247,3 +253,14 @@ class Daemon:
 
 
 __all__ = ["Daemon", "DaemonSetup"]  # DaemonSetup re-exported
+
+
+def build_world(setup: DaemonSetup, robots: Robots) -> World | None:
+    """The world of ``setup`` around ``robots`` (None without one); a
+    :class:`~omnid.physics.world.WorldError` (exit 2) names bodies placed overlapping."""
+    if setup.world is None:
+        return None
+    w = setup.world
+    single = str(setup.config.value("telemetry.robot_name")) if setup.config else "robot1"
+    names = [m.name or single for m in setup.robots]
+    return World(robots, w.field, w.ball, w.kicker, names=names)

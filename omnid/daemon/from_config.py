@@ -5,11 +5,12 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from omnid.daemon.composition import DaemonSetup, RobotSetup, check_channels
+from omnid.daemon.composition import DaemonSetup, RobotSetup, WorldSetup, check_channels
 from omnid.daemon.params import BusParams, DaemonParams
 
 if TYPE_CHECKING:
     from omnid.config import Config
+    from omnid.profiles.base import AuxiliaryNodes
 
 
 def robot_setup(config: Config, name: str | None = None) -> RobotSetup:
@@ -23,8 +24,27 @@ def robot_setup(config: Config, name: str | None = None) -> RobotSetup:
         config.robot_params(),
         config.build(FirmwareParams),
         configured_drive(config),
+        auxiliary=world_nodes(config),
         config=config,
     )
+
+
+def world_nodes(config: Config) -> tuple[AuxiliaryNodes, ...]:
+    """The robot's node groups of the world: its kicker board, when a field exists and the
+    robot is on the DBC profile whose DBC has the kicker frames (docs/field.md)."""
+    from omnid.nodes.kicker import KickerBoardParams, kicker_board
+    from omnid.physics.world_params import FieldParams, KickerParams
+    from omnid.protocol.files import load_kicker_protocol
+    from omnid.protocol.roles import ProtocolParams
+
+    if not config.build(FieldParams).enabled or config.value("protocol.profile") != "dbc":
+        return ()
+    board = kicker_board(
+        load_kicker_protocol(config.build(ProtocolParams)),
+        config.build(KickerParams),
+        config.build(KickerBoardParams),
+    )
+    return () if board is None else (board,)
 
 
 def robot_setups(config: Config) -> tuple[RobotSetup, ...]:
@@ -56,4 +76,17 @@ def setup_from_config(config: Config, **extra: Any) -> DaemonSetup:
     }
     if "robots" not in extra:
         fields["robots"] = robot_setups(config)
+    if "world" not in extra:
+        fields["world"] = world_setup(config)
     return DaemonSetup(**{**fields, **extra})
+
+
+def world_setup(config: Config) -> WorldSetup | None:
+    """The daemon's world from the top-level ``field``, ``ball`` and ``kicker`` sections, or
+    None with ``field.preset = "none"``."""
+    from omnid.physics.world_params import BallParams, FieldParams, KickerParams
+
+    field = config.build(FieldParams)
+    if not field.enabled:
+        return None
+    return WorldSetup(field, config.build(BallParams), config.build(KickerParams))

@@ -14,6 +14,7 @@ import logging
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
+from omnid.daemon.events import DaemonEvent
 from omnid.daemon.stats import JitterStats
 
 if TYPE_CHECKING:
@@ -24,6 +25,7 @@ if TYPE_CHECKING:
     from omnid.daemon.stats import Counters
     from omnid.daemon.transport import BusTransport
     from omnid.physics import Robots
+    from omnid.physics.world import World
     from omnid.protocol import CanFrame
 
 log = logging.getLogger("omnid.daemon")
@@ -42,6 +44,7 @@ class Outbox:
         events: EventSink,
         services: Sequence[Service],
         on_first_feedback: Callable[[], None],
+        world: World | None = None,
     ) -> None:
         self.slots = tuple(slots)
         self._transports = tuple(transports)
@@ -50,6 +53,7 @@ class Outbox:
         self._counters = counters
         self._events = events
         self._services = tuple(services)
+        self._world = world
         self._on_first_feedback: Callable[[], None] | None = on_first_feedback
         self.loop: asyncio.AbstractEventLoop | None = None  #: set when the daemon runs
         self.jitters = [
@@ -129,6 +133,20 @@ class Outbox:
                         log.debug("node event %s%s", f"{slot.name}: " if slot.name else "", event)
                         slot.events.emit(event)
                         self._events.emit(event)
+        if self._world is not None and self._world.has_events():
+            for w in self._world.drain_events():
+                if w.kind == "contact":
+                    log.debug("world: contact %s - %s at %.2f m/s", w.a, w.b, w.value)
+                else:
+                    side = "+x" if w.value > 0 else "-x"
+                    what = f"goal in the {side} goal" if w.kind == "goal" else f"{w.a} kicks"
+                    speed = "" if w.kind == "goal" else f" the ball at {w.value:.2f} m/s"
+                    log.info("world: %s%s at t = %.3f s", what, speed, w.t_s)
+                self._events.emit(
+                    DaemonEvent(
+                        w.t_s, w.kind, {"source": "world", "a": w.a, "b": w.b, "value": w.value}
+                    )
+                )
         if not self._services:
             return
         t_s = self._robots.t_s

@@ -25,6 +25,7 @@ if TYPE_CHECKING:
     from omnid.daemon.composition import RobotSetup
     from omnid.nodes.drive_bank import DriveBank, NodeGroup
     from omnid.physics import Robots
+    from omnid.physics.world import World
 
 log = logging.getLogger(__name__)
 
@@ -58,6 +59,7 @@ class ServiceContext:
     counters: Callable[[], dict[str, float]]  #: snapshot of the daemon's counters
     lockstep: bool
     members: tuple[RobotHandle, ...]  #: every robot, in batch order (one for a single robot)
+    world: World | None = None  #: the field, ball and contacts; None: robots in empty space
 
     def robot(self, index: int) -> RobotHandle:
         """Robot ``index`` of the batch."""

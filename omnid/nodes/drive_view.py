@@ -13,6 +13,7 @@ from omnid.physics.params import per_wheel
 
 if TYPE_CHECKING:
     from omnid.physics import Robots
+    from omnid.physics.world import World
 
 WHEELS = 3
 
@@ -31,6 +32,12 @@ class DriveView:
         self._counts = robots.encoder_count[index]
         self._speeds = robots.measured_motor_radps[index]
         self._currents = robots.current_a[index]
+
+    @property
+    def world(self) -> World | None:
+        """The world around the robots (field, ball), or None in empty space."""
+        world: World | None = self.robots._world
+        return world
 
     # set points and firmware settings -----------------------------------------------------
     def set_target_motor_radps(self, wheel: int, value: float) -> None:

@@ -104,6 +104,7 @@ P_FIELDS = (
     ("ambient", 1),
     ("substeps", 1),
     ("seed", 1),
+    ("footprint", 1),
 )
 #: one name per column: ``name`` for a scalar, ``name0``..``name2`` (``lt0``..``lt5``) for blocks
 P_NAMES = tuple(n if w == 1 else f"{n}{k}" for n, w in P_FIELDS for k in range(w))
@@ -152,6 +153,7 @@ def _starts() -> list[int]:
     P_AMBIENT,
     P_SUBSTEPS,
     P_SEED,
+    P_FOOTPRINT,
 ) = _starts()
 NP = len(P_NAMES)
 
@@ -198,12 +200,15 @@ def pack_params(params: RobotParams) -> NDArray[np.float64]:
     row[P_AMBIENT] = params.thermal.ambient_c
     row[P_SUBSTEPS] = params.simulation.substeps
     row[P_SEED] = params.simulation.seed % _SEED_MOD
+    row[P_FOOTPRINT] = params.robot.footprint_radius_m
     return row
 
 
 def initial_state(params: RobotParams) -> NDArray[np.float64]:
     """State row (NS,) of a robot at rest at the origin, controller idle, gains from params."""
     s = np.zeros(NS)
+    s[X], s[Y] = params.robot.start_x_m, params.robot.start_y_m
+    s[HEADING] = math.radians(params.robot.start_heading_deg)
     s[W_TEMP : W_TEMP + 3] = params.thermal.ambient_c
     s[W_NORMAL : W_NORMAL + 3] = static_normal_forces_n(params)
     set_gains(s, params)

@@ -74,6 +74,19 @@ class ChassisParams:
     load_transfer: bool = param(
         False, unit="-", doc="shift wheel loads under acceleration (uses cog_height_m)"
     )
+    footprint_radius_m: float = param(
+        0.25,
+        unit="m",
+        gt=0.0,
+        le=10.0,
+        doc="radius of the robot's circular footprint, for contacts in a field (MSL robots fit "
+        "a 50 x 50 cm square)",
+    )
+    start_x_m: float = param(0.0, unit="m", ge=-1e4, le=1e4, doc="field x of the robot at start")
+    start_y_m: float = param(0.0, unit="m", ge=-1e4, le=1e4, doc="field y of the robot at start")
+    start_heading_deg: float = param(
+        0.0, unit="deg", ge=-360.0, le=360.0, doc="heading of the robot at start"
+    )
 
     def validate(self) -> None:
         """Field checks; the loads must carry some weight."""

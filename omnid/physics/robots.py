@@ -132,6 +132,8 @@ class Robots:
         self.rejected_inputs: NDArray[np.int64] = np.zeros(n, dtype=np.int64)
         self._wk = np.zeros((NWK, 3))
         self._tick = 0
+        #: the :class:`omnid.physics.world.World` around the robots, once one is built
+        self._world: Any = None
 
     def _check_rate(self, p: RobotParams) -> None:
         if p.controller.rate_hz != self._rate_hz:
@@ -206,7 +208,9 @@ class Robots:
         if count == 0:
             return
         count = int(count)
-        if self._S.shape[0] >= PARALLEL_MIN_ROBOTS and runs_parallel(self._S.shape[0], count):
+        if self._world is not None:
+            self._world.advance(count)
+        elif self._S.shape[0] >= PARALLEL_MIN_ROBOTS and runs_parallel(self._S.shape[0], count):
             advance_parallel(*self._kernel_args(count))
         else:  # the daemon's single robot: the direct call, no thread start
             advance(
@@ -239,6 +243,8 @@ class Robots:
         tick0, *extra)``; ``parallel`` runs where :func:`runs_parallel` says so. ``ticks`` and
         ``t_s`` stay true."""
         args = self._kernel_args(count)
+        if self._world is not None:
+            raise ValueError("advance_through runs robots without a world; this batch has one")
         if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 0:
             raise ValueError(f"sample count must be an integer >= 0, got {samples!r}")
         if runs_parallel(self.n, int(count) * int(samples)):
@@ -261,6 +267,11 @@ class Robots:
         if cols.ndim != 1 or np.any((cols < 0) | (cols >= self._S.shape[1])):
             raise ValueError("tick_recorded: columns must be state columns (Robots.state_column)")
         out = np.empty((int(samples), self.n, cols.size))
+        if self._world is not None:  # the world kernel, one call per sample
+            for k in range(int(samples)):
+                self.tick(int(count))
+                out[k] = self._S[:, cols]
+            return out
         if runs_parallel(self.n, int(count) * int(samples)):
             advance_recorded_parallel(*args, cols, out)
         else:

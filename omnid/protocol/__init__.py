@@ -12,6 +12,7 @@ from omnid.protocol.files import (
     read_dbc_text,
 )
 from omnid.protocol.frames import (
+    KICKER_KINDS,
     KIND_OF,
     MESSAGE_KINDS,
     CanFrame,
@@ -22,6 +23,9 @@ from omnid.protocol.frames import (
     Feedback,
     FrameKind,
     Heartbeat,
+    Kick,
+    KickerHeartbeat,
+    KickerStatus,
     MessageKind,
     Mode,
     Op,
@@ -37,7 +41,11 @@ from omnid.protocol.frames import (
 from omnid.protocol.roles import ROLES, ProtocolError, ProtocolParams, RoleError, default_roles
 
 __all__ = [
+    "KICKER_KINDS",
     "KIND_OF",
+    "Kick",
+    "KickerHeartbeat",
+    "KickerStatus",
     "MESSAGE_KINDS",
     "ROLES",
     "Protocol",

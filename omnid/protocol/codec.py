@@ -124,6 +124,30 @@ class Protocol:
         return cls(entries, name, id_offset)
 
     @classmethod
+    def kicker_from_dbc_text(
+        cls,
+        text: str,
+        mapping: Mapping[str, str] | ProtocolParams | None = None,
+        id_offset: int = 0,
+        name: str = "custom DBC",
+    ) -> Protocol:
+        """The kicker board's messages of ``text`` (its roles of the mapping). A kind left at
+        the omnid.dbc roles whose message the DBC lacks is left out: a user's DBC without
+        kicker frames has no kicker board (:meth:`supports` says so); a role set to a
+        message or signal the DBC lacks is a :class:`RoleError`."""
+        roles = _mapping_of(mapping)
+        defaults = ProtocolParams().roles()
+        db = parse_dbc(text, name)
+        present = {m.name for m in db.messages}
+        entries = []
+        for kind, items in group_roles(roles, kicker=True).items():
+            untouched = all(defaults.get(r.name) == t for r, t in items)
+            if untouched and items[0][1].partition(".")[0] not in present:
+                continue
+            entries.append(compile_entry(db, kind, None, items, id_offset))
+        return cls(entries, name, id_offset)
+
+    @classmethod
     def from_params(cls, params: ProtocolParams, text: str, name: str) -> Protocol:
         """Compile with the mapping and ID offset of a ``protocol`` config section."""
         return cls.from_dbc_text(text, params, params.id_offset, name)

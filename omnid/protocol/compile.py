@@ -16,6 +16,7 @@ from typing import Any
 from omnid.protocol.fastpath import Arg, build_decoder, build_encoder
 from omnid.protocol.fields import Field, raw_bounds, split_scale
 from omnid.protocol.frames import (
+    KICKER_KINDS,
     MESSAGE_KINDS,
     CanFrame,
     FrameKind,
@@ -271,12 +272,16 @@ def compile_entry(
     )
 
 
-def group_roles(roles: Mapping[str, str]) -> dict[FrameKind, list[tuple[Role, str]]]:
-    """Mapped roles by frame kind, checking which roles and kinds are required."""
+def group_roles(
+    roles: Mapping[str, str], kicker: bool = False
+) -> dict[FrameKind, list[tuple[Role, str]]]:
+    """Mapped roles by frame kind, checking which roles and kinds are required: the drives'
+    kinds, or with ``kicker`` the kicker board's (:data:`KICKER_KINDS`)."""
     by_kind: dict[FrameKind, list[tuple[Role, str]]] = {}
     for name, text in roles.items():
-        if text:
-            by_kind.setdefault(ROLE_BY_NAME[name].kind, []).append((ROLE_BY_NAME[name], text))
+        kind = ROLE_BY_NAME[name].kind
+        if text and (kind in KICKER_KINDS) == kicker:
+            by_kind.setdefault(kind, []).append((ROLE_BY_NAME[name], text))
     for kind, items in by_kind.items():
         mapped = {r.name for r, _t in items}
         for role in ROLE_BY_NAME.values():
@@ -286,6 +291,8 @@ def group_roles(roles: Mapping[str, str]) -> dict[FrameKind, list[tuple[Role, st
                     "",
                     f"mapped, since other {kind.value} roles are ({', '.join(sorted(mapped))})",
                 )
+    if kicker:
+        return by_kind
     if FrameKind.COMMAND not in by_kind and FrameKind.COMMAND_ALL not in by_kind:
         raise RoleError(
             "protocol.command_target_speed",

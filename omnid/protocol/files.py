@@ -36,6 +36,15 @@ def load_default_protocol() -> Protocol:
     return Protocol.from_dbc_text(default_dbc_text(), ProtocolParams(), 0, DEFAULT_DBC_NAME)
 
 
+def load_kicker_protocol(params: ProtocolParams) -> Protocol:
+    """The kicker board's messages of the configured DBC (none when it has no kicker frames)."""
+    if params.dbc:
+        text, name = read_dbc_text(params.dbc), Path(params.dbc).name
+    else:
+        text, name = default_dbc_text(), DEFAULT_DBC_NAME
+    return Protocol.kicker_from_dbc_text(text, params, params.id_offset, name)
+
+
 def load_protocol(params: ProtocolParams) -> Protocol:
     """The protocol a ``protocol`` config section describes (``dbc`` empty = omnid.dbc)."""
     if params.dbc:

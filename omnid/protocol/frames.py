@@ -39,6 +39,9 @@ class FrameKind(enum.Enum):
     RESPONSE = "response"
     HEARTBEAT = "heartbeat"
     SYNC = "sync"
+    KICK = "kick"
+    KICKER_STATUS = "kicker_status"
+    KICKER_HEARTBEAT = "kicker_heartbeat"
 
 
 class Mode(enum.IntEnum):
@@ -191,7 +194,51 @@ class Sync:
     counter: int | None = None
 
 
-TypedFrame = Command | CommandAll | Feedback | Status | Request | Response | Heartbeat | Sync
+@dataclass(frozen=True, slots=True)
+class Kick:
+    """Host -> kicker board: a kick (``mode`` 1 flat, 2 chip; 0 none) of ``pulse_ms``, the
+    charger on or off, clear the error flags; a new ``counter`` value is a new command."""
+
+    pulse_ms: float = 0.0
+    mode: int = 0
+    charge: int = 1
+    clear_errors: int = 0
+    counter: int | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class KickerStatus:
+    """Kicker board -> host: capacitor voltage, charger, ready, light barrier, kicks, flags."""
+
+    voltage_v: float = 0.0
+    charging: int = 0
+    ready: int = 0
+    ball_detected: int = 0
+    kick_count: int = 0
+    errors: int = 0
+    last_counter: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class KickerHeartbeat:
+    """Kicker board -> host: its state (0 boot, 1 operational, 3 fault)."""
+
+    state: int = 0
+
+
+TypedFrame = (
+    Command
+    | CommandAll
+    | Feedback
+    | Status
+    | Request
+    | Response
+    | Heartbeat
+    | Sync
+    | Kick
+    | KickerStatus
+    | KickerHeartbeat
+)
 
 
 @dataclass(frozen=True, slots=True)
@@ -222,8 +269,13 @@ MESSAGE_KINDS: dict[FrameKind, MessageKind] = {
         MessageKind(_K.RESPONSE, Response, "MC{n}_Response"),
         MessageKind(_K.HEARTBEAT, Heartbeat, "MC{n}_Heartbeat"),
         MessageKind(_K.SYNC, Sync, "Sync", allow_empty=True),
+        MessageKind(_K.KICK, Kick, "Kicker_Command"),
+        MessageKind(_K.KICKER_STATUS, KickerStatus, "Kicker_Status"),
+        MessageKind(_K.KICKER_HEARTBEAT, KickerHeartbeat, "Kicker_Heartbeat"),
     )
 }
+#: the kicker board's kinds: compiled by :meth:`Protocol.kicker_from_params`, not with the drives
+KICKER_KINDS = frozenset({_K.KICK, _K.KICKER_STATUS, _K.KICKER_HEARTBEAT})
 del _K
 
 #: The kind of a typed frame: ``KIND_OF[type(frame)]``.

@@ -64,6 +64,7 @@ UNIT_FACTORS: dict[str, dict[str, float]] = {
     "V": {"V": 1.0, "mV": 1e-3},
     "degC": {"degC": 1.0, "°C": 1.0, "C": 1.0, "deg C": 1.0, "degreesC": 1.0},
     "counts": {"counts": 1.0, "count": 1.0, "cnt": 1.0, "ticks": 1.0, "inc": 1.0},
+    "ms": {"ms": 1.0, "s": 1000.0, "us": 1e-3},
 }
 
 #: Metadata key of a :class:`ProtocolParams` field holding its :class:`_RoleSpec`.
@@ -71,6 +72,7 @@ _ROLE_KEY = "role"
 # short kind names for the role fields below (deleted after ROLES is built)
 C, CA, FB, ST = FrameKind.COMMAND, FrameKind.COMMAND_ALL, FrameKind.FEEDBACK, FrameKind.STATUS
 RQ, RS, HB, SY = FrameKind.REQUEST, FrameKind.RESPONSE, FrameKind.HEARTBEAT, FrameKind.SYNC
+KC, KS, KH = FrameKind.KICK, FrameKind.KICKER_STATUS, FrameKind.KICKER_HEARTBEAT
 
 _ROLE_TEXT = re.compile(r"^[A-Za-z_][A-Za-z0-9_{}]*(\.[A-Za-z_][A-Za-z0-9_{}]*)?$")
 
@@ -167,6 +169,31 @@ class ProtocolParams:
         "Sync counter; a bare message name maps a Sync without counter",
         wraps=True,
     )
+    kick_pulse: str = _role(
+        KC, "pulse_ms", "PulseDuration", "kicker: pulse length, ms", unit="ms", required=True
+    )
+    kick_mode: str = _role(KC, "mode", "Mode", "kicker: 0 none, 1 flat, 2 chip", required=True)
+    kick_charge: str = _role(KC, "charge", "Charge", "kicker: charger on (1) or off (0)")
+    kick_clear_errors: str = _role(KC, "clear_errors", "ClearErrors", "kicker: 1 clears flags")
+    kick_counter: str = _role(KC, "counter", "Counter", "kicker: rolling counter", wraps=True)
+    kicker_status_voltage: str = _role(
+        KS, "voltage_v", "CapVoltage", "kicker: capacitor voltage, V", unit="V", required=True
+    )
+    kicker_status_charging: str = _role(KS, "charging", "Charging", "kicker: charger running")
+    kicker_status_ready: str = _role(KS, "ready", "Ready", "kicker: charged enough to kick")
+    kicker_status_ball: str = _role(
+        KS, "ball_detected", "BallDetected", "kicker: light barrier (ball on the plate)"
+    )
+    kicker_status_kick_count: str = _role(
+        KS, "kick_count", "KickCount", "kicker: kicks fired", wraps=True
+    )
+    kicker_status_errors: str = _role(KS, "errors", "Errors", "kicker: error bit flags")
+    kicker_status_last_counter: str = _role(
+        KS, "last_counter", "LastCounter", "kicker: last command counter", wraps=True
+    )
+    kicker_heartbeat_state: str = _role(
+        KH, "state", "State", "kicker: heartbeat state", required=True
+    )
 
     def roles(self) -> dict[str, str]:
         """The role mapping: role name -> ``Message.Signal`` (omitted roles left out)."""
@@ -196,7 +223,7 @@ def _derive_roles() -> tuple[Role, ...]:
 
 ROLES: tuple[Role, ...] = _derive_roles()
 ROLE_BY_NAME: dict[str, Role] = {r.name: r for r in ROLES}
-del C, CA, FB, ST, RQ, RS, HB, SY
+del C, CA, FB, ST, RQ, RS, HB, SY, KC, KS, KH
 
 
 def check_role_text(name: str, text: str) -> None:

@@ -7,6 +7,7 @@ telemetry service logs it and publishes it as an event.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from omnid.schema import ParameterError
@@ -14,6 +15,7 @@ from omnid.telemetry.requests import (
     CANOPEN_FAULTS,
     FAULT_PARAMETER,
     WHEEL_FAULTS,
+    BallRequest,
     ControlError,
     ControlRequest,
     FaultRequest,
@@ -25,15 +27,23 @@ if TYPE_CHECKING:
     from omnid.daemon.faults import FaultKnobs
     from omnid.nodes.drive_bank import DriveBank
     from omnid.physics import RobotParams, Robots
+    from omnid.physics.world import World
 
 
 class ControlTarget:
     """One robot of the daemon: physics row ``index``, its node bank and the transport knobs."""
 
     def __init__(
-        self, robots: Robots, index: int, bank: DriveBank, faults: FaultKnobs, params: RobotParams
+        self,
+        robots: Robots,
+        index: int,
+        bank: DriveBank,
+        faults: FaultKnobs,
+        params: RobotParams,
+        world: World | None = None,
     ) -> None:
         self.robots = robots
+        self.world = world
         self.index = index
         self.bank = bank
         self.faults = faults
@@ -51,12 +61,42 @@ class ControlTarget:
         if isinstance(spec, LoadRequest):
             return self._load(spec, request.changes)
         if isinstance(spec, PoseRequest):
-            self.robots.set_pose(self.index, spec.x_m, spec.y_m, spec.heading_rad)
+            if self.world is None:
+                self.robots.set_pose(self.index, spec.x_m, spec.y_m, spec.heading_rad)
+            else:
+                self._in_world(
+                    lambda w: w.place_robot(self.index, spec.x_m, spec.y_m, spec.heading_rad)
+                )
+            return request.describe()
+        if isinstance(spec, BallRequest):
+            if self.world is None:
+                raise ControlError("control.ball: this daemon has no world (field.preset none)")
+            place = spec
+            self._in_world(
+                lambda w: w.place_ball(
+                    place.x_m,
+                    place.y_m,
+                    place.vx_mps,
+                    place.vy_mps,
+                    height_m=place.height_m,
+                    vz_mps=place.vz_mps,
+                    world=w.world_of(self.index),
+                )
+            )
             return request.describe()
         if isinstance(spec, FaultRequest):
             self._fault(spec)
             return {**request.describe(), "active_faults": dict(self.active_faults)}
         raise ControlError(f"control {request.name!r} cannot be applied")
+
+    def _in_world(self, change: Callable[[World], None]) -> None:
+        from omnid.physics.world import WorldError
+
+        assert self.world is not None
+        try:
+            change(self.world)
+        except WorldError as exc:
+            raise ControlError(str(exc)) from exc
 
     def state(self) -> dict[str, Any]:
         """What control has changed, for the ``omnid/<robot>/params`` query."""

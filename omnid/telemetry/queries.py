@@ -51,6 +51,12 @@ class Answerer(Protocol):
     def all_counters(self) -> dict[str, dict[str, Any]]:
         """The ``counters`` answer."""
 
+    def world_state(self) -> dict[str, Any] | None:
+        """The ``world`` answer (None: no world, no reply)."""
+
+    def sensor_frame(self, kind: str) -> dict[str, Any] | None:
+        """The latest ``vision`` or ``localization`` frame (None: no reply)."""
+
     def control(self, name: str, payload: Any, source: str = "zenoh") -> dict[str, Any]:
         """Apply a control request; raises :class:`ControlError` when refused."""
 
@@ -85,12 +91,26 @@ def _readers(service: Answerer) -> dict[str, Callable[[], tuple[bytes | None, An
     def as_json(produce: Callable[[], Any]) -> Callable[[], tuple[bytes | None, Any]]:
         return lambda: (json.dumps(produce()).encode(), _JSON)
 
+    def sensor(kind: str) -> Callable[[], tuple[bytes | None, Any]]:
+        def produce() -> tuple[bytes | None, Any]:
+            frame = service.sensor_frame(kind)
+            return (None, None) if frame is None else (json.dumps(frame).encode(), _JSON)
+
+        return produce
+
+    def world() -> tuple[bytes | None, Any]:
+        record = service.world_state()
+        return (None, None) if record is None else (json.dumps(record).encode(), _JSON)
+
     return {
         "state": state,
         "info": as_json(service.info),
         "params": as_json(service.control_state),
         "events": as_json(service.recent_events),
         "counters": as_json(service.all_counters),
+        "world": world,
+        "vision": sensor("vision"),
+        "localization": sensor("localization"),
     }
 
 

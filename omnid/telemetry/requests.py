@@ -15,7 +15,7 @@ from typing import Any
 from omnid.errors import OperationError
 from omnid.schema import ParameterError, check_fields, param
 
-CONTROL_NAMES = ("friction", "load", "pose", "fault")
+CONTROL_NAMES = ("friction", "load", "pose", "fault", "ball")
 
 #: the CANopen fault catalogue (cia402 profile): the bank's ``FaultKind``s of that name
 CANOPEN_FAULTS = (
@@ -47,6 +47,18 @@ class PoseRequest:
     x_m: float = param(0.0, unit="m", doc="x position in the world frame")
     y_m: float = param(0.0, unit="m", doc="y position in the world frame")
     heading_rad: float = param(0.0, unit="rad", doc="heading in the world frame")
+
+
+@dataclass(frozen=True)
+class BallRequest:
+    """Place the ball of the robot's world and roll (or throw) it; it starts without spin."""
+
+    x_m: float = param(0.0, unit="m", doc="field x of the ball")
+    y_m: float = param(0.0, unit="m", doc="field y of the ball")
+    vx_mps: float = param(0.0, unit="m/s", ge=-50.0, le=50.0, doc="velocity along field x")
+    vy_mps: float = param(0.0, unit="m/s", ge=-50.0, le=50.0, doc="velocity along field y")
+    height_m: float = param(0.0, unit="m", ge=0.0, le=20.0, doc="air below the ball")
+    vz_mps: float = param(0.0, unit="m/s", ge=-50.0, le=50.0, doc="upward velocity")
 
 
 @dataclass(frozen=True)
@@ -95,7 +107,7 @@ class ControlRequest:
 
     name: str
     changes: Mapping[str, Any]
-    spec: PoseRequest | LoadRequest | FaultRequest | None = None
+    spec: PoseRequest | LoadRequest | FaultRequest | BallRequest | None = None
 
     def describe(self) -> dict[str, Any]:
         """JSON-friendly form, used in events and replies."""
@@ -105,7 +117,7 @@ class ControlRequest:
             extra = FAULT_PARAMETER.get(self.spec.kind)
             if extra is not None:
                 out[extra] = getattr(self.spec, extra)
-        elif isinstance(self.spec, PoseRequest):
+        elif isinstance(self.spec, (PoseRequest, BallRequest)):
             out.update(dataclasses.asdict(self.spec))
         else:
             out.update(self.changes)
@@ -156,6 +168,8 @@ def parse_request(
     if name == "pose":
         spec = _build(section, PoseRequest, payload)
         return ControlRequest(name, dict(payload), spec)
+    if name == "ball":
+        return ControlRequest(name, dict(payload), _build(section, BallRequest, payload))
     if name == "load":
         if not payload:
             raise ControlError("control.load: give extra_mass_kg and/or normal_forces_n")

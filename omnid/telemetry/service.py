@@ -38,6 +38,7 @@ from omnid.telemetry.state_record import (
 if TYPE_CHECKING:
     from omnid.nodes.drive_bank import DriveBank
     from omnid.physics import RobotParams
+    from omnid.physics.sensors import Sensors
 
 log = logging.getLogger(__name__)
 
@@ -96,6 +97,9 @@ class TelemetryService:
         self._next_state_s = 0.0
         self._entities: list[Any] = []
         self._threads: list[QueuedPublisher] = []
+        #: the vision stand-in and self-localisation on a field (None without a world)
+        self.sensors: Sensors | None = None
+        self._sensor_pub: QueuedPublisher | None = None
         self._session: zenoh.Session | None = None
         self._state_pub: QueuedPublisher | None = None
         self._event_pub: QueuedPublisher | None = None
@@ -121,7 +125,7 @@ class TelemetryService:
         robot = ctx.robot(self.index)
         self._bank = robot.bank
         self.target = ControlTarget(
-            ctx.robots, self.index, robot.bank, ctx.faults, self.robot_params
+            ctx.robots, self.index, robot.bank, ctx.faults, self.robot_params, ctx.world
         )
         if self.spec is not None:
             try:
@@ -139,6 +143,12 @@ class TelemetryService:
             daemon = ctx.events.subscribe(self._on_team_event)
             self._unsubscribe = lambda: (own(), daemon())[0]
         self._next_state_s = float(ctx.robots.t_s)
+        if ctx.world is not None:
+            from omnid.physics.sensors import SensorParams, Sensors
+
+            config = ctx.config
+            params = config.build(SensorParams) if config is not None else SensorParams()
+            self.sensors = Sensors(ctx.world, self.index, params)
         if self.scenario is not None:
             log.info("scenario %s: %d events", self.scenario.name, len(self.scenario.events))
 
@@ -167,6 +177,22 @@ class TelemetryService:
             "omnid-zenoh-events",
         )
         self._threads = [self._state_pub, self._event_pub]
+        if self._ctx is not None and self._ctx.world is not None:
+            pubs = {
+                kind: session.declare_publisher(
+                    f"{self.prefix}/{kind}",
+                    encoding=zenoh.Encoding("application/json"),
+                    congestion_control=zenoh.CongestionControl.DROP,
+                )
+                for kind in ("vision", "localization")
+            }
+            self._sensor_pub = QueuedPublisher(
+                lambda item: pubs[item[0]].put(json.dumps(item[1]).encode()),
+                EVENT_QUEUE_LENGTH,
+                "omnid-zenoh-sensors",
+            )
+            self._threads.append(self._sensor_pub)
+            self._entities.extend(pubs.values())
         token = session.liveliness().declare_token(f"{self.prefix}/alive")
         queryable = session.declare_queryable(f"{self.prefix}/**", self._on_query)
         self._entities = [queryable, token, events, state]
@@ -198,6 +224,11 @@ class TelemetryService:
         if self._cursor is not None and self._cursor.remaining:
             for event in self._cursor.due(t_s):
                 self._apply_scenario_event(event.request, event.t_s)
+        if self.sensors is not None:
+            self.sensors.step(t_s)
+            for item in self.sensors.due(t_s):
+                if self._sensor_pub is not None:
+                    self._sensor_pub.offer(item)
         if t_s + _TIME_TOLERANCE_S < self._next_state_s:
             return
         self._next_state_s += self._period_s
@@ -337,6 +368,19 @@ class TelemetryService:
                 "remaining": self._cursor.remaining if self._cursor else 0,
             },
         }
+
+    def sensor_frame(self, kind: str) -> dict[str, Any] | None:
+        """The latest published ``vision`` or ``localization`` frame (None before the first,
+        or without a world)."""
+        return None if self.sensors is None else self.sensors.latest.get(kind)
+
+    def world_state(self) -> dict[str, Any] | None:
+        """The ``omnid/<robot>/world`` answer: the ball and every robot's true pose, or None
+        without a world."""
+        world = self._ctx.world if self._ctx is not None else None
+        if world is None:
+            return None
+        return world.record(world.world_of(self.index))
 
     def control_state(self) -> dict[str, Any]:
         """What control has changed so far (the ``params`` answer); empty before start."""

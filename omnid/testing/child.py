@@ -237,9 +237,31 @@ class ChildProcessEmulator(Emulator):
 
     def ground_truth(self, robot: str | None = None) -> GroundTruth:
         """The state record over zenoh (published every tick, so it is of the time now)."""
-        truth = GroundTruth.from_record(self._get("state", robot))
+        record = self._get("state", robot)
+        if self.has_world:
+            record["ball"] = self.world(robot)["ball"]
+        truth = GroundTruth.from_record(record)
         self._t_s = max(self._t_s, truth.t_s) if self.lockstep else truth.t_s
         return truth
+
+    def sensor(self, kind: str, robot: str | None = None) -> dict[str, Any] | None:
+        """The child's latest frame of ``kind`` (its ``omnid/<robot>/<kind>`` query)."""
+        from omnid.telemetry.client import decode_value
+
+        if kind not in ("vision", "localization"):
+            raise EmulatorError(f"sensor {kind!r}: one of vision, localization")
+        for reply in self._replies(kind, robot=robot):
+            if reply.ok is not None:
+                frame: dict[str, Any] = decode_value(reply.ok)
+                return frame
+        return None
+
+    def world(self, robot: str | None = None) -> dict[str, Any]:
+        """The ``world`` query of the child."""
+        if not self.has_world:
+            raise EmulatorError("no world: this emulator runs with field.preset = 'none'")
+        out: dict[str, Any] = self._get("world", robot)
+        return out
 
     def control(self, name: str, robot: str | None = None, **payload: Any) -> dict[str, Any]:
         """A control query, as ``omnid control --robot`` sends it."""

@@ -206,6 +206,41 @@ class Emulator(abc.ABC):
 
     # -- ground truth, control, counters, events ---------------------------------------------
 
+    @property
+    def has_world(self) -> bool:
+        """Whether the robots are on a field (``field.preset`` not ``none``)."""
+        from omnid.physics.world_params import FieldParams
+
+        known: bool | None = getattr(self, "_has_world", None)
+        if known is None:
+            known = self._has_world = self.config.build(FieldParams).enabled
+        return known
+
+    @abc.abstractmethod
+    def world(self, robot: str | None = None) -> dict[str, Any]:
+        """The world's true state, as ``omnid query world`` answers it (docs/field.md): the
+        ball and every robot's pose; raises :class:`EmulatorError` without a field."""
+
+    @abc.abstractmethod
+    def sensor(self, kind: str, robot: str | None = None) -> dict[str, Any] | None:
+        """The latest ``vision`` or ``localization`` frame of the robot (docs/field.md), as its
+        software reads it from ``omnid/<robot>/<kind>``; None before the first one."""
+
+    def place_ball(
+        self,
+        x_m: float,
+        y_m: float,
+        vx_mps: float = 0.0,
+        vy_mps: float = 0.0,
+        *,
+        height_m: float = 0.0,
+        vz_mps: float = 0.0,
+    ) -> dict[str, Any]:
+        """Put the ball at (x, y), rolling (or flying) without spin; a place overlapping a body
+        is refused with :class:`~omnid.telemetry.requests.ControlError`."""
+        values = {"x_m": x_m, "y_m": y_m, "vx_mps": vx_mps, "vy_mps": vy_mps}
+        return self.control("ball", None, **values, height_m=height_m, vz_mps=vz_mps)
+
     @abc.abstractmethod
     def ground_truth(self, robot: str | None = None) -> GroundTruth:
         """The state record now: pose, twist, per wheel slip, forces, current, state, errors.

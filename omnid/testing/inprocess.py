@@ -237,7 +237,30 @@ class InProcessEmulator(Emulator):
         from omnid.telemetry.state_record import to_record
 
         service = self._service(robot)
-        return self._call(lambda: GroundTruth.from_record(to_record(service.snapshot())))
+
+        def take() -> GroundTruth:
+            record = to_record(service.snapshot())
+            world = service.world_state()
+            if world is not None:
+                record["ball"] = world["ball"]
+            return GroundTruth.from_record(record)
+
+        return self._call(take)
+
+    def sensor(self, kind: str, robot: str | None = None) -> dict[str, Any] | None:
+        """The telemetry service's latest frame of ``kind``."""
+        if kind not in ("vision", "localization"):
+            raise EmulatorError(f"sensor {kind!r}: one of vision, localization")
+        service = self._service(robot)
+        return self._call(lambda: service.sensor_frame(kind))
+
+    def world(self, robot: str | None = None) -> dict[str, Any]:
+        """The world record, taken on the daemon's loop now."""
+        service = self._service(robot)
+        record = self._call(service.world_state)
+        if record is None:
+            raise EmulatorError("no world: this emulator runs with field.preset = 'none'")
+        return record
 
     def control(self, name: str, robot: str | None = None, **payload: Any) -> dict[str, Any]:
         """Through the telemetry service's ``control`` (the path of ``omnid control``)."""

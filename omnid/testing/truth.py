@@ -73,13 +73,36 @@ class WheelTruth:
 
 
 @dataclass(frozen=True, slots=True)
+class BallTruth:
+    """The ball in the field: centre position (``z_m`` its height), velocity, spin, and the
+    goal it is in (+1 the ``+x`` goal, -1 the other, 0 none)."""
+
+    x_m: float
+    y_m: float
+    z_m: float
+    vx_mps: float
+    vy_mps: float
+    vz_mps: float
+    spin_x_radps: float
+    spin_y_radps: float
+    in_goal: float
+
+    @property
+    def speed_mps(self) -> float:
+        """Speed over the floor."""
+        return math.hypot(self.vx_mps, self.vy_mps)
+
+
+@dataclass(frozen=True, slots=True)
 class GroundTruth:
-    """What the robot really did at simulation time ``t_s``: pose, twist, three wheels."""
+    """What the robot really did at simulation time ``t_s``: pose, twist, three wheels, and
+    on a field the ball (docs/field.md; None without a world or a ball)."""
 
     t_s: float
     pose: Pose
     twist: Twist
     wheels: tuple[WheelTruth, WheelTruth, WheelTruth]
+    ball: BallTruth | None = None
 
     @classmethod
     def from_record(cls, record: dict[str, Any]) -> GroundTruth:
@@ -87,11 +110,13 @@ class GroundTruth:
         wheels = tuple(_build(WheelTruth, w) for w in record["wheels"])
         if len(wheels) != 3:
             raise ValueError(f"a state record has 3 wheels, got {len(wheels)}")
+        ball = record.get("ball")
         return cls(
             float(record["t_s"]),
             _build(Pose, record["pose"]),
             _build(Twist, record["twist"]),
             wheels,
+            None if ball is None else _build(BallTruth, ball),
         )
 
     def as_dict(self) -> dict[str, Any]:

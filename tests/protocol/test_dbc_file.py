@@ -50,6 +50,8 @@ def test_signals_in_bounds_and_disjoint(path: Path) -> None:
 
 def test_message_table_of_the_issue(db: Any) -> None:
     expected = {"MC_CommandAll": (0x210, 8), "Sync": (0x080, 1)}
+    expected |= {"Kicker_Command": (0x300, 4), "Kicker_Status": (0x301, 6)}
+    expected |= {"Kicker_Heartbeat": (0x708, 1)}  # the world's kicker board (docs/field.md)
     for n in (1, 2, 3):
         expected |= {
             f"MC{n}_Command": (0x200 + n, 8),
@@ -62,7 +64,7 @@ def test_message_table_of_the_issue(db: Any) -> None:
     got = {m.name: (m.frame_id, m.length) for m in db.messages}
     assert got == expected
     assert all(not m.is_extended_frame for m in db.messages)
-    assert [n.name for n in db.nodes] == ["Host", "MC1", "MC2", "MC3"]
+    assert [n.name for n in db.nodes] == ["Host", "MC1", "MC2", "MC3", "Kicker"]
 
 
 def test_units_scales_value_tables_comments(db: Any) -> None:

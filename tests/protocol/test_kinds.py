@@ -6,6 +6,7 @@ import dataclasses
 import typing
 
 from omnid.protocol import (
+    KICKER_KINDS,
     KIND_OF,
     MESSAGE_KINDS,
     ROLES,
@@ -24,7 +25,7 @@ def test_every_kind_has_one_row_and_class() -> None:
 
 def test_per_node_kinds_put_the_node_in_the_message_name() -> None:
     shared = {kind for kind, k in MESSAGE_KINDS.items() if not k.per_node}
-    assert shared == {FrameKind.COMMAND_ALL, FrameKind.SYNC}
+    assert shared == {FrameKind.COMMAND_ALL, FrameKind.SYNC} | KICKER_KINDS
     for k in MESSAGE_KINDS.values():
         assert ("{n}" in k.message) == k.per_node, k
 
