@@ -15,8 +15,10 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 from numba import get_num_threads, set_num_threads
 
@@ -25,6 +27,7 @@ from omnid.physics.world import World
 from omnid.physics.world_params import BallParams, FieldParams
 
 MSL = FieldParams(preset="msl")
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # tests.team.team_harness
 
 
 def _team(n: int, world: bool) -> Robots:
@@ -60,18 +63,22 @@ def bench_overhead(repeats: int) -> None:
     plain, world = _team(10, False), _team(10, True)
     plain.tick(1)
     world.tick(1)
+    threads = get_num_threads()
     for count, calls in ((1, 1000), (1000, 1)):
-        results: dict[str, list[float]] = {"plain": [], "world": []}
+        results: dict[str, list[float]] = {"plain": [], "serial": [], "world": []}
         for _ in range(repeats):  # interleaved
-            for name, r in (("plain", plain), ("world", world)):
+            for name, r in (("plain", plain), ("serial", plain), ("world", world)):
+                set_num_threads(1 if name == "serial" else threads)
                 t = time.perf_counter()
                 for _ in range(calls):
                     r.tick(count)
                 results[name].append((time.perf_counter() - t) / (calls * count))
-        a, b = statistics.median(results["plain"]), statistics.median(results["world"])
+        set_num_threads(threads)
+        a, s, b = (statistics.median(results[k]) for k in ("plain", "serial", "world"))
         print(
-            f"  tick({count:>4}) x {calls:>4}: without {a * 1e6:8.2f} us/tick, "
-            f"with world {b * 1e6:8.2f} us/tick, ratio {b / a:5.2f}"
+            f"  tick({count:>4}) x {calls:>4}: without {a * 1e6:6.2f} us/tick "
+            f"({threads} threads; serial {s * 1e6:6.2f}), with world {b * 1e6:6.2f} us/tick "
+            f"(one world: serial), ratio {b / a:4.2f} ({b / s:4.2f} to serial)"
         )
 
 

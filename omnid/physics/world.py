@@ -21,7 +21,7 @@ from omnid.physics import layout as L
 from omnid.physics import world_layout as WL
 from omnid.physics.kicker import kick_speed_mps
 from omnid.physics.robots import Robots
-from omnid.physics.world_kernel import advance_world, advance_world_parallel
+from omnid.physics.world_kernel import NBODY, NCON, advance_world, advance_world_parallel
 from omnid.physics.world_params import BallParams, FieldParams, KickerParams
 
 #: events kept per world between two drains; more are counted in ``dropped_events``
@@ -100,9 +100,9 @@ class World:
         for w, b in enumerate(self.balls):
             self._B[w, WL.B_X], self._B[w, WL.B_Y] = b.start_x_m, b.start_y_m
         nbmax = int(np.max(np.diff(self._starts))) + 1
-        self._BD = np.zeros((nw, nbmax, 8))
+        self._BD = np.zeros((nw, nbmax, NBODY))
         cmax = nbmax * (nbmax - 1) // 2 + nbmax * kmax
-        self._CT = np.zeros((nw, max(cmax, 1), 11))
+        self._CT = np.zeros((nw, max(cmax, 1), NCON))
         self._TOUCH = np.zeros((nw, nbmax, nbmax + kmax), dtype=np.int8)
         self._EV = np.zeros((nw, EVENT_CAPACITY, WL.NEV))
         self._NEV = np.zeros(nw, dtype=np.int64)

@@ -77,9 +77,10 @@ LAND_MPS = 0.2
 PASSES = 6
 #: contact-point slip below which the ball counts as rolling, m/s
 ROLL_MPS = 1e-9
-#: columns of the body scratch: x, y, vx, vy, omega, inverse mass, inverse inertia, radius
-(BX, BY, BVX, BVY, BW, BIM, BII, BR) = range(8)
-NBODY = 8
+#: columns of the body scratch: x, y, vx, vy, omega, inverse mass, inverse inertia, radius,
+#: cos and sin of the heading
+(BX, BY, BVX, BVY, BW, BIM, BII, BR, BC, BS) = range(10)
+NBODY = 10
 #: columns of the contact scratch: a, b, nx, ny, depth, target vn, mu, jn, jt, kn, kt
 (CA, CB, CNX, CNY, CDEPTH, CTARGET, CMU, CJN, CJT, CKN, CKT) = range(11)
 NCON = 11
@@ -118,6 +119,23 @@ def _static_distance(ob, px, py):
         dist = math.sqrt(qx * qx + qy * qy)
         nlx, nly = qx / dist, qy / dist
     return dist, c * nlx - s * nly, s * nlx + c * nly
+
+
+@jit(inline="always")
+def _static_near(ob, px, py, reach):
+    """Whether a body of radius ``reach`` at (px, py) may touch obstacle ``ob`` (no sqrt)."""
+    kind = int(ob[0])
+    if kind == OB_PLANE:
+        return ob[3] - (ob[1] * px + ob[2] * py) < reach
+    if kind == OB_CAPSULE:
+        ax, ay, bx, by = ob[1], ob[2], ob[3], ob[4]
+        lo_x, hi_x = min(ax, bx), max(ax, bx)
+        lo_y, hi_y = min(ay, by), max(ay, by)
+        r = ob[5] + reach
+        return lo_x - r < px < hi_x + r and lo_y - r < py < hi_y + r
+    dx, dy = px - ob[1], py - ob[2]
+    r = math.sqrt(ob[3] * ob[3] + ob[4] * ob[4]) + reach  # the box's circumcircle
+    return dx * dx + dy * dy < r * r
 
 
 @jit(inline="always")
@@ -238,6 +256,8 @@ def _gather(P, S, f, ball, r0, nr, bd):
     for i in range(nr):
         p, s = P[r0 + i], S[r0 + i]
         c, sn = math.cos(s[HEADING]), math.sin(s[HEADING])
+        bd[i, BC] = c
+        bd[i, BS] = sn
         bd[i, BX] = s[X]
         bd[i, BY] = s[Y]
         bd[i, BVX] = c * s[VX] - sn * s[VY]
@@ -270,9 +290,14 @@ def _detect(f, ob, nob, ball, nr, bd, ct, touching, ev, nev, w, r0, tick):
                 touching[a, b] = 0
                 continue
             dx, dy = bd[a, BX] - bd[b, BX], bd[a, BY] - bd[b, BY]
-            d = math.sqrt(dx * dx + dy * dy)
-            depth = bd[a, BR] + bd[b, BR] - d
-            if depth <= 0.0 or d == 0.0:
+            d2 = dx * dx + dy * dy
+            reach = bd[a, BR] + bd[b, BR]
+            if d2 >= reach * reach or d2 == 0.0:
+                touching[a, b] = 0
+                continue
+            d = math.sqrt(d2)
+            depth = reach - d
+            if depth <= 0.0:
                 touching[a, b] = 0
                 continue
             nx, ny = dx / d, dy / d
@@ -292,6 +317,9 @@ def _detect(f, ob, nob, ball, nr, bd, ct, touching, ev, nev, w, r0, tick):
             col = nb + k
             # goal pieces stop a ball under the crossbar only; walls and boxes always
             if a == nr and ob[k, 7] > 0.0 and not ball_in_goal_height:
+                touching[a, col] = 0
+                continue
+            if not _static_near(ob[k], bd[a, BX], bd[a, BY], bd[a, BR]):
                 touching[a, col] = 0
                 continue
             dist, nx, ny = _static_distance(ob[k], bd[a, BX], bd[a, BY])
@@ -361,7 +389,7 @@ def _scatter(S, ball, r0, nr, bd, has_ball, cf, per_period):
     """Bodies back: robot velocities into their body frames, their contact force summed."""
     for i in range(nr):
         s = S[r0 + i]
-        c, sn = math.cos(s[HEADING]), math.sin(s[HEADING])
+        c, sn = bd[i, BC], bd[i, BS]
         wvx = c * s[VX] - sn * s[VY]
         wvy = sn * s[VX] + c * s[VY]
         m_inv = bd[i, BIM]
@@ -400,7 +428,7 @@ def _goal(f, ball, ev, nev, w, tick):
         ball[B_GOAL] = 0.0
 
 
-@jit(inline="always")
+@jit()
 def _world_one(
     P,
     S,
