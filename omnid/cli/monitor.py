@@ -110,6 +110,9 @@ class _Feed:
         self.events_sub = session.declare_subscriber(
             f"{prefix}/events", zenoh.handlers.RingChannel(256)
         )
+        self.world_sub = session.declare_subscriber(
+            f"{prefix}/world", zenoh.handlers.RingChannel(16)
+        )
         self.alive_sub = session.liveliness().declare_subscriber(
             f"{prefix}/alive", zenoh.handlers.RingChannel(16), history=True
         )
@@ -118,6 +121,7 @@ class _Feed:
         self.events: deque[dict[str, Any]] = deque(maxlen=20)
         self.alive: bool | None = None
         self.trail: deque[tuple[float, float]] = deque(maxlen=400)
+        self.world: dict[str, Any] | None = None  #: the latest world record (on a field)
 
     def drain(self) -> list[dict[str, Any]]:
         """New state records since the last call (the latest is kept in ``record``)."""
@@ -138,6 +142,10 @@ class _Feed:
             value = decode_value(sample)
             if isinstance(value, dict):
                 self.events.append(value)
+        while (sample := self.world_sub.try_recv()) is not None:
+            value = decode_value(sample)
+            if isinstance(value, dict):
+                self.world = value
         while (sample := self.alive_sub.try_recv()) is not None:
             self.alive = sample.kind == zenoh.SampleKind.PUT
         return records
@@ -186,7 +194,15 @@ def _all(session: zenoh.Session, args: argparse.Namespace) -> int:
                 time.sleep(0.02)
                 continue
             screens = [
-                render(robot, f.record, f.events, f.alive, None if args.once else _age(f), f.trail)
+                render(
+                    robot,
+                    f.record,
+                    f.events,
+                    f.alive,
+                    None if args.once else _age(f),
+                    f.trail,
+                    f.world,
+                )
                 for robot, f in feeds.items()
             ]
             print(("" if args.once else _CLEAR) + "\n\n".join(screens), flush=True)
@@ -211,7 +227,7 @@ def _once(feed: _Feed, robot: str, timeout_s: float) -> int:
     while feed.record is None and time.monotonic() < deadline:
         feed.drain()
         time.sleep(0.02)
-    print(render(robot, feed.record, feed.events, feed.alive))
+    print(render(robot, feed.record, feed.events, feed.alive, world=feed.world))
     if feed.record is None:
         raise OperationError(f"no state record of {robot} within {timeout_s:g} s")
     return 0
@@ -233,7 +249,9 @@ def _loop(feed: _Feed, robot: str, target: tuple[str, int] | None, duration: flo
                     print(f"\r{sent} records sent to {target[0]}:{target[1]}", end="", flush=True)
             else:
                 age = time.monotonic() - feed.received_at if feed.record else None
-                screen = render(robot, feed.record, feed.events, feed.alive, age, feed.trail)
+                screen = render(
+                    robot, feed.record, feed.events, feed.alive, age, feed.trail, feed.world
+                )
                 print(_CLEAR + screen, flush=True)
             next_s += period_s
             time.sleep(max(0.0, next_s - time.monotonic()))

@@ -123,7 +123,24 @@ def _mcap_sink(path: Path, robot: str, config: Config) -> Any:
     fg: FoxgloveParams = config.build(FoxgloveParams)
     field = (fg.field_min_m, fg.field_max_m)
     shape = robot_shape(config.robot_params())
-    return McapRecording(path, robot, shape, field, fg.pose_rate_hz, fg.signals_rate_hz)
+    world = _world_shape(config)
+    return McapRecording(path, robot, shape, field, fg.pose_rate_hz, fg.signals_rate_hz, world)
+
+
+def _world_shape(config: Config) -> Any:
+    """The world scene's shape and ball radius from the recorder's own configuration (the
+    daemon's field), or None with ``field.preset = "none"``."""
+    from omnid.foxglove.scene import WorldShape
+    from omnid.physics.world_layout import static_obstacles
+    from omnid.physics.world_params import BallParams, FieldParams
+
+    f = config.build(FieldParams)
+    if not f.enabled:
+        return None
+    rows, _names = static_obstacles(f)
+    obstacles = tuple(tuple(float(v) for v in row) for row in rows)
+    shape = WorldShape(f.length_m / 2, f.width_m / 2, f.margin_m, f.goal_height_m, obstacles)
+    return shape, config.build(BallParams).radius_m
 
 
 class _FrameTap:
@@ -208,6 +225,7 @@ def _loop(
 ) -> int:
     state = session.declare_subscriber(f"omnid/{robot}/state", zenoh.handlers.FifoChannel(4096))
     events = session.declare_subscriber(f"omnid/{robot}/events", zenoh.handlers.FifoChannel(1024))
+    world = session.declare_subscriber(f"omnid/{robot}/world", zenoh.handlers.FifoChannel(1024))
     start = time.monotonic()
     rows, t_ref, wall_ref = 0, 0.0, time.time()
     try:
@@ -220,6 +238,10 @@ def _loop(
                 value = decode_value(sample)
                 if isinstance(value, dict):
                     sink.event(value)
+            while (sample := world.try_recv()) is not None:
+                value = decode_value(sample)
+                if isinstance(value, dict) and hasattr(sink, "world_record"):
+                    sink.world_record(value)
             sample = state.try_recv()
             if sample is None:
                 time.sleep(0.005)

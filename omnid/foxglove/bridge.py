@@ -26,7 +26,7 @@ from omnid.daemon.busio import BusSpec, from_message
 from omnid.daemon.events import DaemonEvent
 from omnid.daemon.service import ServiceContext, ServiceStartError
 from omnid.foxglove.can_frames import frame_message
-from omnid.foxglove.channels import Field, RobotChannels, robot_shape
+from omnid.foxglove.channels import Field, RobotChannels, WorldChannel, robot_shape, world_shape
 from omnid.foxglove.params import FoxgloveParams
 from omnid.foxglove.signals import Decimator
 from omnid.listen_address import is_loopback
@@ -34,7 +34,7 @@ from omnid.physics import motor_to_body
 from omnid.protocol import Protocol
 from omnid.telemetry.events import event_record
 from omnid.telemetry.publisher import QueuedPublisher
-from omnid.telemetry.state_record import TWIST_FIELDS, StateSnapshot, take_snapshot, to_record
+from omnid.telemetry.state_record import TWIST_FIELDS, take_snapshot, to_record
 
 if TYPE_CHECKING:
     from omnid.nodes.drive_bank import DriveBank
@@ -108,6 +108,8 @@ class FoxgloveService:
         self._ctx: ServiceContext | None = None
         self._unsubscribe: list[Callable[[], None]] = []
         self.skipped = 0  #: messages not built because no client subscribed
+        #: the world scene's channel on a field (None in empty space)
+        self.world: WorldChannel | None = None
 
     @property
     def channels(self) -> RobotChannels:
@@ -137,6 +139,9 @@ class FoxgloveService:
         self._states = QueuedPublisher(self._send_state, self.params.queue_length, "omnid-fg-state")
         self._events = QueuedPublisher(self._send_event, _EVENT_QUEUE_LENGTH, "omnid-fg-events")
         self._subscribe_events(ctx)
+        if ctx.world is not None:
+            ball_radius = ctx.world.balls[0].radius_m
+            self.world = WorldChannel(self.context, world_shape(ctx.world), ball_radius)
         self._tick_t_s, self._tick_wall_s = float(ctx.robots.t_s), time.time()
         if self.params.can_frames:
             self._open_frame_readers()
@@ -205,7 +210,9 @@ class FoxgloveService:
             states = [by_node[n].name.lower() for n in (1, 2, 3)]
             snap = take_snapshot(robots, i, states, [flags[n] for n in (1, 2, 3)])
             snaps.append((snap, robots.target_motor_radps[i].tolist()))
-        self._states.offer((pose, signals, snaps))
+        world = self._ctx.world
+        ball = world.ball(0) if pose and world is not None and world.balls[0].present else None
+        self._states.offer((pose, signals, snaps, (t_s, ball)))
 
     def _event_to(self, k: int) -> Callable[[object], None]:
         def offer(event: object) -> None:
@@ -220,8 +227,10 @@ class FoxgloveService:
                 self._event_to(k)(event)
 
     # bridge threads -------------------------------------------------------------------------
-    def _send_state(self, item: tuple[bool, bool, list[tuple[StateSnapshot, list[float]]]]) -> None:
-        pose, signals, snaps = item
+    def _send_state(self, item: tuple[bool, bool, list[Any], tuple[float, Any]]) -> None:
+        pose, signals, snaps, (t_s, ball) = item
+        if pose and self.world is not None and self.world.scene.has_sinks():
+            self.world.log(t_s, ball)
         for served, (snap, target) in zip(self.served, snaps, strict=True):
             channels = served.channels
             record = to_record(snap)
@@ -285,6 +294,8 @@ class FoxgloveService:
             self.server.stop()
         for served in self.served:
             served.channels.close()
+        if self.world is not None:
+            self.world.close()
         log.info(
             "foxglove: counters: %s",
             " ".join(f"{k}={v}" for k, v in self.service_counters().items()),
@@ -296,6 +307,8 @@ class FoxgloveService:
         for served in self.served:
             for key, value in served.channels.counts.items():
                 out[key] = out.get(key, 0) + value
+        if self.world is not None:
+            out["world"] = self.world.count
         for label, queue in (
             ("state", self._states),
             ("event", self._events),

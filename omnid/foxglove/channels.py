@@ -10,10 +10,12 @@ from foxglove.messages import FrameTransform, PoseInFrame, SceneUpdate
 
 from omnid.foxglove.scene import (
     RobotShape,
+    WorldShape,
     log_message,
     pose_message,
     scene_message,
     transform_message,
+    world_scene_message,
 )
 from omnid.foxglove.signals import can_schema, log_time_ns, signals_message, signals_schema, topics
 
@@ -99,3 +101,38 @@ class RobotChannels:
         """Unadvertise every channel."""
         for channel in (self.pose, self.tf, self.scene, self.signals, self.log, self.can):
             channel.close()
+
+
+#: the world scene's topic (one for the daemon: its robots share one field)
+WORLD_TOPIC = "/omnid/world/scene"
+
+
+class WorldChannel:
+    """The world scene (field, goals, obstacles, ball) in ``context``, on :data:`WORLD_TOPIC`."""
+
+    def __init__(self, context: foxglove.Context, shape: WorldShape, ball_radius_m: float):
+        self.shape, self.ball_radius_m = shape, ball_radius_m
+        self.scene = _protobuf_channel(WORLD_TOPIC, SceneUpdate, context)
+        self.count = 0
+
+    def log(self, t_s: float, ball: dict[str, Any] | None) -> None:
+        """The world at ``t_s`` with the ball (a ``World.ball`` dict, or None)."""
+        message = world_scene_message(t_s, self.shape, ball, self.ball_radius_m)
+        self.scene.log(message.encode(), log_time=log_time_ns(t_s))
+        self.count += 1
+
+    def close(self) -> None:
+        self.scene.close()
+
+
+def world_shape(world: Any) -> WorldShape:
+    """The scene's view of a :class:`omnid.physics.world.World`'s first field."""
+    f = world.fields[0]
+    rows = world._OB[0, : int(world._NOBS[0])]
+    return WorldShape(
+        f.length_m / 2,
+        f.width_m / 2,
+        f.margin_m,
+        f.goal_height_m,
+        tuple(tuple(float(v) for v in row) for row in rows),
+    )

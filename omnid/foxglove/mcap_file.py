@@ -20,8 +20,8 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import Writer
 
 from omnid.errors import OperationError
-from omnid.foxglove.channels import Field, RobotChannels
-from omnid.foxglove.scene import RobotShape
+from omnid.foxglove.channels import Field, RobotChannels, WorldChannel
+from omnid.foxglove.scene import RobotShape, WorldShape
 from omnid.foxglove.signals import Decimator
 
 FLUSH_INTERVAL_S = 1.0
@@ -60,11 +60,15 @@ class McapRecording:
         field: Field,
         pose_rate_hz: float = 50.0,
         signals_rate_hz: float = 100.0,
+        world: tuple[WorldShape, float] | None = None,
     ) -> None:
         self.path = path
         self.context = foxglove.Context()
         self.writer = foxglove.open_mcap(path, allow_overwrite=True, context=self.context)
         self.channels = RobotChannels(self.context, robot, shape, field)
+        #: the world scene (field, ball) on a field: ``world`` is its shape and ball radius
+        self.world = None if world is None else WorldChannel(self.context, *world)
+        self._world_pose: Decimator | None = None
         self._pose: Decimator | None = None
         self._signals: Decimator | None = None
         self.rates_hz = (pose_rate_hz, signals_rate_hz)  #: (pose, signals)
@@ -95,6 +99,17 @@ class McapRecording:
             if signals_due:
                 self.channels.log_signals(record, command)
         self._maybe_flush()
+
+    def world_record(self, record: dict[str, Any]) -> None:
+        """Log a world record (``omnid/<robot>/world``) as the world scene, at the pose rate."""
+        if self.world is None:
+            return
+        if self._world_pose is None:
+            self._world_pose = Decimator(self.rates_hz[0])
+        t_s = float(record["t_s"])
+        if self._world_pose.due(t_s):
+            self.world.log(t_s, record.get("ball"))
+            self._maybe_flush()
 
     def event(self, record: dict[str, Any]) -> None:
         """Log one event record as a Log message."""

@@ -3,7 +3,8 @@
 The robot entity is drawn in the robot's body frame (moved by the transform): a disc for the
 body, an arrow for its heading, a box per wheel at its polar angle, and per wheel an arrow for
 its traction force and one for its slip velocity, both along the wheel's drive direction.
-The field entity is the outline rectangle in the field frame.
+The field entity is the outline rectangle in the field frame. On a field (docs/field.md) the
+world scene draws the field's lines, walls, goals and obstacles and the ball.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from foxglove.messages import (
     Quaternion,
     SceneEntity,
     SceneUpdate,
+    SpherePrimitive,
     Timestamp,
     Vector3,
 )
@@ -194,3 +196,130 @@ def log_message(event: dict[str, Any], robot: str) -> Log:
         message=f"{kind}: {rest}" if rest else kind,
         name=f"omnid.{robot}" + (f".node{node}" if node is not None else ""),
     )
+
+
+#: RGBA of the field lines, the walls, goal posts and nets, obstacles, and the ball
+WORLD_COLOURS_RGBA: tuple[tuple[float, float, float, float], ...] = (
+    (1.0, 1.0, 1.0, 1.0),
+    (0.4, 0.4, 0.4, 1.0),
+    (0.95, 0.95, 0.95, 0.9),
+    (0.5, 0.3, 0.1, 0.9),
+    (1.0, 0.55, 0.0, 1.0),
+)
+_LINES, _WALL, _GOAL, _OBSTACLE, _BALL = (
+    Color(r=r, g=g, b=b, a=a) for r, g, b, a in WORLD_COLOURS_RGBA
+)
+
+
+class WorldShape(NamedTuple):
+    """What the world scene needs of the field: sizes and the static obstacle rows
+    (:func:`omnid.physics.world_layout.static_obstacles`, ``(kind, a0..a5, part)``)."""
+
+    half_length_m: float
+    half_width_m: float
+    margin_m: float
+    goal_height_m: float
+    obstacles: tuple[tuple[float, ...], ...]
+
+
+def _segment(x0: float, y0: float, x1: float, y1: float, colour: Color, z: float = 0.0) -> Any:
+    return LinePrimitive(
+        type=LinePrimitiveLineType.LineStrip,
+        thickness=0.05,
+        points=[Point3(x=x0, y=y0, z=z), Point3(x=x1, y=y1, z=z)],
+        color=colour,
+    )
+
+
+def field_world_entity(t_s: float, shape: WorldShape) -> SceneEntity:
+    """The field in the field frame: lines, boundary walls, goals and obstacles."""
+    hx, hy, m = shape.half_length_m, shape.half_width_m, shape.margin_m
+    lines = [
+        LinePrimitive(
+            type=LinePrimitiveLineType.LineLoop,
+            thickness=0.05,
+            points=[
+                Point3(x=x, y=y, z=0.0) for x, y in ((-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy))
+            ],
+            color=_LINES,
+        ),
+        _segment(0.0, -hy, 0.0, hy, _LINES),
+    ]
+    cubes, cylinders = [], []
+    for row in shape.obstacles:
+        kind, part = int(row[0]), row[7]
+        if kind == 0:  # a wall: the half-plane n . p <= offset, drawn as a low box on its line
+            nx, ny, off = row[1], row[2], row[3]
+            along = 2 * (hy + m) if nx != 0.0 else 2 * (hx + m)
+            cubes.append(
+                CubePrimitive(
+                    pose=_pose(nx * (off + 0.05), ny * (off + 0.05), 0.25, math.atan2(nx, -ny)),
+                    size=Vector3(x=along, y=0.1, z=0.5),
+                    color=_WALL,
+                )
+            )
+            continue
+        if kind == 1:  # a capsule: a post (a = b), a net segment or a circle obstacle
+            ax, ay, bx, by, radius = row[1], row[2], row[3], row[4], row[5]
+            colour = _GOAL if part > 0 else _OBSTACLE
+            height = shape.goal_height_m if part > 0 else 0.5
+            length = math.hypot(bx - ax, by - ay)
+            if length == 0.0:
+                cylinders.append(
+                    CylinderPrimitive(
+                        pose=_pose(ax, ay, height / 2, 0.0),
+                        size=Vector3(x=2 * radius, y=2 * radius, z=height),
+                        bottom_scale=1.0,
+                        top_scale=1.0,
+                        color=colour,
+                    )
+                )
+            else:
+                cubes.append(
+                    CubePrimitive(
+                        pose=_pose(
+                            (ax + bx) / 2, (ay + by) / 2, height / 2, math.atan2(by - ay, bx - ax)
+                        ),
+                        size=Vector3(x=length, y=2 * radius, z=height),
+                        color=colour,
+                    )
+                )
+            continue
+        cx, cy, half_l, half_w, c, s = row[1], row[2], row[3], row[4], row[5], row[6]
+        cubes.append(
+            CubePrimitive(
+                pose=_pose(cx, cy, 0.25, math.atan2(s, c)),
+                size=Vector3(x=2 * half_l, y=2 * half_w, z=0.5),
+                color=_OBSTACLE,
+            )
+        )
+    return SceneEntity(
+        timestamp=timestamp(t_s),
+        frame_id=FIELD_FRAME,
+        id="world/field",
+        lines=lines,
+        cubes=cubes,
+        cylinders=cylinders,
+    )
+
+
+def ball_entity(t_s: float, ball: dict[str, Any], radius_m: float) -> SceneEntity:
+    """The ball: a sphere at its centre, in the field frame."""
+    sphere = SpherePrimitive(
+        pose=_pose(_num(ball["x_m"]), _num(ball["y_m"]), _num(ball["z_m"]), 0.0),
+        size=Vector3(x=2 * radius_m, y=2 * radius_m, z=2 * radius_m),
+        color=_BALL,
+    )
+    return SceneEntity(
+        timestamp=timestamp(t_s), frame_id=FIELD_FRAME, id="world/ball", spheres=[sphere]
+    )
+
+
+def world_scene_message(
+    t_s: float, shape: WorldShape, ball: dict[str, Any] | None, ball_radius_m: float
+) -> SceneUpdate:
+    """One scene update of the world: the field and (when there is one) the ball."""
+    entities = [field_world_entity(t_s, shape)]
+    if ball is not None:
+        entities.append(ball_entity(t_s, ball, ball_radius_m))
+    return SceneUpdate(entities=entities)

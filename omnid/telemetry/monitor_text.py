@@ -41,8 +41,10 @@ def render(
     alive: bool | None = None,
     age_s: float | None = None,
     trail: Sequence[tuple[float, float]] = (),
+    world: dict[str, Any] | None = None,
 ) -> str:
-    """The monitor screen: header, pose and twist, the field, per-wheel table, last events."""
+    """The monitor screen: header, pose and twist, the ball on a field, the field drawing,
+    per-wheel table, last events."""
     status = {True: "alive", False: "not seen", None: "?"}[alive]
     lines = [
         f"omnid monitor  robot {robot}  daemon {status}"
@@ -51,7 +53,8 @@ def render(
     if record is None:
         lines.append(f"waiting for omnid/{robot}/state ...")
     else:
-        lines += _state_lines(record, trail)
+        ball = (world or {}).get("ball")
+        lines += _state_lines(record, trail, ball if isinstance(ball, dict) else None)
     recent = list(events)[-5:]
     if recent:
         lines.append("")
@@ -60,7 +63,11 @@ def render(
     return "\n".join(lines)
 
 
-def _state_lines(record: dict[str, Any], trail: Sequence[tuple[float, float]]) -> list[str]:
+def _state_lines(
+    record: dict[str, Any],
+    trail: Sequence[tuple[float, float]],
+    ball: dict[str, Any] | None = None,
+) -> list[str]:
     pose, twist = record.get("pose", {}), record.get("twist", {})
     heading = pose.get("heading_rad")
     # the record keeps the integrated heading (turns add up); shown wrapped to (-180, 180]
@@ -71,8 +78,18 @@ def _state_lines(record: dict[str, Any], trail: Sequence[tuple[float, float]]) -
         f"heading {_num(heading_deg, 7, 1)} deg",
         f"twist vx {_num(twist.get('vx_mps'), 8, 3)} m/s vy {_num(twist.get('vy_mps'), 8, 3)} m/s "
         f"omega {_num(twist.get('omega_radps'), 7, 3)} rad/s",
+        *(
+            []
+            if ball is None
+            else [
+                f"ball   x {_num(ball.get('x_m'), 8, 3)} m   y {_num(ball.get('y_m'), 8, 3)} m   "
+                f"z {_num(ball.get('z_m'), 6, 3)} m   speed "
+                f"{_num(math.hypot(ball.get('vx_mps', 0.0), ball.get('vy_mps', 0.0)), 6, 2)} m/s"
+                + ("   IN GOAL" if ball.get("in_goal") else "")
+            ]
+        ),
         "",
-        *field_lines(record, trail),
+        *field_lines(record, trail, ball),
         "",
         _HEADER,
     ]
@@ -104,11 +121,12 @@ _ARROWS = "→↗↑↖←↙↓↘"
 def field_lines(
     record: dict[str, Any],
     trail: Sequence[tuple[float, float]] = (),
+    ball: dict[str, Any] | None = None,
     width: int = 41,
     height: int = 11,
 ) -> list[str]:
     """A small text drawing of the field: the origin ``o``, the trail ``.``, the robot as an
-    arrow along its heading; the box spans the origin, the trail and the robot (equal scales:
+    arrow along its heading, the ball ``*`` on a field; the box spans them all (equal scales:
     a character cell is about twice as high as wide).
 
     >>> print("\\n".join(field_lines({"pose": {"x_m": 1.0, "y_m": 0.0, "heading_rad": 0.0}},
@@ -124,8 +142,14 @@ def field_lines(
     x, y, h = (pose.get(k) for k in ("x_m", "y_m", "heading_rad"))
     if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in (x, y, h)):
         return ["field  (no pose)"]
-    xs = [0.0, float(x), *(p[0] for p in trail)]
-    ys = [0.0, float(y), *(p[1] for p in trail)]
+    spot = None
+    if ball is not None and all(
+        isinstance(ball.get(k), (int, float)) and math.isfinite(ball[k]) for k in ("x_m", "y_m")
+    ):
+        spot = (float(ball["x_m"]), float(ball["y_m"]))
+    extra = [spot] if spot is not None else []
+    xs = [0.0, float(x), *(p[0] for p in trail), *(p[0] for p in extra)]
+    ys = [0.0, float(y), *(p[1] for p in trail), *(p[1] for p in extra)]
     cx, cy = (max(xs) + min(xs)) / 2, (max(ys) + min(ys)) / 2
     # metres per column; a row is two columns high
     scale = max((max(xs) - min(xs)) / (width - 3), (max(ys) - min(ys)) / (2 * (height - 1)), 0.05)
@@ -142,6 +166,9 @@ def field_lines(
         grid[r][c] = "."
     r, c = cell(0.0, 0.0)
     grid[r][c] = "o"
+    if spot is not None:
+        r, c = cell(*spot)
+        grid[r][c] = "*"
     r, c = cell(float(x), float(y))
     grid[r][c] = _ARROWS[round(float(h) / (math.pi / 4)) % 8]
     half_w, half_h = (width - 1) / 2 * scale, (height - 1) * scale

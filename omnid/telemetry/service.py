@@ -184,7 +184,7 @@ class TelemetryService:
                     encoding=zenoh.Encoding("application/json"),
                     congestion_control=zenoh.CongestionControl.DROP,
                 )
-                for kind in ("vision", "localization")
+                for kind in ("vision", "localization", "world")
             }
             self._sensor_pub = QueuedPublisher(
                 lambda item: pubs[item[0]].put(json.dumps(item[1]).encode()),
@@ -237,6 +237,9 @@ class TelemetryService:
         self.latest = snap = self.snapshot()
         if self._state_pub is not None:
             self._state_pub.offer(snap)
+        if self._sensor_pub is not None and self._ctx is not None and self._ctx.world is not None:
+            world = self._ctx.world
+            self._sensor_pub.offer(("world", world.record(world.world_of(self.index))))
 
     def snapshot(self) -> StateSnapshot:
         """The current state of the robot (physics arrays plus node states and flags)."""

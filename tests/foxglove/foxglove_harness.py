@@ -15,7 +15,7 @@ from typing import Any
 import can
 
 from omnid.daemon.busio import BusSpec
-from omnid.daemon.composition import RobotSetup
+from omnid.daemon.composition import RobotSetup, WorldSetup
 from omnid.daemon.core import Daemon, DaemonSetup
 from omnid.daemon.params import BusParams, DaemonParams
 from omnid.daemon.service import Service, ServiceContext
@@ -105,9 +105,11 @@ async def until(predicate: Callable[[], Any], timeout_s: float = 5.0) -> None:
 
 
 @contextlib.asynccontextmanager
-async def running(extra: list[Service] | None = None, **changes: Any) -> AsyncIterator[Harness]:
+async def running(
+    extra: list[Service] | None = None, world: WorldSetup | None = None, **changes: Any
+) -> AsyncIterator[Harness]:
     """A lockstep daemon with the bridge (``FoxgloveParams`` changes) on a free port, and the
-    ``extra`` services (e.g. zenoh telemetry)."""
+    ``extra`` services (e.g. zenoh telemetry); on ``world``'s field when given."""
     channel = f"omnid-foxglove-{next(_ids)}"
     params = replace(FoxgloveParams(listen="127.0.0.1:0", can_frames=True), **changes)
     params.validate()
@@ -128,6 +130,7 @@ async def running(extra: list[Service] | None = None, **changes: Any) -> AsyncIt
             ),
         ),
         services=services,
+        world=world,
     )
     daemon = Daemon(setup)
     stop = asyncio.Event()

@@ -128,3 +128,43 @@ async def test_a_taken_port_is_a_start_error_naming_the_fix() -> None:
         with pytest.raises(ServiceStartError, match="--foxglove 127.0.0.1:8766"):
             async with running(listen=f"127.0.0.1:{h.bridge.port}"):
                 pass
+
+
+async def test_on_a_field_the_world_scene_shows_lines_walls_goals_obstacles_and_the_ball() -> None:
+    from omnid.daemon.composition import WorldSetup
+    from omnid.physics.world_params import BallParams, FieldParams, KickerParams
+
+    field = FieldParams(preset="msl", obstacles="circle 3 3 0.4; box -3 2 1 0.5 30")
+    world = WorldSetup(field, BallParams(start_x_m=1.0), KickerParams())
+    async with running(world=world) as h:
+        client = await FoxgloveClient.connect(h.bridge.port, {"/omnid/world/scene"})
+        try:
+            channel = client.channels["/omnid/world/scene"]
+            assert channel["schemaName"] == "foxglove.SceneUpdate"
+            await client.subscribe(["/omnid/world/scene"])
+            assert h.bridge.world is not None
+            await until(lambda: h.bridge.world.scene.has_sinks())  # type: ignore[union-attr]
+            end_ns = round(SYNCS * SYNC_PERIOD_S * 1e9)
+            receiving = asyncio.create_task(
+                client.receive(
+                    lambda got: any(
+                        m.log_time_ns >= end_ns for m in _of(got, "/omnid/world/scene")
+                    )
+                )
+            )
+            await h.drive(0.5, SYNCS)
+            got = await receiving
+        finally:
+            await client.close()
+    scenes = _of(got, "/omnid/world/scene")
+    assert len(scenes) >= SYNCS // 2  # at the pose rate
+    entities = {e["id"]: e for e in scenes[-1].content["entities"]}
+    assert set(entities) == {"world/field", "world/ball"}
+    drawn = entities["world/field"]
+    assert len(drawn["lines"]) == 2  # the outer lines and the halfway line
+    # 4 walls, 3 net pieces per goal, the box obstacle; 4 posts and the circle obstacle
+    assert len(drawn["cubes"]) == 4 + 6 + 1 and len(drawn["cylinders"]) == 4 + 1
+    ball = entities["world/ball"]["spheres"][0]
+    assert ball["pose"]["position"]["x"] == 1.0
+    assert ball["pose"]["position"]["z"] == pytest.approx(0.11)
+    assert ball["size"]["x"] == pytest.approx(0.22)

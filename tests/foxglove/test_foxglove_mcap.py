@@ -189,3 +189,25 @@ async def test_sigterm_closes_the_recording_cleanly(tmp_path: Path) -> None:
     counts = read_summary(out)
     assert counts["/omnid/robot1/signals"] >= 20
     assert counts["/omnid/robot1/pose"] == pytest.approx(counts["/omnid/robot1/signals"] / 2, abs=1)
+
+
+async def test_record_mcap_on_a_field_writes_the_world_scene_with_the_ball(tmp_path: Path) -> None:
+    from omnid.daemon.composition import WorldSetup
+    from omnid.physics.world_params import BallParams, FieldParams, KickerParams
+
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    out = tmp_path / "world.mcap"
+    world = WorldSetup(FieldParams(preset="msl"), BallParams(start_x_m=3.0), KickerParams())
+    async with running([_telemetry(endpoint)], world=world) as h:
+        argv = ["record", str(out), "--count", "40", "--duration", "30", "--preset", "none"]
+        argv += ["--set", 'field.preset="msl"', "--zenoh-connect", endpoint]
+        task = asyncio.create_task(asyncio.to_thread(main, argv))
+        await _drive_while(h, lambda: not task.done())
+        assert await task == 0
+    schemas, messages = _read(out)
+    assert schemas["/omnid/world/scene"] == "foxglove.SceneUpdate"
+    scenes = messages["/omnid/world/scene"]
+    assert len(scenes) >= 10  # the world record at the state rate, kept at the pose rate
+    entities = {e["id"]: e for e in scenes[-1][1]["entities"]}
+    assert entities["world/ball"]["spheres"][0]["pose"]["position"]["x"] == 3.0
+    assert len(entities["world/field"]["cylinders"]) == 4  # the posts

@@ -74,12 +74,17 @@ def test_a_ball_rolled_into_the_goal_over_zenoh_is_one_goal_event_and_the_world_
         deadline = time.monotonic() + 10
         while _alive(c) != {"omnid/a/alive", "omnid/b/alive"} and time.monotonic() < deadline:
             time.sleep(0.05)
+        published: list[object] = []
+        sub = c.declare_subscriber("omnid/a/world", lambda sample: published.append(sample))
         before = _get(c, "omnid/a/world")["omnid/a/world"]
         rolled = _get(c, "omnid/b/control/ball", {"x_m": 9.0, "y_m": 0.3, "vx_mps": 4.0})
         refused = _get(c, "omnid/a/control/ball", {"x_m": 0.0, "y_m": 0.0})
         run.step(ch_a, 1000)
         after = _get(c, "omnid/a/world")["omnid/a/world"]
         events_a = _get(c, "omnid/a/events")["omnid/a/events"]
+        time.sleep(0.2)
+        sub.undeclare()
+    assert len(published) >= 50  # the world record, at the state rate (100 Hz of 1 s simulated)
     assert before["ball"]["x_m"] == 4.0 and set(before["robots"]) == {"a", "b"}
     assert before["robots"]["b"]["x_m"] == 0.0
     assert rolled["omnid/b/control/ball"]["ok"] is True
