@@ -147,9 +147,7 @@ async def test_on_a_field_the_world_scene_shows_lines_walls_goals_obstacles_and_
             end_ns = round(SYNCS * SYNC_PERIOD_S * 1e9)
             receiving = asyncio.create_task(
                 client.receive(
-                    lambda got: any(
-                        m.log_time_ns >= end_ns for m in _of(got, "/omnid/world/scene")
-                    )
+                    lambda got: any(m.log_time_ns >= end_ns for m in _of(got, "/omnid/world/scene"))
                 )
             )
             await h.drive(0.5, SYNCS)
