@@ -15,6 +15,7 @@ from omnid.cli.options import (
     add_config_args,
     config_from_args,
 )
+from omnid.errors import ConfigurationError
 
 if TYPE_CHECKING:
     from omnid.offline.metrics import BodyCommand
@@ -28,10 +29,14 @@ def add_parser(subparsers: Any) -> None:
         "Simulate one robot from rest under a constant body-velocity command (turned into motor "
         "set speeds by the inverse kinematics, as the robot's software does). Writes "
         "DIR/trace.csv (see docs/offline.md for the columns), DIR/figure.png and, with the "
-        "foxglove extra, DIR/trace.mcap.",
+        'foxglove extra, DIR/trace.mcap. On a field (field.preset = "msl", docs/field.md) '
+        "the robot plays with the ball: --kick fires its kicker once when the ball is on the "
+        "plate, and DIR/ball.csv and DIR/events.csv hold the ball and the world's events.",
         [
             "omnid simulate --preset paper --duration 5 --out out/",
             "omnid simulate --command 0,1,0.5 --set friction.mu_max=0.4 --out out/side/",
+            "omnid simulate --set field.preset='\"msl\"' --set robot.start_x_m=7 "
+            "--set ball.start_x_m=8 --command 1,0,0 --kick 8 --out out/kick/",
         ],
     )
     add_config_args(parser)
@@ -39,6 +44,13 @@ def add_parser(subparsers: Any) -> None:
     parser.add_argument("--out", metavar="DIR", required=True, type=Path, help="output folder")
     parser.add_argument("--no-figure", action="store_true", help="do not draw figure.png")
     parser.add_argument("--no-mcap", action="store_true", help="do not write trace.mcap")
+    parser.add_argument(
+        "--kick",
+        type=float,
+        metavar="PULSE_MS",
+        help="on a field: fire the kicker with this pulse once, when the ball is on the plate",
+    )
+    parser.add_argument("--chip", action="store_true", help="with --kick: a chip kick")
     parser.set_defaults(handler=run)
 
 
@@ -75,8 +87,16 @@ def run(args: argparse.Namespace) -> int:
         if keep:
             blocks.append(block[:, 0])  # the one robot's rows, kept for the MCAP and the figure
 
+    from omnid.physics.world_params import FieldParams
+
+    field = cfg.build(FieldParams)
+    if args.kick is not None and not field.enabled:
+        raise UsageError("--kick needs a field: --set field.preset='\"msl\"' (docs/field.md)")
     with TraceWriter(trace_path) as writer:
-        run_batch([params], command, sampling, on_block, progress)
+        if field.enabled:
+            _play(cfg, params, command, sampling, args, on_block, out)
+        else:
+            run_batch([params], command, sampling, on_block, progress)
     print(f"wrote {trace_path} ({writer.rows_written} rows)")
     if not keep:
         return 0
@@ -108,3 +128,66 @@ def run(args: argparse.Namespace) -> int:
         return 0
     print(f"wrote {figure_path}")
     return 0
+
+
+def _play(
+    cfg: Any,
+    params: Any,
+    command: BodyCommand,
+    sampling: Any,
+    args: argparse.Namespace,
+    on_block: Any,
+    out: Path,
+) -> None:
+    """The robot on its field: trace rows to ``on_block``, DIR/ball.csv and DIR/events.csv."""
+    import numpy as np
+
+    from omnid.offline.world_play import BALL_COLUMNS, Play, run_play
+    from omnid.physics.world import WorldError
+    from omnid.physics.world_params import BallParams, FieldParams, KickerParams
+
+    kicker = cfg.build(KickerParams)
+    pulse_s = None if args.kick is None else args.kick * 1e-3
+    play = Play(command, pulse_s, bool(args.chip))
+    try:
+        play.check(kicker)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    balls: list[np.ndarray] = []
+    events: list[Any] = []
+
+    def on_sample(rows: np.ndarray, ball: np.ndarray) -> None:
+        on_block(rows[np.newaxis])
+        balls.append(ball[0])
+
+    try:
+        (outcome,) = run_play(
+            [params],
+            [cfg.build(FieldParams)],
+            [cfg.build(BallParams)],
+            [kicker],
+            play,
+            sampling,
+            on_sample,
+            events,
+        )
+    except WorldError as exc:
+        raise ConfigurationError(str(exc)) from None
+    with (out / "ball.csv").open("w", encoding="utf-8") as f:
+        f.write(",".join(BALL_COLUMNS) + "\n")
+        for row in balls:
+            f.write(",".join(f"{v:.9g}" for v in row) + "\n")
+    with (out / "events.csv").open("w", encoding="utf-8") as f:
+        f.write("t_s,kind,a,b,value\n")
+        for e in events:
+            f.write(f"{e.t_s:.9g},{e.kind},{e.a},{e.b},{e.value:.9g}\n")
+    print(f"wrote {out / 'ball.csv'} and {out / 'events.csv'} ({len(events)} events)")
+    kick = (
+        "no kick"
+        if outcome.kick_t_s != outcome.kick_t_s
+        else (f"kick at t = {outcome.kick_t_s:.3f} s, {outcome.kick_speed_mps:.2f} m/s")
+    )
+    goal = (
+        "no goal" if not outcome.goal else f"goal {outcome.goal:+.0f} at {outcome.goal_t_s:.3f} s"
+    )
+    print(f"world: {kick}; {goal}; the ball travelled {outcome.ball_travel_m:.2f} m")

@@ -53,16 +53,32 @@ def add_parser(subparsers: Any) -> None:
         "Simulate every combination of the varied keys (--set section.key=START:STOP:COUNT, "
         "evenly spaced, repeat for more axes) as ONE batch of robots, each from rest under the "
         "same command. Writes DIR/sweep.csv (one row per variant: varied values and metrics) and "
-        "DIR/sweep.png when one or two keys vary. Other --set items are fixed overrides.",
+        "DIR/sweep.png when one or two keys vary. Other --set items are fixed overrides. On a "
+        'field (field.preset = "msl", docs/field.md) each variant is a world of its own with '
+        "its ball: ball.*, kicker.* and field.* keys may vary too, --kick fires the kicker once "
+        "when the ball is on the plate, and sweep.csv holds the kick, the ball's travel and "
+        "the goal per variant.",
         [
             "omnid sweep --set friction.mu_max=0.1:0.5:9 --duration 3 --out out/mu/",
             "omnid sweep --set controller.kp=0.02:0.2:10 --set controller.ki=0:2:10 --out out/pid/",
+            "omnid sweep --set field.preset='\"msl\"' --set robot.start_x_m=7.5 "
+            "--set ball.start_x_m=8 --command 1,0,0 --kick 8 "
+            "--set kicker.efficiency=0.02:0.08:4 --set ball.rolling_resistance=0.01:0.05:3 "
+            "--out out/kick/",
         ],
     )
     add_config_args(parser)
     add_command_args(parser)
     parser.add_argument("--out", metavar="DIR", required=True, type=Path, help="output folder")
     parser.add_argument("--no-figure", action="store_true", help="write only the CSV")
+    parser.add_argument(
+        "--kick",
+        type=float,
+        metavar="PULSE_MS",
+        help="on a field: each robot fires its kicker once, with this pulse, when the ball is "
+        "on its plate",
+    )
+    parser.add_argument("--chip", action="store_true", help="with --kick: chip kicks")
     parser.add_argument(
         "--sample",
         metavar="KIND:N",
@@ -89,8 +105,11 @@ def add_parser(subparsers: Any) -> None:
 
 
 def _axes(cfg: Config, raw_axes: list[Axis]) -> list[Axis]:
-    """Check each varied key exists, is a physics key, and has numeric values of its type."""
+    """Check each varied key exists, is a physics key (or on a field a world key: ball,
+    kicker, field), and has numeric values of its type."""
     physics = {f.name for f in dataclasses.fields(type(cfg.robot_params()))}
+    if _on_field(cfg):
+        physics |= {"ball", "kicker", "field"}
     axes = []
     for axis in raw_axes:
         if axis.key not in cfg.index.keys:
@@ -149,6 +168,12 @@ def _fixed_sets(args: argparse.Namespace) -> list[str]:
     return [s for s in args.set if parse_axis(s) is None and parse_span(s) is None]
 
 
+def _on_field(cfg: Config) -> bool:
+    from omnid.physics.world_params import FieldParams
+
+    return bool(cfg.build(FieldParams).enabled)
+
+
 def _is_int(cfg: Config, key: str) -> bool:
     default = cfg.index.keys[key].default
     return isinstance(default, int) and not isinstance(default, bool)
@@ -165,6 +190,10 @@ def run(args: argparse.Namespace) -> int:
     if not plan.keys:
         raise UsageError("give at least one --set section.key=START:STOP:COUNT to vary")
     base = cfg.robot_params()
+    if _on_field(cfg):
+        return _world_sweep(args, cfg, plan, command)
+    if args.kick is not None:
+        raise UsageError("--kick needs a field: --set field.preset='\"msl\"' (docs/field.md)")
     try:
         check_plan(base, plan)
         sampling = plan_sampling(base.controller.rate_hz, args.duration, args.sample_period)
@@ -267,4 +296,49 @@ def _plot(csv_path: Path, png: Path, title: str) -> int:
         print(f"omnid sweep: no figure: {PLOT_HINT}, then `omnid plot {csv_path}`", file=sys.stderr)
         return 0
     print(f"wrote {png}")
+    return 0
+
+
+def _world_sweep(
+    args: argparse.Namespace, cfg: Config, plan: SweepPlan, command: BodyCommand
+) -> int:
+    """Every variant a world of its own, in one batch; sweep.csv: values and outcomes."""
+    from omnid.errors import ConfigurationError
+    from omnid.offline.world_play import OUTCOME_COLUMNS, Play, run_play, variant_sections
+    from omnid.physics.world import WorldError
+    from omnid.physics.world_params import BallParams, FieldParams, KickerParams
+    from omnid.schema import ParameterError
+
+    if args.dask is not None:
+        raise UsageError("--dask: a sweep on a field runs here only (docs/field.md)")
+    base = cfg.robot_params()
+    world = (cfg.build(FieldParams), cfg.build(BallParams), cfg.build(KickerParams))
+    values = plan.values(0, len(plan))
+    try:
+        params, fields, balls, kickers = variant_sections(
+            base, world, plan.keys, plan.integer, values
+        )
+        sampling = plan_sampling(base.controller.rate_hz, args.duration, args.sample_period)
+        play = Play(command, None if args.kick is None else args.kick * 1e-3, bool(args.chip))
+        for k in kickers:
+            play.check(k)
+    except ParameterError as exc:
+        raise UsageError(f"sweep: {exc}") from None
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    try:
+        outcomes = run_play(params, fields, balls, kickers, play, sampling, validated=True)
+    except WorldError as exc:
+        raise ConfigurationError(str(exc)) from None
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "sweep.csv"
+    with path.open("w", encoding="utf-8") as f:
+        f.write(",".join([*plan.keys, *OUTCOME_COLUMNS]) + "\n")
+        for row, outcome in zip(values, outcomes, strict=True):
+            f.write(",".join(f"{v:.9g}" for v in [*row, *outcome.row()]) + "\n")
+    goals = sum(1 for o in outcomes if o.goal)
+    print(f"wrote {path} ({len(outcomes)} variants, {goals} with a goal)")
+    if not args.no_figure:
+        print("no sweep.png: a sweep on a field writes the CSV only", file=sys.stderr)
     return 0
