@@ -32,6 +32,7 @@ from omnid.daemon.robot_slot import RobotSlot
 from omnid.daemon.service import CountingService, RobotHandle, ServiceContext
 from omnid.daemon.stats import Counters
 from omnid.physics import Robots
+from omnid.physics.sensors import Sensors
 from omnid.physics.world import World
 from omnid.schema import ParameterError
 from omnid.sdnotify import SdNotifier
@@ -53,6 +54,7 @@ class Daemon:
         self.named = setup.named
         self.robots = Robots([m.robot for m in setup.robots])
         self.world = build_world(setup, self.robots)
+        self.sensors = build_sensors(setup, self.world)
         rate_hz = float(setup.robots[0].robot.controller.rate_hz)
         self.slots = [
             RobotSlot(m, self.robots, i, self.counters) for i, m in enumerate(setup.robots)
@@ -81,6 +83,7 @@ class Daemon:
             self.services,
             self._mark_ready,
             self.world,
+            self.sensors,
         )
         self.clock = RealtimeClock(
             self.robots,
@@ -146,6 +149,7 @@ class Daemon:
                 self.params.lockstep,
                 self.handles(),
                 self.world,
+                self.sensors,
             )
             for svc in self.services:
                 await asyncio.wait_for(svc.start(ctx), _SERVICE_START_TIMEOUT_S)
@@ -264,3 +268,17 @@ def build_world(setup: DaemonSetup, robots: Robots) -> World | None:
     single = str(setup.config.value("telemetry.robot_name")) if setup.config else "robot1"
     names = [m.name or single for m in setup.robots]
     return World(robots, w.field, w.ball, w.kicker, names=names)
+
+
+def build_sensors(setup: DaemonSetup, world: World | None) -> tuple[Sensors, ...]:
+    """Each robot's vision and self-localisation on a field (its own ``sensors`` keys)."""
+    if world is None:
+        return ()
+    from omnid.physics.sensors import SensorParams, Sensors
+
+    out = []
+    for i, member in enumerate(setup.robots):
+        config = member.config or setup.config
+        params = config.build(SensorParams) if config is not None else SensorParams()
+        out.append(Sensors(world, i, params))
+    return tuple(out)

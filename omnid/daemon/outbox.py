@@ -25,6 +25,7 @@ if TYPE_CHECKING:
     from omnid.daemon.stats import Counters
     from omnid.daemon.transport import BusTransport
     from omnid.physics import Robots
+    from omnid.physics.sensors import Sensors
     from omnid.physics.world import World
     from omnid.protocol import CanFrame
 
@@ -45,6 +46,7 @@ class Outbox:
         services: Sequence[Service],
         on_first_feedback: Callable[[], None],
         world: World | None = None,
+        sensors: Sequence[Sensors] = (),
     ) -> None:
         self.slots = tuple(slots)
         self._transports = tuple(transports)
@@ -54,6 +56,7 @@ class Outbox:
         self._events = events
         self._services = tuple(services)
         self._world = world
+        self._sensors = tuple(sensors)
         self._on_first_feedback: Callable[[], None] | None = on_first_feedback
         self.loop: asyncio.AbstractEventLoop | None = None  #: set when the daemon runs
         self.jitters = [
@@ -147,9 +150,11 @@ class Outbox:
                         w.t_s, w.kind, {"source": "world", "a": w.a, "b": w.b, "value": w.value}
                     )
                 )
+        t_s = self._robots.t_s
+        for sensor in self._sensors:
+            sensor.advance(t_s)
         if not self._services:
             return
-        t_s = self._robots.t_s
         for svc in self._services:
             try:
                 svc.after_tick(t_s)

@@ -25,6 +25,7 @@ if TYPE_CHECKING:
     from omnid.daemon.composition import RobotSetup
     from omnid.nodes.drive_bank import DriveBank, NodeGroup
     from omnid.physics import Robots
+    from omnid.physics.sensors import Sensors
     from omnid.physics.world import World
 
 log = logging.getLogger(__name__)
@@ -60,6 +61,8 @@ class ServiceContext:
     lockstep: bool
     members: tuple[RobotHandle, ...]  #: every robot, in batch order (one for a single robot)
     world: World | None = None  #: the field, ball and contacts; None: robots in empty space
+    #: on a field, each robot's vision and self-localisation (stepped by the daemon)
+    sensors: tuple[Sensors, ...] = ()
 
     def robot(self, index: int) -> RobotHandle:
         """Robot ``index`` of the batch."""

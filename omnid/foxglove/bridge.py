@@ -212,7 +212,13 @@ class FoxgloveService:
             snaps.append((snap, robots.target_motor_radps[i].tolist()))
         world = self._ctx.world
         ball = world.ball(0) if pose and world is not None and world.balls[0].present else None
-        self._states.offer((pose, signals, snaps, (t_s, ball)))
+        visions = []
+        if pose and world is not None and self._ctx.sensors:
+            for served in self.served:
+                i = served.robot.index
+                frame = self._ctx.sensors[i].latest.get("vision")
+                visions.append((served.robot.name, frame, world.footprint_m(i)))
+        self._states.offer((pose, signals, snaps, (t_s, ball, visions)))
 
     def _event_to(self, k: int) -> Callable[[object], None]:
         def offer(event: object) -> None:
@@ -227,10 +233,10 @@ class FoxgloveService:
                 self._event_to(k)(event)
 
     # bridge threads -------------------------------------------------------------------------
-    def _send_state(self, item: tuple[bool, bool, list[Any], tuple[float, Any]]) -> None:
-        pose, signals, snaps, (t_s, ball) = item
+    def _send_state(self, item: tuple[bool, bool, list[Any], tuple[float, Any, Any]]) -> None:
+        pose, signals, snaps, (t_s, ball, visions) = item
         if pose and self.world is not None and self.world.scene.has_sinks():
-            self.world.log(t_s, ball)
+            self.world.log(t_s, ball, visions)
         for served, (snap, target) in zip(self.served, snaps, strict=True):
             channels = served.channels
             record = to_record(snap)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import foxglove
@@ -115,9 +116,15 @@ class WorldChannel:
         self.scene = _protobuf_channel(WORLD_TOPIC, SceneUpdate, context)
         self.count = 0
 
-    def log(self, t_s: float, ball: dict[str, Any] | None) -> None:
-        """The world at ``t_s`` with the ball (a ``World.ball`` dict, or None)."""
-        message = world_scene_message(t_s, self.shape, ball, self.ball_radius_m)
+    def log(
+        self,
+        t_s: float,
+        ball: dict[str, Any] | None,
+        visions: Sequence[tuple[str, dict[str, Any] | None, float]] = (),
+    ) -> None:
+        """The world at ``t_s`` with the ball (a ``World.ball`` dict, or None) and the robots'
+        last vision frames (name, frame or None, footprint radius)."""
+        message = world_scene_message(t_s, self.shape, ball, self.ball_radius_m, visions)
         self.scene.log(message.encode(), log_time=log_time_ns(t_s))
         self.count += 1
 

@@ -10,6 +10,7 @@ world scene draws the field's lines, walls, goals and obstacles and the ball.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 from foxglove.messages import (
@@ -315,11 +316,58 @@ def ball_entity(t_s: float, ball: dict[str, Any], radius_m: float) -> SceneEntit
     )
 
 
+_SEEN = Color(r=1.0, g=0.55, b=0.0, a=0.35)
+_SEEN_ROBOT = Color(r=0.25, g=0.45, b=0.85, a=0.25)
+
+
+def vision_entity(
+    t_s: float, robot: str, frame: dict[str, Any], ball_radius_m: float, footprint_m: float
+) -> SceneEntity:
+    """What ``robot``'s vision reported last, drawn in its body frame: a translucent ball and
+    a translucent disc per robot seen (where the robot believes they are)."""
+    spheres, cylinders = [], []
+    ball = frame.get("ball")
+    if isinstance(ball, dict):
+        spheres.append(
+            SpherePrimitive(
+                pose=_pose(_num(ball.get("x_m")), _num(ball.get("y_m")), _num(ball.get("z_m")), 0),
+                size=Vector3(x=2 * ball_radius_m, y=2 * ball_radius_m, z=2 * ball_radius_m),
+                color=_SEEN,
+            )
+        )
+    for seen in frame.get("robots", []):
+        cylinders.append(
+            CylinderPrimitive(
+                pose=_pose(_num(seen.get("x_m")), _num(seen.get("y_m")), 0.05, 0.0),
+                size=Vector3(x=2 * footprint_m, y=2 * footprint_m, z=0.1),
+                bottom_scale=1.0,
+                top_scale=1.0,
+                color=_SEEN_ROBOT,
+            )
+        )
+    return SceneEntity(
+        timestamp=timestamp(t_s),
+        frame_id=body_frame(robot),
+        id=f"{robot}/vision",
+        frame_locked=True,
+        spheres=spheres,
+        cylinders=cylinders,
+    )
+
+
 def world_scene_message(
-    t_s: float, shape: WorldShape, ball: dict[str, Any] | None, ball_radius_m: float
+    t_s: float,
+    shape: WorldShape,
+    ball: dict[str, Any] | None,
+    ball_radius_m: float,
+    visions: Sequence[tuple[str, dict[str, Any] | None, float]] = (),
 ) -> SceneUpdate:
-    """One scene update of the world: the field and (when there is one) the ball."""
+    """One scene update of the world: the field, the ball (when there is one), and each
+    robot's last vision frame (``visions``: robot name, frame or None, its footprint)."""
     entities = [field_world_entity(t_s, shape)]
     if ball is not None:
         entities.append(ball_entity(t_s, ball, ball_radius_m))
+    for robot, frame, footprint in visions:
+        if frame is not None:
+            entities.append(vision_entity(t_s, robot, frame, ball_radius_m, footprint))
     return SceneUpdate(entities=entities)

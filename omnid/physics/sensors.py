@@ -105,6 +105,14 @@ class Sensors:
         self._next_pose_s = 0.0
         self._pending: deque[tuple[float, str, dict[str, Any]]] = deque()
         self.latest: dict[str, dict[str, Any]] = {}
+        #: the frames :meth:`advance` released at the last tick, oldest first
+        self.released: list[tuple[str, dict[str, Any]]] = []
+
+    def advance(self, t_s: float) -> None:
+        """:meth:`step` then :meth:`due` at ``t_s``: the frames released now in
+        :attr:`released` (the daemon calls this after every tick)."""
+        self.step(t_s)
+        self.released = self.due(t_s) if self._pending else []
 
     def step(self, t_s: float) -> None:
         """Take the frames due at ``t_s`` (true state now, published after the latency)."""

@@ -143,12 +143,8 @@ class TelemetryService:
             daemon = ctx.events.subscribe(self._on_team_event)
             self._unsubscribe = lambda: (own(), daemon())[0]
         self._next_state_s = float(ctx.robots.t_s)
-        if ctx.world is not None:
-            from omnid.physics.sensors import SensorParams, Sensors
-
-            config = ctx.config
-            params = config.build(SensorParams) if config is not None else SensorParams()
-            self.sensors = Sensors(ctx.world, self.index, params)
+        if ctx.sensors:
+            self.sensors = ctx.sensors[self.index]
         if self.scenario is not None:
             log.info("scenario %s: %d events", self.scenario.name, len(self.scenario.events))
 
@@ -224,11 +220,9 @@ class TelemetryService:
         if self._cursor is not None and self._cursor.remaining:
             for event in self._cursor.due(t_s):
                 self._apply_scenario_event(event.request, event.t_s)
-        if self.sensors is not None:
-            self.sensors.step(t_s)
-            for item in self.sensors.due(t_s):
-                if self._sensor_pub is not None:
-                    self._sensor_pub.offer(item)
+        if self.sensors is not None and self._sensor_pub is not None:
+            for item in self.sensors.released:
+                self._sensor_pub.offer(item)
         if t_s + _TIME_TOLERANCE_S < self._next_state_s:
             return
         self._next_state_s += self._period_s

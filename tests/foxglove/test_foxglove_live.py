@@ -157,7 +157,11 @@ async def test_on_a_field_the_world_scene_shows_lines_walls_goals_obstacles_and_
     scenes = _of(got, "/omnid/world/scene")
     assert len(scenes) >= SYNCS // 2  # at the pose rate
     entities = {e["id"]: e for e in scenes[-1].content["entities"]}
-    assert set(entities) == {"world/field", "world/ball"}
+    assert set(entities) == {"world/field", "world/ball", "robot1/vision"}
+    seen = entities["robot1/vision"]  # the ball where the robot's vision put it, in its frame
+    assert seen["frame_id"] == "robot1/base" and seen["frame_locked"] is True
+    x_seen = seen["spheres"][0]["pose"]["position"]["x"]
+    assert 0.7 < x_seen < 1.05  # 1 m ahead at the start, minus the robot's drive, plus noise
     drawn = entities["world/field"]
     assert len(drawn["lines"]) == 2  # the outer lines and the halfway line
     # 4 walls, 3 net pieces per goal, the box obstacle; 4 posts and the circle obstacle
