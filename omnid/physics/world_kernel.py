@@ -59,6 +59,7 @@ from omnid.physics.world_layout import (
     F_HALF_L,
     F_MUR,
     F_MUS,
+    F_POST_R,
     F_ROBOT_H,
     OB_CAPSULE,
     OB_PLANE,
@@ -293,7 +294,8 @@ def _detect(f, ob, nob, ball, nr, bd, ct, touching, ev, nev, w, r0, tick):
             d2 = dx * dx + dy * dy
             reach = bd[a, BR] + bd[b, BR]
             if d2 >= reach * reach or d2 == 0.0:
-                touching[a, b] = 0
+                if touching[a, b]:
+                    touching[a, b] = 0
                 continue
             d = math.sqrt(d2)
             depth = reach - d
@@ -313,14 +315,19 @@ def _detect(f, ob, nob, ball, nr, bd, ct, touching, ev, nev, w, r0, tick):
                 code_b = -1 if b == nr else r0 + b
                 _event(ev, nev, w, tick, EV_CONTACT, r0 + a, code_b, -vn)
             touching[a, b] = 1
+        # the goals' posts and nets lie beyond the goal lines: a body well inside skips them
+        clear_of_goals = abs(bd[a, BX]) + bd[a, BR] < f[F_HALF_L] - f[F_POST_R]
         for k in range(nob):
             col = nb + k
+            part = ob[k, 7]
             # goal pieces stop a ball under the crossbar only; walls and boxes always
-            if a == nr and ob[k, 7] > 0.0 and not ball_in_goal_height:
-                touching[a, col] = 0
+            if part > 0.0 and (clear_of_goals or (a == nr and not ball_in_goal_height)):
+                if touching[a, col]:
+                    touching[a, col] = 0
                 continue
             if not _static_near(ob[k], bd[a, BX], bd[a, BY], bd[a, BR]):
-                touching[a, col] = 0
+                if touching[a, col]:
+                    touching[a, col] = 0
                 continue
             dist, nx, ny = _static_distance(ob[k], bd[a, BX], bd[a, BY])
             depth = bd[a, BR] - dist

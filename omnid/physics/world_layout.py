@@ -35,8 +35,9 @@ from omnid.physics.world_params import BallParams, FieldParams
     F_ROBOT_H,
     F_BALL_ON,
     F_ENET,
-) = range(18)
-NF = 18
+    F_POST_R,
+) = range(19)
+NF = 19
 
 # --- ball state: position of its lowest point's height z (0 on the floor), velocity, the
 # spin about the field x and y axes, and the goal it is in (0, +1, -1)
@@ -79,6 +80,7 @@ def pack_world(field: FieldParams, ball: BallParams) -> NDArray[np.float64]:
     row[F_ROBOT_H] = field.robot_height_m
     row[F_BALL_ON] = 1.0 if ball.present else 0.0
     row[F_ENET] = ball.net_restitution
+    row[F_POST_R] = field.post_radius_m
     return row
 
 
