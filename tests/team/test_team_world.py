@@ -156,3 +156,24 @@ def test_a_kick_command_on_robot_a_s_bus_sends_the_ball_into_the_goal(
     kinds = [e["kind"] for e in events_a if e.get("source") in ("world", "node")]
     assert "kick" in kinds and kinds.count("goal") == 1
     assert world["ball"]["in_goal"] == 1.0
+
+
+def test_a_scenario_places_the_ball_and_rolls_it_at_its_time(
+    tmp_path: Path, new_channel: Callable[[], str]
+) -> None:
+    ch_a, ch_b = new_channel(), new_channel()
+    config = team_config(tmp_path, _pair(tmp_path, ch_a, ch_b), FIELD)
+    scenario = tmp_path / "scenario.toml"
+    scenario.write_text(
+        "[[event]]\nt_s = 0.05\ncontrol = 'ball'\nx_m = 5.0\ny_m = 1.0\nvx_mps = 2.0\n",
+        encoding="utf-8",
+    )
+    service = provider_service(TelemetryProvider(), _args(None, scenario), config)
+    with TeamRun(config, [service]) as run:
+        run.step(ch_a, 40)
+        early = run.call(lambda: run.daemon.world.ball())  # type: ignore[union-attr]
+        run.step(ch_a, 60)
+        late = run.call(lambda: run.daemon.world.ball())  # type: ignore[union-attr]
+    assert early["x_m"] == 4.0  # not yet
+    assert 5.0 < late["x_m"] < 5.0 + 2.0 * 0.05 + 1e-9  # rolled since t = 0.05 s, slowing
+    assert late["y_m"] == 1.0
