@@ -31,13 +31,28 @@ def robot_setup(config: Config, name: str | None = None) -> RobotSetup:
 
 def world_nodes(config: Config) -> tuple[AuxiliaryNodes, ...]:
     """The robot's node groups of the world: its kicker board, when a field exists and the
-    robot is on the DBC profile whose DBC has the kicker frames (docs/field.md)."""
+    robot's DBC has the kicker frames, or its CANopen board on the cia402 profile
+    (docs/field.md)."""
     from omnid.nodes.kicker import KickerBoardParams, kicker_board
     from omnid.physics.world_params import FieldParams, KickerParams
     from omnid.protocol.files import load_kicker_protocol
     from omnid.protocol.roles import ProtocolParams
 
-    if not config.build(FieldParams).enabled or config.value("protocol.profile") != "dbc":
+    if not config.build(FieldParams).enabled:
+        return ()
+    firmware = config.build(KickerBoardParams)
+    if config.value("protocol.profile") == "cia402":
+        if not firmware.on_bus:
+            return ()
+        from omnid.nodes.kicker_canopen import KickerCanopenConfig
+        from omnid.protocol.files import kicker_eds_text
+
+        return (
+            KickerCanopenConfig(
+                firmware.canopen_node_id, kicker_eds_text(), config.build(KickerParams), firmware
+            ),
+        )
+    if config.value("protocol.profile") != "dbc":
         return ()
     board = kicker_board(
         load_kicker_protocol(config.build(ProtocolParams)),

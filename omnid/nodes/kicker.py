@@ -68,6 +68,14 @@ class KickerBoardParams:
     ready_voltage_v: float = param(
         200.0, unit="V", ge=0.0, le=2000.0, doc="the board kicks only at or above this voltage"
     )
+    canopen_node_id: int = param(
+        16,
+        unit="-",
+        ge=1,
+        le=127,
+        doc="the board's node-ID on a CANopen robot (protocol.profile = cia402; EDS "
+        "omnid/protocol/kicker.eds)",
+    )
 
     def validate(self) -> None:
         """Field checks."""
@@ -75,14 +83,17 @@ class KickerBoardParams:
 
 
 class KickerBoard:
-    """The built board of one robot: a :class:`~omnid.nodes.drive_bank.NodeGroup`."""
+    """The built board of one robot: a :class:`~omnid.nodes.drive_bank.NodeGroup` on the DBC
+    protocol ``proto``. With ``proto = None`` it is the firmware alone (charger, commands,
+    flags, status), for a board that speaks another protocol (:mod:`.kicker_canopen`)."""
 
     def __init__(
         self,
-        proto: Protocol,
+        proto: Protocol | None,
         view: DriveView,
         physics: KickerParams,
         firmware: KickerBoardParams,
+        counter_modulus: int | None = None,
     ) -> None:
         self.proto = proto
         self.view = view
@@ -94,7 +105,9 @@ class KickerBoard:
         self.errors = KickerError(0)
         self.state = KickerState.BOOT
         self._last_counter: int | None = None
-        self._modulus = proto.counter_modulus(FrameKind.KICK)
+        self._modulus = (
+            proto.counter_modulus(FrameKind.KICK) if proto is not None else counter_modulus
+        )
         self._last_command_s = 0.0
         self._last_t_s = 0.0
         self._next_status_s = 0.0
@@ -108,17 +121,22 @@ class KickerBoard:
         """Frames in and out, rejections by reason, kicks, errors raised."""
         return dict(self._counts)
 
+    def start(self, t_s: float) -> None:
+        """Power on at ``t_s``: the charger runs, the command timeout starts."""
+        self._last_t_s = self._last_command_s = t_s
+        self.state = KickerState.OPERATIONAL
+
     def boot(self, t_s: float) -> list[CanFrame]:
         """The boot heartbeat; status and heartbeats follow at their periods."""
-        self._last_t_s = self._last_command_s = t_s
+        self.start(t_s)
         self._next_status_s = t_s + self.firmware.status_period_s
         self._next_heartbeat_s = t_s + self.firmware.heartbeat_period_s
-        self.state = KickerState.OPERATIONAL
         return [self._send(KickerHeartbeat(int(KickerState.BOOT)))]
 
     def handle(self, frame: CanFrame, t_s: float) -> list[CanFrame]:
         """A frame for the board: a kick command, or a counted rejection."""
         self._counts["rx_frames"] += 1
+        assert self.proto is not None, "the firmware alone decodes no DBC frames"
         typed = self.proto.decode(frame)
         if isinstance(typed, Rejected):
             self._counts[f"rejected_{typed.reason.value}"] += 1
@@ -128,19 +146,23 @@ class KickerBoard:
         if not isinstance(typed, Kick):
             self._counts["rejected_not_a_command"] += 1
             return []
-        self._command(typed, t_s)
+        self.command(typed, t_s)
         return []
 
-    def on_tick(self, t_s: float) -> list[CanFrame]:
-        """Charge, time out, and the periodic frames due at ``t_s``."""
-        fw = self.firmware
+    def advance(self, t_s: float) -> None:
+        """Charge up to ``t_s``; the command timeout stops the charger."""
         dt = t_s - self._last_t_s
         self._last_t_s = t_s
-        if self.charge and t_s - self._last_command_s > fw.command_timeout_s:
+        if self.charge and t_s - self._last_command_s > self.firmware.command_timeout_s:
             self.charge = False
             self._flag(KickerError.TIMEOUT, t_s, "command timeout: charger stopped")
         if self.charge:
             self.voltage_v = charged_voltage_v(self.physics, self.voltage_v, dt)
+
+    def on_tick(self, t_s: float) -> list[CanFrame]:
+        """Charge, time out, and the periodic frames due at ``t_s``."""
+        fw = self.firmware
+        self.advance(t_s)
         out: list[CanFrame] = []
         if t_s + 1e-9 >= self._next_status_s:
             self._next_status_s += fw.status_period_s
@@ -175,7 +197,8 @@ class KickerBoard:
             last_counter=self._last_counter or 0,
         )
 
-    def _command(self, cmd: Kick, t_s: float) -> None:
+    def command(self, cmd: Kick, t_s: float) -> None:
+        """A kick command (decoded from the bus): charger, clear, and a kick on a new counter."""
         self._last_command_s = t_s
         if cmd.clear_errors:
             if self.errors:
@@ -230,6 +253,7 @@ class KickerBoard:
         self.errors |= flag
 
     def _send(self, frame: KickerStatus | KickerHeartbeat) -> CanFrame:
+        assert self.proto is not None, "the firmware alone sends no DBC frames"
         self._counts["tx_frames"] += 1
         return self.proto.encode(frame)
 

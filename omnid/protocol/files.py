@@ -17,6 +17,11 @@ def cia402_eds_text() -> str:
     return resources.files("omnid.protocol").joinpath(CIA402_EDS_NAME).read_text("utf-8")
 
 
+def kicker_eds_text() -> str:
+    """Text of the shipped ``omnid/protocol/kicker.eds`` (the CANopen kicker board)."""
+    return resources.files("omnid.protocol").joinpath("kicker.eds").read_text("utf-8")
+
+
 def default_dbc_text() -> str:
     """Text of the shipped ``omnid/protocol/omnid.dbc``."""
     return resources.files("omnid.protocol").joinpath(DEFAULT_DBC_NAME).read_text("utf-8")
