@@ -30,35 +30,15 @@ def robot_setup(config: Config, name: str | None = None) -> RobotSetup:
 
 
 def world_nodes(config: Config) -> tuple[AuxiliaryNodes, ...]:
-    """The robot's node groups of the world: its kicker board, when a field exists and the
-    robot's DBC has the kicker frames, or its CANopen board on the cia402 profile
-    (docs/field.md)."""
-    from omnid.nodes.kicker import KickerBoardParams, kicker_board
-    from omnid.physics.world_params import FieldParams, KickerParams
-    from omnid.protocol.files import load_kicker_protocol
-    from omnid.protocol.roles import ProtocolParams
+    """The robot's node groups of the world: on a field, the kicker board its drive profile
+    builds (``DriveProfile.kicker``; a profile without one has none; docs/field.md)."""
+    from omnid.physics.world_params import FieldParams
+    from omnid.profiles import resolve
 
     if not config.build(FieldParams).enabled:
         return ()
-    firmware = config.build(KickerBoardParams)
-    if config.value("protocol.profile") == "cia402":
-        if not firmware.on_bus:
-            return ()
-        from omnid.nodes.kicker_canopen import KickerCanopenConfig
-        from omnid.protocol.files import kicker_eds_text
-
-        return (
-            KickerCanopenConfig(
-                firmware.canopen_node_id, kicker_eds_text(), config.build(KickerParams), firmware
-            ),
-        )
-    if config.value("protocol.profile") != "dbc":
-        return ()
-    board = kicker_board(
-        load_kicker_protocol(config.build(ProtocolParams)),
-        config.build(KickerParams),
-        config.build(KickerBoardParams),
-    )
+    kicker = getattr(resolve(str(config.value("protocol.profile"))), "kicker", None)
+    board = kicker(config) if kicker is not None else None
     return () if board is None else (board,)
 
 

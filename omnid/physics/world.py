@@ -21,7 +21,8 @@ from omnid.physics import layout as L
 from omnid.physics import world_layout as WL
 from omnid.physics.kicker import kick_speed_mps
 from omnid.physics.robots import Robots
-from omnid.physics.world_kernel import NBODY, NCON, advance_world, advance_world_parallel
+from omnid.physics.world_contacts import NBODY, NCON
+from omnid.physics.world_kernel import advance_world, advance_world_parallel
 from omnid.physics.world_params import BallParams, FieldParams, KickerParams
 
 #: events kept per world between two drains; more are counted in ``dropped_events``
@@ -403,9 +404,9 @@ class World:
 
 def _static_distance_py(ob: NDArray[np.float64], x: float, y: float) -> float:
     """Signed distance of (x, y) to an obstacle row (the kernel's rule, in Python)."""
-    from omnid.physics.world_kernel import _static_distance
+    from omnid.physics.world_contacts import static_distance
 
-    return float(_static_distance(ob, x, y)[0])
+    return float(static_distance(ob, x, y)[0])
 
 
 def _per_world(value: Any, nw: int, cls: type, name: str) -> list[Any]:

@@ -111,3 +111,6 @@ class DriveProfile(Protocol):
     def configure(self, config: Config) -> DriveConfig:
         """The drive of the robot whose configuration is ``config`` (its own sections)."""
         ...
+
+    # optional: ``kicker(config) -> AuxiliaryNodes | None``, the robot's kicker board on a field
+    # in this profile's protocol (docs/field.md); a profile without it has no kicker board

@@ -21,7 +21,7 @@ if TYPE_CHECKING:
     from omnid.config import Config
     from omnid.nodes import DriveView, FirmwareParams
     from omnid.physics.params import ControllerParams
-    from omnid.profiles.base import FrameKey
+    from omnid.profiles.base import AuxiliaryNodes, FrameKey
     from omnid.protocol import CanFrame
 
 #: every COB-ID base of one node; NMT (0x000) and SYNC (0x080) are broadcasts, not owned
@@ -114,6 +114,19 @@ class Cia402Profile:
     def configure(self, config: Config) -> Cia402Drive:
         """The drive of this robot's ``[cia402]`` section."""
         return Cia402Drive(config.build(Cia402Params), channel=str(config.value("bus.channel")))
+
+    def kicker(self, config: Config) -> AuxiliaryNodes | None:
+        """The robot's kicker board on a field: a CANopen slave of its own node-ID."""
+        from omnid.nodes.kicker import KickerBoardParams
+        from omnid.nodes.kicker_canopen import KickerCanopenConfig
+        from omnid.physics.world_params import KickerParams
+        from omnid.protocol.files import kicker_eds_text
+
+        firmware = config.build(KickerBoardParams)
+        if not firmware.on_bus:
+            return None
+        physics = config.build(KickerParams)
+        return KickerCanopenConfig(firmware.canopen_node_id, kicker_eds_text(), physics, firmware)
 
 
 PROFILE = Cia402Profile()

@@ -14,7 +14,7 @@ if TYPE_CHECKING:
     from omnid.config import Config
     from omnid.nodes import DriveView, FirmwareParams
     from omnid.physics.params import ControllerParams
-    from omnid.profiles.base import FrameKey
+    from omnid.profiles.base import AuxiliaryNodes, FrameKey
 
 
 def ticks_per_period(period_s: float, rate_hz: float) -> int:
@@ -128,6 +128,19 @@ class DbcProfile:
 
         params = config.build(ProtocolParams)
         return DbcDrive(load_protocol(params), params.dbc or DEFAULT_DBC_NAME)
+
+    def kicker(self, config: Config) -> AuxiliaryNodes | None:
+        """The robot's kicker board on a field: its DBC's kicker frames (None without them)."""
+        from omnid.nodes.kicker import KickerBoardParams, kicker_board
+        from omnid.physics.world_params import KickerParams
+        from omnid.protocol import ProtocolParams
+        from omnid.protocol.files import load_kicker_protocol
+
+        return kicker_board(
+            load_kicker_protocol(config.build(ProtocolParams)),
+            config.build(KickerParams),
+            config.build(KickerBoardParams),
+        )
 
 
 PROFILE = DbcProfile()
