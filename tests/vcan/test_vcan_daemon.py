@@ -11,7 +11,6 @@ divided by it, and the bounds are generous where the VM's emulated timing shows 
 from __future__ import annotations
 
 import os
-import statistics
 import struct
 import subprocess
 import sys
@@ -171,7 +170,11 @@ def test_encoder_progress_matches_commanded_speed(vcan0: str, r: Robot) -> None:
     counts = [d.signals["EncoderCount"] for d in settled]
     steps = [b - a for a, b in zip(counts, counts[1:], strict=False)]
     per_period = rpm / 60.0 * counts_per_rev * FW.feedback_period_s
-    assert statistics.median(steps) == pytest.approx(per_period, rel=0.10), steps[:20]
+    # every step is a whole number of periods at the commanded speed (one, or several after a
+    # catch-up tick, however far behind the slow VM falls), and single periods are among them
+    periods = [step / per_period for step in steps]
+    assert all(round(k) >= 1 and abs(k - round(k)) <= 0.1 for k in periods), steps[:20]
+    assert sum(round(k) == 1 for k in periods) >= 10, steps[:20]
     # frames may be missing under catch-up, never extra: the whole run moved no less
     assert counts[-1] - counts[0] >= 0.9 * per_period * (len(counts) - 1)
     assert all(abs(d.signals["ActualSpeed"] - rpm) <= speed_tolerance_rpm(rpm) for d in settled)

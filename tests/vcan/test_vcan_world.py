@@ -2,7 +2,8 @@
 
 Robot a (vcan0) kicks the ball into the +x goal through its kicker board (``cansend`` on its
 bus), then drives into robot b (vcan1): b moves (its ground truth over zenoh) and b's free
-wheels turn (its feedback frames on vcan1).
+wheels turn (its feedback frames on vcan1). The emulated VM runs this daemon (two robots,
+a world, zenoh) far slower than real time, so each step waits for its outcome, not a clock.
 """
 
 from __future__ import annotations
@@ -15,18 +16,26 @@ from pathlib import Path
 import pytest
 
 from omnid.protocol import CanFrame, Feedback, Protocol
-from omnid.protocol.files import default_dbc_text
+from omnid.protocol.files import default_dbc_text, load_kicker_protocol
+from omnid.protocol.frames import KickerStatus
+from omnid.protocol.roles import ProtocolParams
 from omnid.testing.child import free_port
-from tests.vcan.conftest import TIME_SCALE, _require, wait_for_feedback, wall_s
+from tests.vcan.conftest import _require, wait_for_feedback
 from tests.vcan.vcan_harness import Candump, Daemon, cansend, command
 
 pytestmark = pytest.mark.vcan
 
+#: simulated seconds per wall second: slow enough for this daemon in the emulated VM
+TIME_SCALE = 0.05
+#: wall-time bound of each step
+STEP_TIMEOUT_S = 300.0
 WORLD = """
 [field]
 preset = "msl"
 [ball]
 start_x_m = 8.362
+[telemetry]
+state_rate_hz = 10.0
 [team.robots.a]
 channel = "vcan0"
 robot.start_x_m = 8.0
@@ -54,7 +63,16 @@ def _world(endpoint: str, robot: str) -> dict:
 
 def _kicker(counter: int, pulse_ms: float = 0.0, mode: int = 0) -> str:
     raw = round(pulse_ms * 100)
-    return f"300#{raw & 0xFF:02X}{raw >> 8:02X}{mode | 4:02X}{counter:02X}"
+    return f"300#{raw & 0xFF:02X}{raw >> 8:02X}{mode | 4:02X}{counter % 256:02X}"
+
+
+def _last_status(dump: Candump) -> KickerStatus | None:
+    proto = load_kicker_protocol(ProtocolParams())
+    for f in reversed(dump.frames()):
+        if f.can_id == 0x301:
+            status = proto.decode(CanFrame(f.can_id, f.data))
+            return status if isinstance(status, KickerStatus) else None
+    return None
 
 
 def test_vcan_a_kick_on_robot_a_s_bus_scores_and_a_pushes_b_whose_wheels_turn(
@@ -78,33 +96,42 @@ def test_vcan_a_kick_on_robot_a_s_bus_scores_and_a_pushes_b_whose_wheels_turn(
     )
     for dump in dumps:
         wait_for_feedback(dump, proc)
-    # charge: a command with Charge = 1 every 0.05 s simulated, until 200 V (0.63 s at 150 W)
+    # charge: keep the charger on (a command every 0.5 s wall) until the board reports Ready
     counter = 0
-    end = time.monotonic() + wall_s(0.9)
-    while time.monotonic() < end:
+    deadline = time.monotonic() + STEP_TIMEOUT_S
+    while time.monotonic() < deadline:
+        status = _last_status(dumps[0])
+        if status is not None and status.ready and status.ball_detected:
+            break
         cansend(ifaces[0], _kicker(counter))
         counter += 1
-        time.sleep(wall_s(0.05))
+        time.sleep(0.5)
+    assert status is not None and status.ready, (status, proc.log_text()[-2000:])
     cansend(ifaces[0], _kicker(counter, 10.0, 1))  # a flat kick, 10 ms
-    deadline = time.monotonic() + wall_s(1.5)
+    deadline = time.monotonic() + STEP_TIMEOUT_S
     while time.monotonic() < deadline and "goal in the +x goal" not in proc.log_text():
         time.sleep(0.5)
     log = proc.log_text()
     assert "a kicks the ball at" in log, log[-3000:]
     assert log.count("world: goal in the +x goal") == 1, log[-3000:]
-    # a drives along its +y, towards b
+    # a drives along its +y at 1.3 m/s (wheels 750, 750, -1500 rpm) into b, 0.3 m away
     before = _world(endpoint, "b")["robots"]["b"]
-    counter = 0
-    end = time.monotonic() + wall_s(1.5)
-    while time.monotonic() < end:
-        for node, rpm in ((1, 750.0), (2, 750.0), (3, -1500.0)):  # pure +y, 1.3 m/s
+    moved, counter = 0.0, 0
+    deadline = time.monotonic() + STEP_TIMEOUT_S
+    next_look = time.monotonic() + 10.0
+    while time.monotonic() < deadline and moved <= 0.05:
+        for node, rpm in ((1, 750.0), (2, 750.0), (3, -1500.0)):
             cansend(ifaces[0], command(node, rpm, 1, counter))
         counter = (counter + 1) % 256
-        time.sleep(wall_s(0.02))
-    after = _world(endpoint, "b")["robots"]["b"]
+        time.sleep(0.2)  # 10 ms simulated at x0.05: well inside the 100 ms command timeout
+        if time.monotonic() > next_look:
+            after = _world(endpoint, "b")["robots"]["b"]
+            moved = (
+                (after["x_m"] - before["x_m"]) ** 2 + (after["y_m"] - before["y_m"]) ** 2
+            ) ** 0.5
+            next_look = time.monotonic() + 10.0
     assert proc.alive(), proc.log_text()[-3000:]
-    moved = ((after["x_m"] - before["x_m"]) ** 2 + (after["y_m"] - before["y_m"]) ** 2) ** 0.5
-    assert moved > 0.05, (before, after)
+    assert moved > 0.05, (before, proc.log_text()[-2000:])
     proto = Protocol.from_dbc_text(default_dbc_text())
     speeds = [
         decoded.actual_speed_rpm
