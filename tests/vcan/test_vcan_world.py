@@ -1,7 +1,7 @@
 """Two robots on one field in one ``omnid run`` on real kernel buses (docs/field.md).
 
 Robot a (vcan0) kicks the ball into the +x goal through its kicker board (``cansend`` on its
-bus), then drives into robot b (vcan1): b moves (its ground truth over zenoh) and b's free
+bus), then backs into robot b (vcan1): b moves (its ground truth over zenoh) and b's free
 wheels turn (its feedback frames on vcan1). The emulated VM runs this daemon (two robots,
 a world, zenoh) far slower than real time, so each step waits for its outcome, not a clock.
 """
@@ -41,8 +41,7 @@ channel = "vcan0"
 robot.start_x_m = 8.0
 [team.robots.b]
 channel = "vcan1"
-robot.start_x_m = 8.0
-robot.start_y_m = 0.8
+robot.start_x_m = 7.2
 """
 
 
@@ -114,13 +113,14 @@ def test_vcan_a_kick_on_robot_a_s_bus_scores_and_a_pushes_b_whose_wheels_turn(
     log = proc.log_text()
     assert "a kicks the ball at" in log, log[-3000:]
     assert log.count("world: goal in the +x goal") == 1, log[-3000:]
-    # a drives along its +y at 1.3 m/s (wheels 750, 750, -1500 rpm) into b, 0.3 m away
+    # a backs along -x at 1.5 m/s (wheels 1488.6, -1488.6, 0 rpm) into b, 0.3 m behind it
+    # (sideways the paper robot turns away on its uneven wheel loads and misses b)
     before = _world(endpoint, "b")["robots"]["b"]
     moved, counter = 0.0, 0
     deadline = time.monotonic() + STEP_TIMEOUT_S
     next_look = time.monotonic() + 10.0
     while time.monotonic() < deadline and moved <= 0.05:
-        for node, rpm in ((1, 750.0), (2, 750.0), (3, -1500.0)):
+        for node, rpm in ((1, 1488.6), (2, -1488.6), (3, 0.0)):
             cansend(ifaces[0], command(node, rpm, 1, counter))
         counter = (counter + 1) % 256
         time.sleep(0.2)  # 10 ms simulated at x0.05: well inside the 100 ms command timeout
