@@ -6,7 +6,10 @@ one Command per node every 10 ms, Feedback of every node every 1 ms, Status ever
 of the whole fit, the cost of one model evaluation (one replay of one candidate) and of one
 Jacobian (the point and 8 perturbations as one batch of 9).
 
-    PYTHONPATH=. .venv/bin/python scripts/bench_identify.py [--duration 60]
+    PYTHONPATH=. .venv/bin/python scripts/bench_identify.py [--duration 60] [--known KEY ...]
+
+``--known robot.mass_kg`` fits the other seven keys with the mass given (set to its planted
+value in the base configuration), as docs/identify.md advises for the torque scale.
 """
 
 from __future__ import annotations
@@ -42,9 +45,13 @@ PLANTED = {
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=60.0, help="log length, s")
+    parser.add_argument(
+        "--known", action="append", default=[], choices=list(PLANTED), help="a key given"
+    )
     args = parser.parse_args()
-    base = load_config()
-    truth = base.override(PLANTED, "bench")
+    truth = load_config().override(PLANTED, "bench")
+    base = load_config().override({k: PLANTED[k] for k in args.known}, "known")
+    keys = tuple(k for k in DEFAULT_KEYS if k not in args.known)
     folder = Path(tempfile.mkdtemp(prefix="bench_identify_"))
     t = time.perf_counter()
     gen = generate_log(
@@ -63,23 +70,21 @@ def main() -> int:
 
     run = load_run(log, poses, base, drive_reader(base))
     params = base.robot_params()
-    problem = Problem(
-        [(run.replay, run.signals)], params, fit_keys(base.index, params, DEFAULT_KEYS)
-    )
-    problem.batch(np.zeros((1, len(DEFAULT_KEYS))))  # compile and warm up
+    problem = Problem([(run.replay, run.signals)], params, fit_keys(base.index, params, keys))
+    problem.batch(np.zeros((1, len(keys))))  # compile and warm up
     reps = 3
     t = time.perf_counter()
     for _ in range(reps):
-        problem.batch(np.zeros((1, len(DEFAULT_KEYS))))
+        problem.batch(np.zeros((1, len(keys))))
     one = (time.perf_counter() - t) / reps
     fitter = Fitter(problem)
     t = time.perf_counter()
-    fitter._jacobian(np.zeros(len(DEFAULT_KEYS)), None)
+    fitter._jacobian(np.zeros(len(keys)), None)
     jac = time.perf_counter() - t
     print(f"model evaluation (1 candidate, {run.replay.ticks} ticks): {one:.2f} s")
     print(
-        f"Jacobian (batch of {len(DEFAULT_KEYS) + 1}): {jac:.2f} s "
-        f"({jac / (len(DEFAULT_KEYS) + 1):.2f} s per candidate)"
+        f"Jacobian (batch of {len(keys) + 1}): {jac:.2f} s "
+        f"({jac / (len(keys) + 1):.2f} s per candidate)"
     )
 
     t = time.perf_counter()
@@ -87,19 +92,19 @@ def main() -> int:
         [log],
         base,
         poses=[poses],
-        keys=DEFAULT_KEYS,
+        keys=keys,
         progress=lambda s: print(f"  {s}", file=sys.stderr),
     )
     wall = time.perf_counter() - t
     r = ident.result
     print(
-        f"fit of {len(DEFAULT_KEYS)} parameters: {wall:.1f} s wall, {r.evaluations} batched "
+        f"fit of {len(keys)} parameters: {wall:.1f} s wall, {r.evaluations} batched "
         f"evaluations, {r.rows} candidate replays ({r.seconds:.1f} s in the model), cost "
         f"{r.start_cost:.4g} -> {r.cost:.4g}"
     )
     print("| key | true | fitted | 95 % interval | flag |")
     print("|---|---|---|---|---|")
-    for i, key in enumerate(DEFAULT_KEYS):
+    for i, key in enumerate(keys):
         lo, hi = r.interval(i)
         flag = "unidentifiable" if key in r.unidentifiable else ""
         print(

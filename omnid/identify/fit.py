@@ -8,7 +8,9 @@ batch: the point and a forward step of :data:`STEP` (log units, 10 %) in each pa
 Intervals: the central Jacobian at the best point, its columns low-passed over
 :data:`SMOOTH_WINDOWS`, and the residual variance counted per autocorrelation time.
 Stop rules: ``ftol = xtol = 1e-4`` relative, ``gtol = 1e-8``, at most ``max_evaluations`` model
-evaluations per start. The best point over all evaluations is kept, so Ctrl+C returns it.
+evaluations per start; a later start is abandoned when after :data:`ABANDON_AFTER` of its
+evaluations its cost is still :data:`ABANDON_FACTOR` times the best so far. The best point over
+all evaluations is kept, so Ctrl+C returns it.
 """
 
 from __future__ import annotations
@@ -34,6 +36,13 @@ STEP = 0.1
 #: the step of the final central Jacobian (intervals, identifiability)
 FINAL_STEP = 0.1
 START_FACTOR = 3.0
+#: a later start whose cost after this many of its evaluations (function and Jacobian calls)...
+ABANDON_AFTER = 4
+#: ...is still this many times the best cost so far is abandoned: it cannot reach the best basin
+#: within its budget (measured on the 60 s benchmark log: the second start was at 333 times the
+#: best after 5 evaluations and still at 39 times after all 22; abandoning it cut the fit from
+#: 83 s to 56 s with the same result)
+ABANDON_FACTOR = 10.0
 #: relative 95 % interval above which a parameter is flagged unidentifiable
 UNIDENTIFIABLE_REL_CI = 1.0
 #: a parameter correlated with another beyond this is flagged: the log cannot tell them apart
@@ -179,6 +188,10 @@ def smooth_rows(a: NDArray[np.float64], sizes: Sequence[int]) -> NDArray[np.floa
     return out
 
 
+class _Abandoned(Exception):
+    """A later start stopped by the abandonment rule (its message says why)."""
+
+
 class Fitter:
     """Global stage, trust-region starts, then the uncertainty at the best point."""
 
@@ -233,7 +246,12 @@ class Fitter:
                 picks = [0] + picks[: max(0, self.starts - 1)]
             lb, ub = p.lower, p.upper
             for s, i in enumerate(picks):
-                self._trust_region(np.clip(X[i], lb + 1e-9, ub - 1e-9), f"{s + 1}/{len(picks)}")
+                try:
+                    self._trust_region(
+                        np.clip(X[i], lb + 1e-9, ub - 1e-9), f"{s + 1}/{len(picks)}", s > 0
+                    )
+                except _Abandoned as why:
+                    self._say(str(why))
                 starts_done += 1
         except KeyboardInterrupt:
             interrupted = True
@@ -242,20 +260,29 @@ class Fitter:
             raise KeyboardInterrupt
         return self._result(p.best_x, start_cost, interrupted, starts_done)
 
-    def _trust_region(self, x0: NDArray[np.float64], label: str) -> None:
-        """One bounded trust-region run from ``x0`` (log space)."""
+    def _trust_region(self, x0: NDArray[np.float64], label: str, may_abandon: bool) -> None:
+        """One bounded trust-region run from ``x0`` (log space); a later start (``may_abandon``)
+        raises :class:`_Abandoned` by the stop rule of the module's docstring."""
         from scipy.optimize import least_squares
 
         p = self.problem
         cache: dict[bytes, NDArray[np.float64]] = {}
+        first = p.evaluations
 
         def fun(x: NDArray[np.float64]) -> NDArray[np.float64]:
             r = p.batch(np.atleast_2d(x))[0]
             cache[x.tobytes()] = r
+            cost = float(np.sum(r**2))
             self._say(
                 f"start {label}, evaluation {p.evaluations}, "
-                f"cost {float(np.sum(r**2)):.4g} (best {p.best_cost:.4g})"
+                f"cost {cost:.4g} (best {p.best_cost:.4g})"
             )
+            done = p.evaluations - first
+            if may_abandon and done >= ABANDON_AFTER and cost > ABANDON_FACTOR * p.best_cost:
+                raise _Abandoned(
+                    f"start {label} abandoned after {done} evaluations: cost {cost:.4g} is over "
+                    f"{ABANDON_FACTOR:g} times the best {p.best_cost:.4g}"
+                )
             return r
 
         def jac(x: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -99,9 +99,13 @@ class Signals:
             return rel[:, :, POSE_AXES.index(block.name)].T
         k = _ticks(trace, block.t_s - self.delay_s)
         w = block.wheel
-        if block.name == "speed":  # the encoder measures the mean over the last period
+        if block.name == "speed":
+            # the firmware's speed is the count difference of the period before the tick whose
+            # count a frame carries (its controller runs before the tick's motion): the mean of
+            # the motor speed over ticks k - 2 .. k - 1
             speed = trace.signal("motor_radps")[:, :, w]
-            return 0.5 * (speed[k] + speed[np.maximum(k - 1, 0)]).T * RADPS_TO_RPM
+            before = np.maximum(k - 1, 0)
+            return 0.5 * (speed[before] + speed[np.maximum(k - 2, 0)]).T * RADPS_TO_RPM
         if block.name == "current":
             return trace.signal("current_a")[k, :, w].T
         if block.name == "voltage":

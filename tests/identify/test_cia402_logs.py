@@ -26,7 +26,7 @@ from omnid.protocol import load_default_protocol  # noqa: E402
 from tests.identify.cia402_logs import Cia402Run, write_cia402_log  # noqa: E402
 
 #: planted values and tolerances. With a 1 ms SYNC cycle (1 kHz TPDOs, as the DBC Feedback) the
-#: 2.5 s CSV steps log lands at +0.6 % and -0.2 % (one seed, measured); at a 2 ms cycle the
+#: 2.5 s CSV steps log lands at +0.3 % and +0.02 % (one seed, measured); at a 2 ms cycle the
 #: resistance is lost in the speed loop's chatter (flagged), the traction limit is still seen
 PLANTED = {"motor.resistance_ohm": (0.42, 0.05), "friction.mu_max": (0.3, 0.05)}
 SETS = [f"{k}={v}" for k, (v, _tol) in PLANTED.items()]

@@ -38,7 +38,7 @@ def test_planted_parameters_are_recovered_within_their_tolerance(fitted) -> None
         assert 1.002 < hi / lo < 1.5, (key, lo, hi)  # neither a point nor unbounded
         if not lo <= true <= hi:
             outside.append(key)
-    # 95 % intervals: over four noise seeds 19 of 20 true values fell inside (docs/identify.md)
+    # 95 % intervals: over five noise seeds 22 of 25 true values fell inside (docs/identify.md)
     assert len(outside) <= 1, outside
     assert ident.result.cost < 0.2 * ident.result.start_cost
 

@@ -3,6 +3,8 @@ Ctrl+C, and the command line."""
 
 from __future__ import annotations
 
+import math
+import re
 from pathlib import Path
 
 import can
@@ -120,6 +122,28 @@ def test_ctrl_c_during_the_fit_keeps_the_best_point_so_far(tmp_path: Path, messa
     assert ident.result.interrupted
     assert any("interrupted" in s for s in seen)
     assert ident.result.cost <= ident.result.start_cost
+
+
+def test_a_later_start_far_above_the_best_is_abandoned(
+    tmp_path: Path, messages, monkeypatch
+) -> None:
+    from omnid.identify import fit
+
+    path = _write(tmp_path, "run.log", list(messages))
+    keys = ["robot.mass_kg", "friction.mu_max"]
+    seen: list[str] = []
+    cut = identify([path], base_config(), keys=keys, samples=4, starts=2, progress=seen.append)
+    second = [s for s in seen if s.startswith("start 2/2")]
+    done = re.match(r"start 2/2 abandoned after (\d+) evaluations: cost", second[-1])
+    assert done and fit.ABANDON_AFTER <= int(done[1]) <= fit.ABANDON_AFTER + 1, second[-1]
+    assert not any(s.startswith("start 1/2 abandoned") for s in seen)
+    monkeypatch.setattr(fit, "ABANDON_FACTOR", math.inf)  # the rule off: both starts run out
+    seen.clear()
+    whole = identify([path], base_config(), keys=keys, samples=4, starts=2, progress=seen.append)
+    assert not any("abandoned" in s for s in seen)
+    assert cut.result.evaluations < whole.result.evaluations
+    # what the abandoned start would have found is no better than what was kept
+    assert cut.result.cost <= 1.01 * whole.result.cost, (cut.result.cost, whole.result.cost)
 
 
 def test_the_command_line_writes_an_overlay_omnid_run_accepts(tmp_path: Path, messages) -> None:
