@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 from omnid.cli.commands import SUMMARIES
 from omnid.cli.options import add_command, add_config_args, config_from_args
@@ -112,8 +113,40 @@ def add_parser(subparsers: Any) -> None:
     parser.set_defaults(handler=run)
 
 
-def _progress(text: str) -> None:
-    print(f"omnid identify: {text}", file=sys.stderr, flush=True)
+class FitProgress:
+    """The fit's progress on stderr. On a terminal the trust-region evaluations redraw one line,
+    ``omnid identify: [#####-----] 12/50 start 1/2, evaluation 12, cost ... (best ...)``, against
+    the most batches the budget allows (the global stage, two per evaluation of every start, the
+    final Jacobian); the other lines, and everything when stderr is not a terminal (a log, CI),
+    are printed one per line."""
+
+    WIDTH = 20
+
+    def __init__(self, starts: int, max_evaluations: int, stream: TextIO | None = None) -> None:
+        self.stream = sys.stderr if stream is None else stream
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.total = 2 + 2 * starts * max_evaluations
+        self._open = False
+
+    def __call__(self, text: str) -> None:
+        done = re.match(r"start \d+/\d+, evaluation (\d+),", text)
+        if self.tty and done:
+            n = min(int(done[1]), self.total)
+            filled = round(self.WIDTH * n / self.total)
+            bar = "#" * filled + "-" * (self.WIDTH - filled)
+            self.stream.write(f"\r\033[Komnid identify: [{bar}] {n}/{self.total} {text}")
+            self._open = True
+        else:
+            self.stream.write(("\n" if self._open else "") + f"omnid identify: {text}\n")
+            self._open = False
+        self.stream.flush()
+
+    def close(self) -> None:
+        """End a redrawn line."""
+        if self._open:
+            self.stream.write("\n")
+            self.stream.flush()
+            self._open = False
 
 
 def run(args: argparse.Namespace) -> int:
@@ -138,18 +171,22 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("--starts and --max-evaluations must be >= 1, --samples >= 0")
     keys = [k.strip() for k in args.fit.split(",") if k.strip()]
     config = config_from_args(args)
-    ident = identify(
-        args.logs,
-        config,
-        poses=args.poses,
-        keys=keys,
-        holdout=args.holdout,
-        progress=_progress,
-        samples=args.samples,
-        starts=args.starts,
-        max_evaluations=args.max_evaluations,
-        pose_options=PoseOptions(args.pose_topic, args.pose_frame, args.pose_offset),
-    )
+    progress = FitProgress(args.starts, args.max_evaluations)
+    try:
+        ident = identify(
+            args.logs,
+            config,
+            poses=args.poses,
+            keys=keys,
+            holdout=args.holdout,
+            progress=progress,
+            samples=args.samples,
+            starts=args.starts,
+            max_evaluations=args.max_evaluations,
+            pose_options=PoseOptions(args.pose_topic, args.pose_frame, args.pose_offset),
+        )
+    finally:
+        progress.close()
     written = write_outputs(ident, args.out, draw=not args.no_figures)
     r = ident.result
     for i, (key, value) in enumerate(r.values.items()):

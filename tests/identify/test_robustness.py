@@ -3,6 +3,7 @@ Ctrl+C, and the command line."""
 
 from __future__ import annotations
 
+import io
 import math
 import re
 from pathlib import Path
@@ -263,3 +264,38 @@ def test_a_log_of_a_moved_protocol_decodes_with_its_configuration(tmp_path: Path
     assert set(decode_log(read_log(path), protocol).feedback) == {1, 2, 3}
     with pytest.raises(UsageError, match=r"no frame decodes with protocol .*0x191"):
         decode_log(read_log(path), drive_protocol(base_config()))
+
+
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_the_progress_redraws_one_bar_line_on_a_terminal_and_prints_lines_elsewhere() -> None:
+    from omnid.cli.identify import FitProgress
+
+    lines = [
+        "global stage: 9 candidates in one batch",
+        "start 1/1, evaluation 2, cost 0.5 (best 0.4)",
+        "start 1/1, evaluation 7, cost 0.1 (best 0.1)",
+        "uncertainty: 5 rows",
+    ]
+    tty = _Terminal()
+    bar = FitProgress(starts=1, max_evaluations=4, stream=tty)  # at most 2 + 2 * 4 = 10 batches
+    for line in lines:
+        bar(line)
+    bar.close()
+    assert tty.getvalue() == (
+        "omnid identify: global stage: 9 candidates in one batch\n"
+        "\r\033[Komnid identify: [####----------------] 2/10 start 1/1, evaluation 2, cost 0.5 "
+        "(best 0.4)"
+        "\r\033[Komnid identify: [##############------] 7/10 start 1/1, evaluation 7, cost 0.1 "
+        "(best 0.1)"
+        "\nomnid identify: uncertainty: 5 rows\n"
+    )
+    plain = io.StringIO()
+    log = FitProgress(starts=1, max_evaluations=4, stream=plain)
+    for line in lines:
+        log(line)
+    log.close()
+    assert plain.getvalue() == "".join(f"omnid identify: {line}\n" for line in lines)
