@@ -9,7 +9,7 @@ import sys
 import threading
 import time
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, Protocol, TextIO
 
 import can
 import numpy as np
@@ -95,20 +95,53 @@ class _Sink(Protocol):
     def close(self) -> None: ...
 
 
+def world_paths(path: Path) -> tuple[Path, Path]:
+    """The ball and world-event CSVs beside trace ``path``: ``run.ball.csv``, ``run.events.csv``."""
+    return path.with_suffix(".ball.csv"), path.with_suffix(".events.csv")
+
+
 class _CsvSink:
-    """Trace rows; events are not part of the trace format."""
+    """Trace rows; on a field also the ball (``FILE.ball.csv``, the columns of simulate's
+    ``ball.csv``) and the world's events (``FILE.events.csv``, as simulate's ``events.csv``),
+    opened at the first world record or event. Other events are not part of the trace format."""
 
     def __init__(self, path: Path) -> None:
         self.writer = TraceWriter(path).__enter__()
+        self.ball_path, self.events_path = world_paths(path)
+        self._ball: TextIO | None = None
+        self._events: TextIO | None = None
 
     def state(self, record: dict[str, Any]) -> None:
         self.writer.write(record_row(record))
 
+    def world_record(self, record: dict[str, Any]) -> None:
+        from omnid.offline.world_play import BALL_COLUMNS
+
+        ball = record.get("ball")
+        if not isinstance(ball, dict):
+            return
+        if self._ball is None:
+            self._ball = self.ball_path.open("w", encoding="utf-8")
+            self._ball.write(",".join(BALL_COLUMNS) + "\n")
+        row = [_float(record.get("t_s")), *(_float(ball.get(c)) for c in BALL_COLUMNS[1:-1])]
+        row.append(1.0 if ball.get("in_goal") else 0.0)
+        self._ball.write(",".join(f"{v:.9g}" for v in row) + "\n")
+
     def event(self, record: dict[str, Any]) -> None:
-        pass
+        if record.get("source") != "world":
+            return
+        if self._events is None:
+            self._events = self.events_path.open("w", encoding="utf-8")
+            self._events.write("t_s,kind,a,b,value\n")
+        t_s, value = _float(record.get("t_s")), _float(record.get("value"))
+        a, b = (str(record.get(k, "")).replace(",", " ") for k in ("a", "b"))
+        self._events.write(f"{t_s:.9g},{record.get('kind', '')},{a},{b},{value:.9g}\n")
 
     def close(self) -> None:
         self.writer.__exit__(None, None, None)
+        for f in (self._ball, self._events):
+            if f is not None:
+                f.close()
 
 
 def _mcap_sink(path: Path, robot: str, config: Config) -> Any:

@@ -7,6 +7,7 @@ import dataclasses
 import os
 import shlex
 import sys
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -25,6 +26,7 @@ from omnid.offline.chunks import (
     DEFAULT_CHUNK,
     ChunkFailed,
     ChunkResult,
+    Job,
     chunk_jobs,
     run_local,
 )
@@ -33,7 +35,7 @@ from omnid.offline.figure import PLOT_HINT, PlotUnavailable, sweep_figure
 from omnid.offline.grid import Axis, parse_axis, split_sets, typed_axis
 from omnid.offline.metrics import METRIC_COLUMNS, BodyCommand
 from omnid.offline.progress import Progress
-from omnid.offline.run import Sampling, parse_command, plan_sampling
+from omnid.offline.run import parse_command, plan_sampling
 from omnid.offline.sweep_csv import SweepCsvWriter
 from omnid.offline.variants import (
     SweepPlan,
@@ -204,7 +206,14 @@ def run(args: argparse.Namespace) -> int:
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "sweep.csv"
-    failed = _execute(args, base, plan, command, sampling, csv_path)
+    failed = _execute(
+        args,
+        len(plan),
+        plan.keys,
+        METRIC_COLUMNS,
+        lambda chunk, threads: chunk_jobs(base, plan, command, sampling, chunk, threads),
+        csv_path,
+    )
     if failed:
         return _report_failures(failed, plan.keys, out / "sweep_failed.csv")
     keys = list(plan.keys)
@@ -219,16 +228,20 @@ def run(args: argparse.Namespace) -> int:
 
 def _execute(
     args: argparse.Namespace,
-    base: Any,
-    plan: SweepPlan,
-    command: BodyCommand,
-    sampling: Sampling,
+    total: int,
+    keys: tuple[str, ...],
+    columns: tuple[str, ...],
+    make_jobs: Callable[[int, int], Iterator[Job]],
     csv_path: Path,
+    on_failure: Callable[[ChunkFailed], None] | None = None,
 ) -> list[ChunkFailed]:
-    """Run every chunk (here or on Dask), streaming rows to ``csv_path``; the failed chunks."""
+    """Run every chunk (here or on Dask), streaming rows to ``csv_path``; the failed chunks.
+
+    ``make_jobs(chunk, threads)`` cuts the sweep into jobs of ``chunk`` variants, each running
+    on ``threads`` numba threads (0: all); ``on_failure`` may raise for a failure that is the
+    user's (a placement that does not fit) rather than the chunk's."""
     failed: list[ChunkFailed] = []
-    total = len(plan)
-    with SweepCsvWriter(csv_path, plan.keys, METRIC_COLUMNS) as writer:
+    with SweepCsvWriter(csv_path, keys, columns) as writer:
         progress = Progress(f"sweep of {total} variants", total, unit="variants")
         done = [0]
 
@@ -237,7 +250,9 @@ def _execute(
             done[0] += result.values.shape[0]
             progress.update(done[0])
 
-        def on_failure(failure: ChunkFailed) -> None:
+        def on_failed(failure: ChunkFailed) -> None:
+            if on_failure is not None:
+                on_failure(failure)
             failed.append(failure)
             writer.skip(failure.job.start, failure.job.values.shape[0])
             done[0] += failure.job.values.shape[0]
@@ -245,8 +260,7 @@ def _execute(
 
         try:
             if args.dask is None:
-                jobs = chunk_jobs(base, plan, command, sampling, args.chunk_size or DEFAULT_CHUNK)
-                run_local(jobs, on_result, on_failure)
+                run_local(make_jobs(args.chunk_size or DEFAULT_CHUNK, 0), on_result, on_failed)
             else:
                 with dask_client(args.dask) as client:
                     threads = worker_threads(client)
@@ -254,8 +268,7 @@ def _execute(
                         1, min(DEFAULT_CHUNK, -(-total // (4 * threads)))
                     )
                     per_thread = max(1, (os.cpu_count() or 1) // threads)
-                    jobs = chunk_jobs(base, plan, command, sampling, chunk, per_thread)
-                    run_dask(client, jobs, on_result, on_failure)
+                    run_dask(client, make_jobs(chunk, per_thread), on_result, on_failed)
         finally:
             progress.close()
     print(f"wrote {csv_path} ({writer.rows_written} of {total} variants)")
@@ -302,21 +315,22 @@ def _plot(csv_path: Path, png: Path, title: str) -> int:
 def _world_sweep(
     args: argparse.Namespace, cfg: Config, plan: SweepPlan, command: BodyCommand
 ) -> int:
-    """Every variant a world of its own, in one batch; sweep.csv: values and outcomes."""
+    """Every variant a world of its own, in chunks of one batch each (here or on Dask);
+    sweep.csv: the variant, its values and its outcomes."""
     from omnid.errors import ConfigurationError
-    from omnid.offline.world_play import OUTCOME_COLUMNS, Play, run_play, variant_sections
+    from omnid.offline.world_play import OUTCOME_COLUMNS, Play, WorldChunkJob, variant_sections
     from omnid.physics.world import WorldError
     from omnid.physics.world_params import BallParams, FieldParams, KickerParams
     from omnid.schema import ParameterError
 
-    if args.dask is not None:
-        raise UsageError("--dask: a sweep on a field runs here only (docs/field.md)")
     base = cfg.robot_params()
     world = (cfg.build(FieldParams), cfg.build(BallParams), cfg.build(KickerParams))
-    values = plan.values(0, len(plan))
-    try:
-        params, fields, balls, kickers = variant_sections(
-            base, world, plan.keys, plan.integer, values
+    total = len(plan)
+    if args.chunk_size is not None and args.chunk_size < 1:
+        raise UsageError(f"--chunk-size {args.chunk_size}: at least 1")
+    try:  # every variant's values are checked here, before a chunk runs anywhere
+        _params, _fields, _balls, kickers = variant_sections(
+            base, world, plan.keys, plan.integer, plan.values(0, total)
         )
         sampling = plan_sampling(base.controller.rate_hz, args.duration, args.sample_period)
         play = Play(command, None if args.kick is None else args.kick * 1e-3, bool(args.chip))
@@ -326,19 +340,28 @@ def _world_sweep(
         raise UsageError(f"sweep: {exc}") from None
     except ValueError as exc:
         raise UsageError(str(exc)) from None
-    try:
-        outcomes = run_play(params, fields, balls, kickers, play, sampling, validated=True)
-    except WorldError as exc:
-        raise ConfigurationError(str(exc)) from None
+
+    def jobs(chunk: int, threads: int) -> Iterator[Job]:
+        for start in range(0, total, chunk):
+            values = plan.values(start, min(start + chunk, total))
+            yield WorldChunkJob(
+                base, world, plan.keys, plan.integer, values, play, sampling, start, threads
+            )
+
+    def placement(failure: ChunkFailed) -> None:
+        if isinstance(failure.error, WorldError):
+            raise ConfigurationError(str(failure.error)) from None
+
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     path = out / "sweep.csv"
-    with path.open("w", encoding="utf-8") as f:
-        f.write(",".join([*plan.keys, *OUTCOME_COLUMNS]) + "\n")
-        for row, outcome in zip(values, outcomes, strict=True):
-            f.write(",".join(f"{v:.9g}" for v in [*row, *outcome.row()]) + "\n")
-    goals = sum(1 for o in outcomes if o.goal)
-    print(f"wrote {path} ({len(outcomes)} variants, {goals} with a goal)")
+    failed = _execute(args, total, plan.keys, OUTCOME_COLUMNS, jobs, path, placement)
+    if failed:
+        return _report_failures(failed, plan.keys, out / "sweep_failed.csv")
+    from omnid.offline.sweep_csv import read_sweep_csv
+
+    _keys, columns = read_sweep_csv(path)
+    print(f"{total} variants, {int(np.sum(columns['goal'] > 0))} with a goal")
     if not args.no_figure:
         print("no sweep.png: a sweep on a field writes the CSV only", file=sys.stderr)
     return 0

@@ -8,9 +8,9 @@ depend on how the grid is chunked or where a chunk runs.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -40,26 +40,50 @@ class ChunkJob:
     def stop(self) -> int:
         return self.start + int(self.values.shape[0])
 
+    def run(self) -> ChunkResult:
+        """Simulate the chunk as one batch and return its metric rows."""
+        use_threads(self.threads)
+        params = chunk_params(self.base, self.keys, self.integer, self.values)
+        result = run_metrics(params, self.command, self.sampling, validated=True).result()
+        metrics = np.column_stack([result[name] for name in METRIC_COLUMNS])
+        return ChunkResult(self.start, self.values, metrics)
+
+
+def use_threads(threads: int) -> None:
+    """Numba's thread count for this chunk (0: leave it)."""
+    if threads > 0:
+        import numba
+
+        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))  # type: ignore[attr-defined]
+
+
+class Job(Protocol):
+    """A chunk of a sweep: its first variant, its varied values, and how to run it."""
+
+    @property
+    def start(self) -> int: ...
+
+    @property
+    def values(self) -> np.ndarray: ...
+
+    @property
+    def stop(self) -> int: ...
+
+    def run(self) -> ChunkResult: ...
+
 
 @dataclass(frozen=True)
 class ChunkResult:
-    """Metric rows (n, len(METRIC_COLUMNS)) of a chunk."""
+    """Metric rows (n, len(METRIC_COLUMNS)) of a chunk (a world chunk: its outcome rows)."""
 
     start: int
     values: np.ndarray
     metrics: np.ndarray
 
 
-def run_chunk(job: ChunkJob) -> ChunkResult:
-    """Simulate one chunk as one batch and return its metric rows (runs on a worker)."""
-    if job.threads > 0:
-        import numba
-
-        numba.set_num_threads(min(job.threads, numba.config.NUMBA_NUM_THREADS))  # type: ignore[attr-defined]
-    params = chunk_params(job.base, job.keys, job.integer, job.values)
-    result = run_metrics(params, job.command, job.sampling, validated=True).result()
-    metrics = np.column_stack([result[name] for name in METRIC_COLUMNS])
-    return ChunkResult(job.start, job.values, metrics)
+def run_chunk(job: Job) -> ChunkResult:
+    """Run one chunk (here or on a worker) and return its rows."""
+    return job.run()
 
 
 def chunk_jobs(
@@ -89,14 +113,14 @@ def chunk_jobs(
 class ChunkFailed(OperationError, RuntimeError):
     """A chunk failed twice; carries the job (its variants) and the last error."""
 
-    def __init__(self, job: ChunkJob, error: BaseException) -> None:
+    def __init__(self, job: Job, error: BaseException) -> None:
         super().__init__(f"variants {job.start}..{job.stop - 1}: {error!r}")
         self.job = job
         self.error = error
 
 
 def run_local(
-    jobs: Iterator[ChunkJob],
+    jobs: Iterable[Job],
     on_result: Callable[[ChunkResult], None],
     on_failure: Callable[[ChunkFailed], None],
 ) -> None:
@@ -110,7 +134,7 @@ def run_local(
         on_result(result)
 
 
-def _with_retry(job: ChunkJob) -> ChunkResult:
+def _with_retry(job: Job) -> ChunkResult:
     try:
         return run_chunk(job)
     except Exception:  # noqa: BLE001 - a chunk's failure is retried once, then reported

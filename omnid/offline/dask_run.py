@@ -9,11 +9,11 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
 from omnid.errors import OperationError, UsageError
-from omnid.offline.chunks import ChunkFailed, ChunkJob, ChunkResult, run_chunk
+from omnid.offline.chunks import ChunkFailed, ChunkResult, Job, run_chunk
 
 
 class LocalClusterError(OperationError, RuntimeError):
@@ -79,7 +79,7 @@ def worker_threads(client: Any) -> int:
 
 def run_dask(
     client: Any,
-    jobs: Iterator[ChunkJob],
+    jobs: Iterable[Job],
     on_result: Callable[[ChunkResult], None],
     on_failure: Callable[[ChunkFailed], None],
 ) -> None:
@@ -90,10 +90,10 @@ def run_dask(
     from distributed import as_completed
 
     limit = IN_FLIGHT_PER_THREAD * worker_threads(client)
-    tries: dict[Any, tuple[ChunkJob, int]] = {}
+    tries: dict[Any, tuple[Job, int]] = {}
     pending = as_completed()
 
-    def submit(job: ChunkJob, attempt: int) -> None:
+    def submit(job: Job, attempt: int) -> None:
         future = client.submit(run_chunk, job, pure=False, key=f"omnid-chunk-{job.start}-{attempt}")
         tries[future] = (job, attempt)
         pending.add(future)
@@ -112,8 +112,8 @@ def run_dask(
 
 def _collect(
     future: Any,
-    tries: dict[Any, tuple[ChunkJob, int]],
-    submit: Callable[[ChunkJob, int], None],
+    tries: dict[Any, tuple[Job, int]],
+    submit: Callable[[Job, int], None],
     on_result: Callable[[ChunkResult], None],
     on_failure: Callable[[ChunkFailed], None],
 ) -> None:

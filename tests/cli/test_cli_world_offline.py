@@ -93,23 +93,37 @@ def test_a_sweep_on_a_field_is_each_variant_s_own_world_in_one_batch(tmp_path: P
     assert float(rows[3]["ball_travel_m"]) == pytest.approx(travel, abs=5e-8)  # %.9g of x, y
 
 
+def test_a_world_sweep_gives_the_same_rows_in_chunks_and_on_dask(tmp_path: Path) -> None:
+    """Each chunk is one batch of worlds; the rows do not depend on the chunking or on where a
+    chunk runs (a local Dask cluster of two worker processes, its dashboard port held)."""
+    grid = ["--kick", "8", "--set", "kicker.efficiency=0.02:0.08:3"]
+    grid += ["--set", "ball.rolling_resistance=0.01:0.05:2"]
+
+    def sweep(name: str, *extra: str) -> bytes:
+        out = tmp_path / name
+        assert main(["sweep", *FIELD, *grid, *extra, "--no-figure", "--out", str(out)]) == 0
+        return (out / "sweep.csv").read_bytes()
+
+    whole = sweep("whole")
+    header, *rows = whole.decode().splitlines()
+    assert header.split(",")[:3] == ["variant", "kicker.efficiency", "ball.rolling_resistance"]
+    assert [r.split(",")[0] for r in rows] == [str(i) for i in range(6)]
+    assert sweep("chunked", "--chunk-size", "4") == whole
+    pytest.importorskip("distributed")
+    from tests.cli.test_cli_sweep_chunks import DASK_DASHBOARD_PORT, _port_held
+
+    with _port_held(DASK_DASHBOARD_PORT):
+        assert sweep("dask", "--dask", "local:2", "--chunk-size", "2") == whole
+
+
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
         (["simulate", "--kick", "5", "--out", "{out}"], "--kick needs a field"),
         (["simulate", *FIELD, "--kick", "20", "--out", "{out}"], "a pulse in (0, 10] ms"),
         (
-            [
-                "sweep",
-                *FIELD,
-                "--set",
-                "kicker.efficiency=0.02:0.08:2",
-                "--dask",
-                "local",
-                "--out",
-                "{out}",
-            ],
-            "runs here only",
+            ["sweep", *FIELD, "--set", "ball.start_x_m=7.6:8:2", "--out", "{out}"],
+            "overlaps the ball",
         ),
         (
             ["sweep", *FIELD, "--set", "kicker.efficiency=0.5:2:2", "--out", "{out}"],

@@ -211,3 +211,37 @@ async def test_record_mcap_on_a_field_writes_the_world_scene_with_the_ball(tmp_p
     entities = {e["id"]: e for e in scenes[-1][1]["entities"]}
     assert entities["world/ball"]["spheres"][0]["pose"]["position"]["x"] == 3.0
     assert len(entities["world/field"]["cylinders"]) == 4  # the posts
+
+
+async def test_record_csv_on_a_field_writes_the_ball_and_the_world_events(tmp_path: Path) -> None:
+    """The trace CSV, FILE.ball.csv (simulate's ball.csv columns) and FILE.events.csv (the
+    world's events only): the robot drives into the ball 4 cm ahead of its footprint."""
+    import csv
+
+    from omnid.daemon.composition import WorldSetup
+    from omnid.physics.world_params import BallParams, FieldParams, KickerParams
+
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    out = tmp_path / "run.csv"
+    ball_x = 0.25 + 0.11 + 0.04  # footprint radius + ball radius + the gap
+    world = WorldSetup(FieldParams(preset="msl"), BallParams(start_x_m=ball_x), KickerParams())
+    async with running([_telemetry(endpoint)], world=world) as h:
+        argv = ["record", str(out), "--count", "60", "--duration", "30", "--preset", "none"]
+        task = asyncio.create_task(asyncio.to_thread(main, [*argv, "--zenoh-connect", endpoint]))
+        await _drive_while(h, lambda: not task.done())
+        assert await task == 0
+    assert len(read_trace(out)["t_s"]) == 60
+    with (tmp_path / "run.ball.csv").open(encoding="utf-8") as f:
+        balls = list(csv.DictReader(f))
+    assert list(balls[0]) == ["t_s", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps", "in_goal"]
+    assert float(balls[0]["x_m"]) == pytest.approx(ball_x)
+    assert float(balls[0]["z_m"]) == pytest.approx(0.11, abs=1e-3)  # resting: its radius
+    assert float(balls[-1]["x_m"]) > ball_x + 0.05  # pushed along +x
+    times = [float(b["t_s"]) for b in balls]
+    assert times == sorted(times)
+    with (tmp_path / "run.events.csv").open(encoding="utf-8") as f:
+        events = list(csv.DictReader(f))
+    assert list(events[0]) == ["t_s", "kind", "a", "b", "value"]
+    touch = [e for e in events if e["kind"] == "contact" and {e["a"], e["b"]} == {"robot1", "ball"}]
+    assert touch and float(touch[0]["value"]) > 0.1  # the approach speed, m/s
+    assert {e["kind"] for e in events} <= {"contact", "goal", "kick"}
