@@ -8,6 +8,10 @@ Jacobian (the point and 8 perturbations as one batch of 9).
 
     PYTHONPATH=. .venv/bin/python scripts/bench_identify.py [--duration 60] [--known KEY ...]
 
+``--against-de N`` then runs scipy's differential evolution (a derivative-free global
+optimiser; ``vectorized``, so each generation is one batch) on the same problem and box as the
+global stage, for N times the candidate replays the trust-region fit used, and prints the cost
+it reached and its errors: the measurement behind the method's choice (docs/identify.md).
 ``--known robot.mass_kg`` fits the other seven keys with the mass given (set to its planted
 value in the base configuration), as docs/identify.md advises for the torque scale.
 """
@@ -15,6 +19,7 @@ value in the base configuration), as docs/identify.md advises for the torque sca
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import tempfile
 import time
@@ -47,6 +52,9 @@ def main() -> int:
     parser.add_argument("--duration", type=float, default=60.0, help="log length, s")
     parser.add_argument(
         "--known", action="append", default=[], choices=list(PLANTED), help="a key given"
+    )
+    parser.add_argument(
+        "--against-de", type=float, default=0.0, metavar="N", help="DE budget, x the fit's replays"
     )
     args = parser.parse_args()
     truth = load_config().override(PLANTED, "bench")
@@ -112,7 +120,48 @@ def main() -> int:
         )
     for key, why in r.unidentifiable.items():
         print(f"  {key}: {why}")
+    if args.against_de > 0:
+        against_de(run, params, base, keys, r.rows, r.cost, args.against_de)
     return 0
+
+
+def against_de(run, params, base, keys, rows: int, trf_cost: float, factor: float) -> None:
+    """Differential evolution on the same problem, budget ``factor`` x ``rows`` replays."""
+    from scipy.optimize import differential_evolution
+
+    from omnid.identify.fit import START_FACTOR
+
+    problem = Problem([(run.replay, run.signals)], params, fit_keys(base.index, params, keys))
+    box = math.log(START_FACTOR)
+    bounds = list(zip(np.maximum(problem.lower, -box), np.minimum(problem.upper, box), strict=True))
+    popsize = 2  # x len(keys) candidates per generation
+    budget = int(factor * rows)
+    generations = max(1, budget // (popsize * len(keys)) - 1)
+    t = time.perf_counter()
+    trace: list[tuple[int, float]] = []
+
+    def costs(X: np.ndarray) -> np.ndarray:
+        c = np.sum(problem.batch(X.T) ** 2, axis=1)
+        trace.append((problem.rows, problem.best_cost))
+        return c
+
+    differential_evolution(
+        costs, bounds, popsize=popsize, maxiter=generations, seed=0, polish=False,
+        vectorized=True, updating="deferred", tol=0.0,
+    )  # fmt: skip
+    wall = time.perf_counter() - t
+    at_trf = next((n for n, c in trace if c <= 1.1 * trf_cost), None)
+    print(
+        f"differential evolution ({popsize * len(keys)} per generation, {generations} "
+        f"generations): {wall:.1f} s wall, {problem.rows} candidate replays, best cost "
+        f"{problem.best_cost:.4g} (the trust-region fit: {trf_cost:.4g} in {rows} replays); "
+        + (f"within 10 % of it after {at_trf} replays" if at_trf else "never within 10 % of it")
+    )
+    for n, c in trace[:: max(1, len(trace) // 8)]:
+        print(f"  after {n} replays: best cost {c:.4g}")
+    assert problem.best_x is not None
+    for key, value in problem.values(problem.best_x).items():
+        print(f"  {key}: {value:.4g} ({100 * (value / PLANTED[key] - 1):+.1f} %)")
 
 
 if __name__ == "__main__":
