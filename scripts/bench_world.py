@@ -4,7 +4,9 @@
 - a team of 10 robots (in speed mode, driving circles on an MSL field) and a ball, ticked as
   one batch: the world kernel against the same 10 robots without a world (the issue's "adds
   at most 20 %"), per call of 1 tick (the daemon) and of 1,000 ticks (offline)
-- a 10-robot match with a ball offline, as a real-time factor (simulated s per wall s)
+- the same with polygon footprints (a 0.5 m square each) instead of circles
+- a 10-robot match with a ball offline, as a real-time factor (simulated s per wall s), with
+  circles and with squares
 - 256 one-robot worlds (a sweep's shape) on numba's threads against the serial loop
 - the daemon with 5 robots on one field and a ball in lockstep: Syncs handled per second
 
@@ -30,8 +32,14 @@ MSL = FieldParams(preset="msl")
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # tests.team.team_harness
 
 
-def _team(n: int, world: bool) -> Robots:
+#: the polygon rows' footprint: a 0.5 m square
+SQUARE = "0.25 0.25; -0.25 0.25; -0.25 -0.25; 0.25 -0.25"
+
+
+def _team(n: int, world: bool, polygon: bool = False) -> Robots:
     p = RobotParams()
+    if polygon:
+        p = p.replace(**{"robot.footprint_polygon_m": SQUARE})
     rows = [
         p.replace(
             **{
@@ -60,34 +68,40 @@ def _median(fn: Callable[[], None], repeats: int) -> float:
 
 def bench_overhead(repeats: int) -> None:
     print("world step, 10 robots and a ball, against the same robots without a world:")
-    plain, world = _team(10, False), _team(10, True)
-    plain.tick(1)
-    world.tick(1)
+    plain, world, square = _team(10, False), _team(10, True), _team(10, True, polygon=True)
+    for r in (plain, world, square):
+        r.tick(1)
     threads = get_num_threads()
     for count, calls in ((1, 1000), (1000, 1)):
-        results: dict[str, list[float]] = {"plain": [], "serial": [], "world": []}
+        results: dict[str, list[float]] = {"plain": [], "serial": [], "world": [], "square": []}
         for _ in range(repeats):  # interleaved
-            for name, r in (("plain", plain), ("serial", plain), ("world", world)):
+            runs = (("plain", plain), ("serial", plain), ("world", world), ("square", square))
+            for name, r in runs:
                 set_num_threads(1 if name == "serial" else threads)
                 t = time.perf_counter()
                 for _ in range(calls):
                     r.tick(count)
                 results[name].append((time.perf_counter() - t) / (calls * count))
         set_num_threads(threads)
-        a, s, b = (statistics.median(results[k]) for k in ("plain", "serial", "world"))
+        a, s, b, q = (statistics.median(results[k]) for k in ("plain", "serial", "world", "square"))
         print(
             f"  tick({count:>4}) x {calls:>4}: without {a * 1e6:6.2f} us/tick "
             f"({threads} threads; serial {s * 1e6:6.2f}), with world {b * 1e6:6.2f} us/tick "
-            f"(one world: serial), ratio {b / a:4.2f} ({b / s:4.2f} to serial)"
+            f"(one world: serial), ratio {b / a:4.2f} ({b / s:4.2f} to serial); squares "
+            f"{q * 1e6:6.2f} us/tick ({q / b:4.2f} x circles)"
         )
 
 
 def bench_match(seconds: float, repeats: int) -> None:
-    r = _team(10, True)
-    r.tick(1)
-    ticks = int(seconds * r.rate_hz)
-    wall = _median(lambda: r.tick(ticks), repeats)
-    print(f"10-robot match with a ball offline: {seconds / wall:7.1f}x real time ({ticks} ticks)")
+    for polygon, label in ((False, "circles"), (True, "squares")):
+        r = _team(10, True, polygon)
+        r.tick(1)
+        ticks = int(seconds * r.rate_hz)
+        wall = _median(lambda r=r, ticks=ticks: r.tick(ticks), repeats)
+        print(
+            f"10-robot match with a ball offline ({label}): {seconds / wall:7.1f}x real time "
+            f"({ticks} ticks)"
+        )
 
 
 def bench_sweep_worlds(repeats: int) -> None:

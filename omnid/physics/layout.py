@@ -11,6 +11,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from omnid.physics.footprint import MAX_VERTICES, bounding_radius_m, parse_polygon
 from omnid.physics.geometry import (
     drive_directions,
     load_transfer_matrix,
@@ -105,6 +106,8 @@ P_FIELDS = (
     ("substeps", 1),
     ("seed", 1),
     ("footprint", 1),
+    ("nvert", 1),
+    ("vert", 2 * MAX_VERTICES),
 )
 #: one name per column: ``name`` for a scalar, ``name0``..``name2`` (``lt0``..``lt5``) for blocks
 P_NAMES = tuple(n if w == 1 else f"{n}{k}" for n, w in P_FIELDS for k in range(w))
@@ -154,6 +157,8 @@ def _starts() -> list[int]:
     P_SUBSTEPS,
     P_SEED,
     P_FOOTPRINT,
+    P_NVERT,
+    P_VERT,
 ) = _starts()
 NP = len(P_NAMES)
 
@@ -200,7 +205,13 @@ def pack_params(params: RobotParams) -> NDArray[np.float64]:
     row[P_AMBIENT] = params.thermal.ambient_c
     row[P_SUBSTEPS] = params.simulation.substeps
     row[P_SEED] = params.simulation.seed % _SEED_MOD
-    row[P_FOOTPRINT] = params.robot.footprint_radius_m
+    polygon = parse_polygon(params.robot.footprint_polygon_m)
+    if polygon:  # the polygon's farthest vertex bounds it: the contacts' broad phase
+        row[P_FOOTPRINT] = bounding_radius_m(polygon)
+        row[P_NVERT] = len(polygon)
+        row[P_VERT : P_VERT + 2 * len(polygon)] = np.ravel(polygon)
+    else:
+        row[P_FOOTPRINT] = params.robot.footprint_radius_m
     return row
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from omnid.physics.footprint import parse_polygon
 from omnid.schema import ParameterError, check_fields, param
 
 FRICTION_MODELS = ("linear", "atan", "peak")
@@ -82,6 +83,13 @@ class ChassisParams:
         doc="radius of the robot's circular footprint, for contacts in a field (MSL robots fit "
         "a 50 x 50 cm square)",
     )
+    footprint_polygon_m: str = param(
+        "",
+        unit="m",
+        doc="the footprint as a convex polygon instead of the circle, ';'-separated 'X Y' "
+        "vertices in the robot frame (x forward, y left), 3 to 8, round the centre; e.g. "
+        "'0.22 -0.2; 0.22 0.2; -0.2 0.25; -0.25 0; -0.2 -0.25'",
+    )
     start_x_m: float = param(0.0, unit="m", ge=-1e4, le=1e4, doc="field x of the robot at start")
     start_y_m: float = param(0.0, unit="m", ge=-1e4, le=1e4, doc="field y of the robot at start")
     start_heading_deg: float = param(
@@ -91,6 +99,12 @@ class ChassisParams:
     def validate(self) -> None:
         """Field checks; the loads must carry some weight."""
         check_fields(self, "robot")
+        try:
+            parse_polygon(self.footprint_polygon_m)
+        except ValueError as exc:
+            raise ParameterError(
+                "robot.footprint_polygon_m", self.footprint_polygon_m, str(exc)
+            ) from None
         if not self.compute_normal_forces and sum(self.normal_forces_n) <= 0.0:
             raise ParameterError(
                 "robot.normal_forces_n", self.normal_forces_n, "three loads >= 0 with a sum > 0"

@@ -18,10 +18,11 @@ from numpy.typing import NDArray
 
 from omnid.errors import ConfigurationError
 from omnid.physics import layout as L
+from omnid.physics import world_contacts as WC
 from omnid.physics import world_layout as WL
 from omnid.physics.kicker import kick_speed_mps
 from omnid.physics.robots import Robots
-from omnid.physics.world_contacts import NBODY, NCON
+from omnid.physics.world_contacts import MANIFOLD, NBODY, NCON
 from omnid.physics.world_kernel import advance_world, advance_world_parallel
 from omnid.physics.world_params import BallParams, FieldParams, KickerParams
 
@@ -101,8 +102,8 @@ class World:
         for w, b in enumerate(self.balls):
             self._B[w, WL.B_X], self._B[w, WL.B_Y] = b.start_x_m, b.start_y_m
         nbmax = int(np.max(np.diff(self._starts))) + 1
-        self._BD = np.zeros((nw, nbmax, NBODY))
-        cmax = nbmax * (nbmax - 1) // 2 + nbmax * kmax
+        self._BD = np.zeros((nw, nbmax + 1, NBODY))  # + the obstacle a polygon meets
+        cmax = MANIFOLD * (nbmax * (nbmax - 1) // 2 + nbmax * kmax)
         self._CT = np.zeros((nw, max(cmax, 1), NCON))
         self._TOUCH = np.zeros((nw, nbmax, nbmax + kmax), dtype=np.int8)
         self._EV = np.zeros((nw, EVENT_CAPACITY, WL.NEV))
@@ -199,7 +200,13 @@ class World:
         """``Robots.set_pose`` after checking the place is free (:class:`WorldError` if not)."""
         w = self.world_of(index)
         self._check_free(
-            w, x_m, y_m, float(self.robots._P[index, L.P_FOOTPRINT]), skip=index, what=None
+            w,
+            x_m,
+            y_m,
+            float(self.robots._P[index, L.P_FOOTPRINT]),
+            skip=index,
+            what=None,
+            heading=heading_rad,
         )
         self.robots.set_pose(index, x_m, y_m, heading_rad)
         self._TOUCH[w] = 0
@@ -209,8 +216,19 @@ class World:
         return range(int(self._starts[world]), int(self._starts[world + 1]))
 
     def footprint_m(self, index: int) -> float:
-        """Robot ``index``'s footprint radius."""
+        """Robot ``index``'s footprint radius (a polygon's: its farthest vertex)."""
         return float(self.robots._P[index, L.P_FOOTPRINT])
+
+    def footprint_polygon(self, index: int) -> NDArray[np.float64]:
+        """Robot ``index``'s footprint vertices (K, 2) in its own frame; (0, 2): a circle."""
+        p = self.robots._P[index]
+        k = int(p[L.P_NVERT])
+        return p[L.P_VERT : L.P_VERT + 2 * k].reshape(k, 2).copy()
+
+    def front_m(self, index: int) -> float:
+        """How far robot ``index``'s footprint reaches forward: its kicker plate's distance."""
+        poly = self.footprint_polygon(index)
+        return float(poly[:, 0].max()) if len(poly) else self.footprint_m(index)
 
     def world_of(self, index: int) -> int:
         """The world robot ``index`` is in."""
@@ -225,7 +243,7 @@ class World:
             return False
         lx, ly = self._ball_in_robot_frame(index, w)
         k = kicker or self.kickers[w]
-        r = float(self.robots._P[index, L.P_FOOTPRINT])
+        r = self.front_m(index)
         rb = self.balls[w].radius_m
         d = math.radians(k.direction_deg)
         along = lx * math.cos(d) + ly * math.sin(d)
@@ -344,7 +362,8 @@ class World:
             for i in range(self._starts[w], self._starts[w + 1]):
                 s = self.robots._S[i]
                 r = float(self.robots._P[i, L.P_FOOTPRINT])
-                self._check_free(w, float(s[L.X]), float(s[L.Y]), r, skip=int(i), what=None)
+                x, y, heading = float(s[L.X]), float(s[L.Y]), float(s[L.HEADING])
+                self._check_free(w, x, y, r, skip=int(i), what=None, heading=heading)
             if self.balls[w].present:
                 b = self._B[w]
                 r = self.balls[w].radius_m
@@ -360,12 +379,18 @@ class World:
         skip: int | None,
         what: str | None,
         height: float = 0.0,
+        heading: float = 0.0,
     ) -> None:
         who = what or (self.names[skip] if skip is not None else "a body")
+        # robot ``skip`` at the place asked (a polygon: at ``heading``): the kernel's own test
+        me = self._shape(x, y, heading, radius, skip if what is None else None)
         for k in range(int(self._NOBS[w])):
             ob = self._OB[w, k]
-            dist = _static_distance_py(ob, x, y)
-            if dist < radius and not (what == "the ball" and ob[7] > 0 and height > 0.0):
+            if me[WC.BNV] > 0:
+                inside = self._depth(me, None, ob) > WC.SLOP_M
+            else:
+                inside = _static_distance_py(ob, x, y) < radius
+            if inside and not (what == "the ball" and ob[7] > 0 and height > 0.0):
                 name = self.obstacle_names[w][k]
                 where = "outside the boundary" if ob[0] == WL.OB_PLANE else f"on {name}"
                 raise WorldError(f"{who} at ({x:g}, {y:g}) m is {where}")
@@ -374,7 +399,12 @@ class World:
                 continue
             s = self.robots._S[j]
             rj = float(self.robots._P[j, L.P_FOOTPRINT])
-            if math.hypot(x - s[L.X], y - s[L.Y]) < radius + rj:
+            other = self._shape(s[L.X], s[L.Y], s[L.HEADING], rj, j)
+            if me[WC.BNV] > 0 or other[WC.BNV] > 0:
+                hit = self._depth(me, other, None) > WC.SLOP_M
+            else:
+                hit = math.hypot(x - s[L.X], y - s[L.Y]) < radius + rj
+            if hit:
                 if what == "the ball" and height >= self.fields[w].robot_height_m:
                     continue
                 raise WorldError(
@@ -385,14 +415,57 @@ class World:
         if what is None and self.balls[w].present:
             b = self._B[w]
             rb = self.balls[w].radius_m
-            if math.hypot(x - b[WL.B_X], y - b[WL.B_Y]) < radius + rb and b[WL.B_Z] < (
-                self.fields[w].robot_height_m
-            ):
+            if me[WC.BNV] > 0:
+                ball = self._shape(b[WL.B_X], b[WL.B_Y], 0.0, rb, None)
+                hit = self._depth(me, ball, None) > WC.SLOP_M
+            else:
+                hit = math.hypot(x - b[WL.B_X], y - b[WL.B_Y]) < radius + rb
+            if hit and b[WL.B_Z] < self.fields[w].robot_height_m:
                 raise WorldError(
                     f"{who} at ({x:g}, {y:g}) m overlaps the ball at "
                     f"({b[WL.B_X]:g}, {b[WL.B_Y]:g}) m: place them apart (ball.start_x_m, "
                     "ball.start_y_m, robot.start_x_m, ...)"
                 )
+
+    def _shape(
+        self, x: float, y: float, heading: float, radius: float, index: int | None
+    ) -> NDArray[np.float64]:
+        """A body-scratch row: a circle of ``radius`` at (x, y), or robot ``index``'s polygon
+        at (x, y, heading)."""
+        row = np.zeros(WC.NBODY)
+        row[WC.BX], row[WC.BY], row[WC.BR] = x, y, radius
+        row[WC.BIM] = row[WC.BII] = 1.0
+        poly = self.footprint_polygon(index) if index is not None else np.zeros((0, 2))
+        if len(poly):
+            c, s = math.cos(heading), math.sin(heading)
+            row[WC.BNV] = len(poly)
+            world = np.column_stack(
+                [x + c * poly[:, 0] - s * poly[:, 1], y + s * poly[:, 0] + c * poly[:, 1]]
+            )
+            row[WC.BV : WC.BV + 2 * len(poly)] = world.ravel()
+        return row
+
+    def _depth(
+        self,
+        me: NDArray[np.float64],
+        other: NDArray[np.float64] | None,
+        ob: NDArray[np.float64] | None,
+    ) -> float:
+        """How deep ``me`` overlaps ``other`` (a body row) or obstacle row ``ob``, m."""
+        bd = np.zeros((3, WC.NBODY))
+        bd[0] = me
+        if other is not None:
+            bd[1] = other
+        ct = np.zeros((WC.MANIFOLD, WC.NCON))
+        return float(
+            WC.overlap_depth(
+                bd,
+                0,
+                1 if other is not None else -1,
+                ob if ob is not None else np.zeros(WL.NOB),
+                ct,
+            )
+        )
 
     def _ball_in_robot_frame(self, index: int, w: int) -> tuple[float, float]:
         s = self.robots._S[index]
