@@ -418,6 +418,12 @@ def _touch(bd, ct, nc, a, b, e, mu):
         px, py = bd[a, BX] - nx * bd[a, BR], bd[a, BY] - ny * bd[a, BR]
         nc = _add_contact(ct, nc, bd, a, b, nx, ny, reach - d, px, py, e, mu, 1.0)
         return nc, -_rel_velocity(bd, ct, nc - 1)[0]
+    return _touch_polygon(bd, ct, nc, a, b, e, mu)
+
+
+@jit()  # called, not inlined: circle-only worlds keep the small inlined loop (measured)
+def _touch_polygon(bd, ct, nc, a, b, e, mu):
+    """:func:`_touch` where a polygon takes part."""
     ra = bd[a, BR] if bd[a, BNV] == 0.0 else 0.0
     rb = bd[b, BR] if bd[b, BNV] == 0.0 else 0.0
     k, nx, ny, d1, x1, y1, d2_, x2, y2 = collide(bd, a, ra, b, rb)
@@ -442,6 +448,12 @@ def _touch_static(bd, ct, nc, a, ob, k, e, mu, scratch):
         px, py = bd[a, BX] - nx * bd[a, BR], bd[a, BY] - ny * bd[a, BR]
         nc = _add_contact(ct, nc, bd, a, -1 - k, nx, ny, depth, px, py, e, mu, 1.0)
         return nc, -_rel_velocity(bd, ct, nc - 1)[0]
+    return _touch_static_polygon(bd, ct, nc, a, ob, k, e, mu, scratch)
+
+
+@jit()
+def _touch_static_polygon(bd, ct, nc, a, ob, k, e, mu, scratch):
+    """:func:`_touch_static` for a polygon."""
     kind = int(ob[0])
     nv = int(bd[a, BNV])
     if kind == OB_PLANE:  # the (up to) two deepest corners behind the wall
@@ -509,6 +521,13 @@ def detect(f, ob, nob, ball, nr, bd, ct, touching, ev, nev, w, r0, tick):
             if b == nr and not ball_low:
                 touching[a, b] = 0
                 continue
+            dx, dy = bd[a, BX] - bd[b, BX], bd[a, BY] - bd[b, BY]
+            d2 = dx * dx + dy * dy
+            reach = bd[a, BR] + bd[b, BR]
+            if d2 >= reach * reach or d2 == 0.0:
+                if touching[a, b]:
+                    touching[a, b] = 0
+                continue
             if b == nr:
                 e, mu = f[F_EBR], 0.0
             else:
@@ -528,10 +547,12 @@ def detect(f, ob, nob, ball, nr, bd, ct, touching, ev, nev, w, r0, tick):
             part = ob[k, 7]
             # goal pieces stop a ball under the crossbar only; walls and boxes always
             if part > 0.0 and (clear_of_goals or (a == nr and not ball_in_goal_height)):
-                touching[a, col] = 0
+                if touching[a, col]:
+                    touching[a, col] = 0
                 continue
             if not static_near(ob[k], bd[a, BX], bd[a, BY], bd[a, BR]):
-                touching[a, col] = 0
+                if touching[a, col]:
+                    touching[a, col] = 0
                 continue
             if a == nr:
                 e, mu = (f[F_ENET] if part == PART_NET else f[F_EBW]), 0.0
