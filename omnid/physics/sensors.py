@@ -6,8 +6,8 @@ at each tick and keeps, per sensor, frames taken at its rate and released ``late
 - **vision**: the ball and the other robots, in the robot's own frame (x forward, y left),
   each with Gaussian position noise (``vision_noise_m`` plus ``vision_noise_per_m`` of the
   distance), seen only within ``vision_range_m`` and the ``vision_fov_deg`` wedge around the
-  camera axis, and not when another robot hides it (a body whose footprint disc crosses the
-  line of sight before it);
+  camera axis, and not when another robot hides it (a body whose footprint, disc or polygon,
+  crosses the line of sight before it);
 - **localisation**: the robot's field pose with Gaussian noise.
 
 The noise comes from ``numpy.random.Generator(PCG64(seed, robot))``: a rerun with the same seed
@@ -76,19 +76,48 @@ class SensorParams:
         check_fields(self, "sensors")
 
 
-def _occluded(
-    ox: float, oy: float, target_d: float, blockers: list[tuple[float, float, float]]
-) -> bool:
-    """Whether a disc of ``blockers`` (x, y, radius; robot frame) crosses the sight line from
+#: a blocker in the observer's frame: centre, radius, and a polygon's vertices (or None: a disc)
+Blocker = tuple[float, float, float, "np.ndarray | None"]
+
+
+def _occluded(ox: float, oy: float, target_d: float, blockers: list[Blocker]) -> bool:
+    """Whether a blocker (a disc, or a convex polygon; robot frame) crosses the sight line from
     the origin to (ox, oy) nearer than the target."""
     if target_d == 0.0:
         return False
     ux, uy = ox / target_d, oy / target_d
-    for bx, by, br in blockers:
+    for bx, by, br, poly in blockers:
         along = bx * ux + by * uy
-        if 0.0 < along < target_d and abs(-bx * uy + by * ux) < br:
+        if not (along + br > 0.0 and along - br < target_d and abs(-bx * uy + by * ux) < br):
+            continue  # the bounding disc misses the sight line
+        if poly is None:
+            if 0.0 < along < target_d:
+                return True
+        elif _crosses_polygon(ox, oy, poly):
             return True
     return False
+
+
+def _crosses_polygon(ox: float, oy: float, poly: np.ndarray) -> bool:
+    """Whether the segment from the origin to (ox, oy) enters the counter-clockwise convex
+    polygon ``poly`` (K, 2) (Cyrus-Beck clipping)."""
+    enter, leave = 0.0, 1.0
+    k = len(poly)
+    for m in range(k):
+        (x1, y1), (x2, y2) = poly[m], poly[(m + 1) % k]
+        nx, ny = y2 - y1, x1 - x2  # outward normal
+        den = nx * ox + ny * oy  # n . direction
+        num = nx * x1 + ny * y1  # n . (vertex - origin)
+        if den == 0.0:
+            if num < 0.0:
+                return False  # parallel and outside this edge
+        elif den > 0.0:
+            leave = min(leave, num / den)
+        else:
+            enter = max(enter, num / den)
+        if enter >= leave:
+            return False
+    return True
 
 
 class Sensors:
@@ -168,7 +197,16 @@ class Sensors:
             for j in world.robots_of(w)
             if j != i
         ]
-        blockers = [(x, y, rad) for _j, x, y, rad in others]
+        blockers: list[Blocker] = []
+        for j, x, y, rad in others:
+            poly = world.footprint_polygon(j)
+            if len(poly):  # its vertices in the field, then in this robot's frame
+                cj, sj = math.cos(r.heading_rad[j]), math.sin(r.heading_rad[j])
+                fx = float(r.x_m[j]) + cj * poly[:, 0] - sj * poly[:, 1]
+                fy = float(r.y_m[j]) + sj * poly[:, 0] + cj * poly[:, 1]
+                dx, dy = fx - x0, fy - y0
+                poly = np.column_stack([c * dx + s * dy, -s * dx + c * dy])
+            blockers.append((x, y, rad, poly if len(poly) else None))
         robots_seen = []
         for j, x, y, _rad in others:
             det = self._detect(x, y, [b for b in blockers if b[:2] != (x, y)])
@@ -183,9 +221,7 @@ class Sensors:
                 ball_seen["z_m"] = b["z_m"]
         return {"t_s": t_s, "ball": ball_seen, "robots": robots_seen}
 
-    def _detect(
-        self, x: float, y: float, blockers: list[tuple[float, float, float]]
-    ) -> dict[str, float] | None:
+    def _detect(self, x: float, y: float, blockers: list[Blocker]) -> dict[str, float] | None:
         p = self.params
         d = math.hypot(x, y)
         bearing = math.degrees(math.atan2(y, x)) - p.vision_axis_deg

@@ -82,3 +82,33 @@ def test_frames_come_at_their_rate_and_leave_after_their_latency() -> None:
     gaps = np.diff([taken for _, taken in vision])
     assert gaps.max() - gaps.min() <= 0.0011 and gaps.mean() == pytest.approx(1 / 30, abs=1e-3)
     assert sensors.latest["localization"]["t_s"] == pytest.approx(1.0 - 0.03, abs=0.034)
+
+
+def test_a_polygon_robot_hides_what_its_polygon_covers_not_its_bounding_circle() -> None:
+    """b is a thin bar (0.1 x 1.0 m, bounding circle 0.5 m) 1 m ahead: across the sight line it
+    hides what is behind it and not what is beside its end; turned along the sight line it
+    hides a ball straight behind it, and not one whose sight line passes 1 cm beside its thin
+    end though 0.12 m from b's centre (the bounding circle would hide that one)."""
+    quiet = SensorParams(vision_noise_m=0.0, vision_noise_per_m=0.0)
+    bar = "0.05 -0.5; 0.05 0.5; -0.05 0.5; -0.05 -0.5"
+
+    def frame(ball: tuple[float, float], heading_deg: float = 0.0) -> dict:
+        p = RobotParams()
+        b = p.replace(
+            **{"robot.start_x_m": 1.0, "robot.footprint_polygon_m": bar,
+               "robot.start_heading_deg": heading_deg}
+        )  # fmt: skip
+        robots = Robots([p, b])
+        world = World(
+            robots, FieldParams(preset="msl"), BallParams(start_x_m=ball[0], start_y_m=ball[1]),
+            names=["a", "b"],
+        )  # fmt: skip
+        return Sensors(world, 0, quiet).vision_frame(0.0)
+
+    assert frame((2.5, 0.0))["ball"] is None
+    # the sight line to (2.5, 0.8) passes b's x at y = 0.32: inside the bar's 0.5 half-length
+    assert frame((2.5, 0.8))["ball"] is None
+    # to (2.5, 1.6) it passes b's x at y = 0.64: beside the bar's end
+    assert frame((2.5, 1.6))["ball"] is not None
+    assert frame((2.5, 0.0), heading_deg=90.0)["ball"] is None  # end-on
+    assert frame((2.5, 0.3), heading_deg=90.0)["ball"] is not None  # beside the thin end
