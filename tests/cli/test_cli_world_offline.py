@@ -56,6 +56,23 @@ def test_simulate_on_a_field_kicks_once_at_the_capacitor_s_speed_and_scores(tmp_
     assert (again / "ball.csv").read_bytes() == (out / "ball.csv").read_bytes()
 
 
+def test_a_robot_with_a_polygon_footprint_kicks_from_its_front_face(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The footprint from the command line (TOML string): a robot whose front face is 0.15 m
+    ahead of its centre, the ball 0.28 m ahead: the kicker's light barrier sees it at once (a
+    circle's plate would be at 0.25 m, and the ball inside the circle: refused)."""
+    poly = '"0.15 0.2; -0.25 0.2; -0.25 -0.2; 0.15 -0.2"'
+    polygon = ["--set", f"robot.footprint_polygon_m={poly}"]
+    argv = ["simulate", *FIELD, "--set", "ball.start_x_m=7.78", "--kick", "8", "--duration", "0.2"]
+    argv += ["--no-figure", "--no-mcap", "--out"]
+    assert main([*argv, str(tmp_path / "poly"), *polygon]) == 0
+    kick = next(e for e in _rows(tmp_path / "poly" / "events.csv") if e["kind"] == "kick")
+    assert float(kick["t_s"]) <= 0.002
+    assert main([*argv, str(tmp_path / "circle")]) == 2
+    assert "overlaps the ball" in capsys.readouterr().err
+
+
 def test_a_sweep_on_a_field_is_each_variant_s_own_world_in_one_batch(tmp_path: Path) -> None:
     argv = ["sweep", *FIELD, "--kick", "8", "--set", "kicker.efficiency=0.02:0.08:2"]
     assert (
