@@ -20,11 +20,13 @@ from omnid.errors import ConfigurationError
 from omnid.physics import layout as L
 from omnid.physics import world_contacts as WC
 from omnid.physics import world_layout as WL
+from omnid.physics import world_shapes as WS
 from omnid.physics.kicker import kick_speed_mps
 from omnid.physics.robots import Robots
-from omnid.physics.world_contacts import MANIFOLD, NBODY, NCON
+from omnid.physics.world_contacts import MANIFOLD, NCON
 from omnid.physics.world_kernel import advance_world, advance_world_parallel
 from omnid.physics.world_params import BallParams, FieldParams, KickerParams
+from omnid.physics.world_shapes import NBODY
 
 #: events kept per world between two drains; more are counted in ``dropped_events``
 EVENT_CAPACITY = 1024
@@ -386,7 +388,7 @@ class World:
         me = self._shape(x, y, heading, radius, skip if what is None else None)
         for k in range(int(self._NOBS[w])):
             ob = self._OB[w, k]
-            if me[WC.BNV] > 0:
+            if me[WS.BNV] > 0:
                 inside = self._depth(me, None, ob) > WC.SLOP_M
             else:
                 inside = _static_distance_py(ob, x, y) < radius
@@ -400,7 +402,7 @@ class World:
             s = self.robots._S[j]
             rj = float(self.robots._P[j, L.P_FOOTPRINT])
             other = self._shape(s[L.X], s[L.Y], s[L.HEADING], rj, j)
-            if me[WC.BNV] > 0 or other[WC.BNV] > 0:
+            if me[WS.BNV] > 0 or other[WS.BNV] > 0:
                 hit = self._depth(me, other, None) > WC.SLOP_M
             else:
                 hit = math.hypot(x - s[L.X], y - s[L.Y]) < radius + rj
@@ -415,7 +417,7 @@ class World:
         if what is None and self.balls[w].present:
             b = self._B[w]
             rb = self.balls[w].radius_m
-            if me[WC.BNV] > 0:
+            if me[WS.BNV] > 0:
                 ball = self._shape(b[WL.B_X], b[WL.B_Y], 0.0, rb, None)
                 hit = self._depth(me, ball, None) > WC.SLOP_M
             else:
@@ -432,17 +434,17 @@ class World:
     ) -> NDArray[np.float64]:
         """A body-scratch row: a circle of ``radius`` at (x, y), or robot ``index``'s polygon
         at (x, y, heading)."""
-        row = np.zeros(WC.NBODY)
-        row[WC.BX], row[WC.BY], row[WC.BR] = x, y, radius
-        row[WC.BIM] = row[WC.BII] = 1.0
+        row = np.zeros(WS.NBODY)
+        row[WS.BX], row[WS.BY], row[WS.BR] = x, y, radius
+        row[WS.BIM] = row[WS.BII] = 1.0
         poly = self.footprint_polygon(index) if index is not None else np.zeros((0, 2))
         if len(poly):
             c, s = math.cos(heading), math.sin(heading)
-            row[WC.BNV] = len(poly)
+            row[WS.BNV] = len(poly)
             world = np.column_stack(
                 [x + c * poly[:, 0] - s * poly[:, 1], y + s * poly[:, 0] + c * poly[:, 1]]
             )
-            row[WC.BV : WC.BV + 2 * len(poly)] = world.ravel()
+            row[WS.BV : WS.BV + 2 * len(poly)] = world.ravel()
         return row
 
     def _depth(
@@ -452,7 +454,7 @@ class World:
         ob: NDArray[np.float64] | None,
     ) -> float:
         """How deep ``me`` overlaps ``other`` (a body row) or obstacle row ``ob``, m."""
-        bd = np.zeros((3, WC.NBODY))
+        bd = np.zeros((3, WS.NBODY))
         bd[0] = me
         if other is not None:
             bd[1] = other
@@ -477,7 +479,7 @@ class World:
 
 def _static_distance_py(ob: NDArray[np.float64], x: float, y: float) -> float:
     """Signed distance of (x, y) to an obstacle row (the kernel's rule, in Python)."""
-    from omnid.physics.world_contacts import static_distance
+    from omnid.physics.world_shapes import static_distance
 
     return float(static_distance(ob, x, y)[0])
 
