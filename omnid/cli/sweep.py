@@ -345,7 +345,15 @@ def _world_sweep(
         for start in range(0, total, chunk):
             values = plan.values(start, min(start + chunk, total))
             yield WorldChunkJob(
-                base, world, plan.keys, plan.integer, values, play, sampling, start, threads
+                base=base,
+                keys=plan.keys,
+                integer=plan.integer,
+                values=values,
+                sampling=sampling,
+                start=start,
+                threads=threads,
+                world=world,
+                play=play,
             )
 
     def placement(failure: ChunkFailed) -> None:

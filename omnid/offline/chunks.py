@@ -23,15 +23,15 @@ from omnid.offline.variants import SweepPlan, chunk_params
 DEFAULT_CHUNK = 20_000
 
 
-@dataclass(frozen=True)
-class ChunkJob:
-    """One chunk: variants ``start..start+len(values)-1`` of a sweep, self-contained."""
+@dataclass(frozen=True, kw_only=True)
+class VariantChunk:
+    """Variants ``start..start+len(values)-1`` of a sweep: the base parameters, the varied
+    keys and their values, the sampling and the numba threads to run on (0: leave them)."""
 
     base: Any
     keys: tuple[str, ...]
     integer: tuple[bool, ...]
     values: np.ndarray
-    command: BodyCommand
     sampling: Sampling
     start: int
     threads: int = 0
@@ -39,6 +39,13 @@ class ChunkJob:
     @property
     def stop(self) -> int:
         return self.start + int(self.values.shape[0])
+
+
+@dataclass(frozen=True, kw_only=True)
+class ChunkJob(VariantChunk):
+    """One chunk of a sweep in empty space, self-contained: its rows are the metrics."""
+
+    command: BodyCommand
 
     def run(self) -> ChunkResult:
         """Simulate the chunk as one batch and return its metric rows."""
@@ -99,14 +106,14 @@ def chunk_jobs(
     for start in range(0, total, chunk):
         stop = min(start + chunk, total)
         yield ChunkJob(
-            base,
-            plan.keys,
-            plan.integer,
-            plan.values(start, stop),
-            command,
-            sampling,
-            start,
-            threads,
+            base=base,
+            keys=plan.keys,
+            integer=plan.integer,
+            values=plan.values(start, stop),
+            command=command,
+            sampling=sampling,
+            start=start,
+            threads=threads,
         )
 
 

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from omnid.offline.chunks import ChunkResult, use_threads
+from omnid.offline.chunks import ChunkResult, VariantChunk, use_threads
 from omnid.offline.metrics import BodyCommand
 from omnid.offline.run import Sampling, start_robots
 from omnid.physics import world_layout as WL
@@ -183,24 +183,13 @@ def variant_sections(
     return params, fields, balls, kickers
 
 
-@dataclass(frozen=True)
-class WorldChunkJob:
-    """Variants ``start..`` of a sweep on a field, self-contained (here or on a Dask worker):
-    each a world of its own, all in one batch; its rows are the variants' outcomes."""
+@dataclass(frozen=True, kw_only=True)
+class WorldChunkJob(VariantChunk):
+    """Variants of a sweep on a field, self-contained (here or on a Dask worker): each a world
+    of its own, all in one batch; its rows are the variants' outcomes."""
 
-    base: Any
     world: tuple[FieldParams, BallParams, KickerParams]
-    keys: tuple[str, ...]
-    integer: tuple[bool, ...]
-    values: np.ndarray
     play: Play
-    sampling: Sampling
-    start: int
-    threads: int = 0
-
-    @property
-    def stop(self) -> int:
-        return self.start + int(self.values.shape[0])
 
     def run(self) -> ChunkResult:
         """Run the chunk's worlds; WorldError for a placement that does not fit."""
